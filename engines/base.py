@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
+from impactbench.scene import BodyState
+
 if TYPE_CHECKING:
     from impactbench.scene import Scene
 
@@ -62,18 +64,6 @@ class Settings:
             "params": dict(self.params),
             "preset": self.preset,
         }
-
-
-@dataclass(frozen=True, slots=True)
-class BodyState:
-    """Velocity of one body in the world frame after the impact."""
-
-    u: float
-    """Velocity of the cg along world x, m/s."""
-    v: float
-    """Velocity of the cg along world y, m/s."""
-    omega: float
-    """Angular velocity, counter-clockwise, rad/s."""
 
 
 @dataclass(frozen=True, slots=True)

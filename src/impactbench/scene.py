@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["Box", "Disk", "Ground", "Rod", "Scene", "SceneBody", "Shape"]
+__all__ = ["BodyState", "Box", "Disk", "Ground", "Rod", "Scene", "SceneBody", "Shape", "radius_of_gyration"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,3 +80,41 @@ class Scene:
     gravity: float = 0.0
     """Magnitude of gravity along -y, m/s**2 (0: the impact alone)."""
     tags: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class BodyState:
+    """Velocity of one body in the world frame (after an impact, say)."""
+
+    u: float
+    """Velocity of the cg along world x, m/s."""
+    v: float
+    """Velocity of the cg along world y, m/s."""
+    omega: float
+    """Angular velocity, counter-clockwise, rad/s."""
+
+
+def radius_of_gyration(body: SceneBody) -> float:
+    """The body's radius of gyration about its cg, m: ``body.k`` if given, else
+    the uniform shape's (disk as a cylinder r/sqrt(2) or a sphere r*sqrt(2/5),
+    box sqrt((w**2 + h**2)/12), rod as a uniform planar capsule; the ground
+    has none and gets 1.0, which no formula uses)."""
+    if body.k is not None:
+        return body.k
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return shape.radius * math.sqrt(0.4 if shape.solid == "sphere" else 0.5)
+    if isinstance(shape, Box):
+        return math.sqrt((shape.width**2 + shape.height**2) / 12.0)
+    if isinstance(shape, Rod):
+        # Planar capsule: rectangle L x 2r plus a disk of radius r split at the ends.
+        L, r = shape.length, shape.thickness / 2.0
+        area_rect, area_disk = 2.0 * r * L, math.pi * r * r
+        i_rect = area_rect * (L * L + 4.0 * r * r) / 12.0
+        # Each half disk: own centroidal moment plus parallel axis to its centroid.
+        d = L / 2.0 + 4.0 * r / (3.0 * math.pi)  # centroid of a half disk from the centre
+        half = area_disk / 2.0
+        i_half_centroid = half * r * r / 4.0 * 2.0 - half * (4.0 * r / (3.0 * math.pi)) ** 2
+        i_caps = 2.0 * (i_half_centroid + half * d * d)
+        return math.sqrt((i_rect + i_caps) / (area_rect + area_disk))
+    return 1.0
