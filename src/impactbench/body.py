@@ -11,7 +11,7 @@ its centre of gravity from the point of impact: ``x`` along +x for both bodies,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 __all__ = ["Body"]
 
@@ -73,5 +73,22 @@ class Body:
         return 0.5 * self.mass * (self.u**2 + self.v**2 + (self.k * self.omega) ** 2)
 
     def with_velocity(self, u: float, v: float, omega: float) -> Body:
-        """The same body moving with another velocity (m/s, m/s, rad/s)."""
-        return replace(self, u=u, v=v, omega=omega)
+        """The same body moving with another velocity (m/s, m/s, rad/s).
+
+        Only the new velocity is checked (finite); the rest was checked when
+        this body was made.
+        """
+        if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(omega)):
+            raise ValueError(f"Body velocity must be finite, got u={u!r}, v={v!r}, omega={omega!r}")
+        body = object.__new__(Body)
+        for name, value in (
+            ("mass", self.mass),
+            ("k", self.k),
+            ("x", self.x),
+            ("y", self.y),
+            ("u", u),
+            ("v", v),
+            ("omega", omega),
+        ):
+            object.__setattr__(body, name, value)
+        return body

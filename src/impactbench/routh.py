@@ -25,8 +25,7 @@ matrix (small radius of gyration) accurate.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -51,13 +50,14 @@ _ENERGY_GAIN_TOLERANCE = 1e-9
 """Energy gains below this fraction of the impact's energy scale are rounding."""
 
 
-@dataclass(frozen=True, slots=True)
-class Outcome:
+class Outcome(NamedTuple):
     """The result of one impact: impulses, regime, path and post-impact bodies.
 
     Impulses are in N*s, velocities in m/s, energies in J. ``path`` is the
     (n, 2) array of (I_F, I_N) vertices of the representative point, from
     (0, 0) to (I_F, I_N); ``compression`` is the point where compression ends.
+    An immutable record (a NamedTuple, like pymunk's query results: cheap to
+    make, which the scalar solver's speed needs).
     """
 
     I_N: float
@@ -66,7 +66,7 @@ class Outcome:
     diagram: str
     body1: Body
     body2: Body
-    path: npt.NDArray[np.float64] = field(repr=False)
+    path: npt.NDArray[np.float64]
     energy_loss: float
     energy_gain_warning: bool
     law: str
@@ -173,9 +173,14 @@ def impulse_path(
 ) -> tuple[list[tuple[Any, Any]], int, str, Any, Any, tuple[Any, Any], Any, Any, Any]:
     """The impulse diagram of one impact, from the seed's constants alone.
 
-    Written with ``+ - * /`` and comparisons only (``sqrt`` for the Stronge
+    Written with ``+ - * /`` and comparisons only (``** 0.5`` for the Stronge
     law), so that it runs unchanged on :class:`fractions.Fraction` for exact
     cross-checks. ``C0 > 0`` and valid coefficients are the caller's duty.
+
+    The path has at most two straight phases: phase 1 from I_N = 0, and phase
+    2 from ``I1`` where phase 1 reaches the no-sliding line (eq. 14). Each
+    phase is given by its slope dI_F/dI_N (``sig``) and the rates dS/dI_N,
+    dC/dI_N that follow from eqs. (11, 12).
 
     Returns ``(vertices, regime, diagram, S_end, C_end, compression,
     energy_loss, work_compression, work_restitution)``; vertices are
@@ -184,95 +189,78 @@ def impulse_path(
     if law == "newton-lcp":
         return _newton_lcp(S0, C0, a, b, c, det, e, mu, mu_static)
     zero = S0 - S0
-    # Phases of constant slope: (start I_N, dI_F/dI_N, dS/dI_N, dC/dI_N, kind).
+    # The phase that follows S = 0: sticking along eq. (14), or sliding the way c pushes.
+    if abs(c) <= mu_static * a:
+        sig2, dS2, dC2, kind2 = -c / a, zero, -det / a, STICKING
+    else:
+        sig2 = -mu if c > 0 else mu
+        dS2, dC2, kind2 = -(a * sig2 + c), -(b + c * sig2), REVERSAL
+    I1 = None  # I_N where phase 1 reaches the no-sliding line, if it does
     if S0 != 0:
         s = 1 if S0 > 0 else -1
-        sigma = s * mu
-        phases = [(zero, sigma, -(a * sigma + c), -(b + c * sigma), SLIDING)]
-        stop_rate = a * mu + s * c  # -dS/dI_N along the sliding direction
+        sig1 = s * mu
+        dS1, dC1, kind1 = -(a * sig1 + c), -(b + c * sig1), SLIDING
+        stop_rate = a * mu + s * c  # -dS/dI_N along the sense of sliding
         if stop_rate > 0:
-            phases.append((abs(S0) / stop_rate, *_after_stop(a, b, c, det, mu, mu_static)))
-    else:
+            I1 = abs(S0) / stop_rate
+            F1, C1 = sig1 * I1, C0 + dC1 * I1
+    else:  # no phase 1: the contact sticks at once or slides from the first instant
         s = 0
-        phases = [(zero, *_after_stop(a, b, c, det, mu, mu_static))]
+        sig1, dS1, dC1 = sig2, dS2, dC2
+        kind1 = STICKING if kind2 == STICKING else SLIDING
 
-    # Values (I_F, S, C) at the start of each phase.
-    starts = [(zero, S0, C0)]
-    for k in range(1, len(phases)):
-        dI = phases[k][0] - phases[k - 1][0]
-        F, S, C = starts[-1]
-        _, sigma, dS, dC, _ = phases[k - 1]
-        starts.append((F + sigma * dI, zero, C + dC * dI))  # S = 0 on the no-sliding line
-
-    def end_of(k: int) -> Any:
-        return phases[k + 1][0] if k + 1 < len(phases) else None
-
-    # Maximum compression: the first phase in which C falls to zero.
-    kc = 0
-    while True:
-        dC = phases[kc][3]
-        end = end_of(kc)
-        if dC < 0:
-            I_c = phases[kc][0] + starts[kc][2] / (-dC)
-            if end is None or I_c <= end:
-                break
-        if end is None:  # cannot happen for a positive definite mass matrix
-            raise ArithmeticError("compression never ends: the mass matrix is not positive definite")
-        kc += 1
-    F_c = starts[kc][0] + phases[kc][1] * (I_c - phases[kc][0])
-
-    # Work absorbed during compression: trapezoids of C over I_N up to I_c.
-    work_c = zero
-    for k in range(kc + 1):
-        lo = phases[k][0]
-        hi = I_c if k == kc else phases[k + 1][0]
-        C_lo = starts[k][2]
-        C_hi = zero if k == kc else starts[k + 1][2]
-        work_c += (C_lo + C_hi) * (hi - lo) / 2
+    # Maximum compression, C = 0 (eq. 15). C falls in phase 2 always; in phase 1
+    # it may grow (b + c*sig1 < 0), and then phase 2 exists (a*b > c**2).
+    Ic1 = C0 / (-dC1) if dC1 < 0 else None
+    if Ic1 is not None and (I1 is None or Ic1 <= I1):
+        in_phase1 = True
+        I_c, F_c = Ic1, sig1 * Ic1
+        work_c = C0 * I_c / 2
+    elif I1 is not None:
+        in_phase1 = False
+        I_c = I1 + C1 / (-dC2)
+        F_c = F1 + sig2 * (I_c - I1)
+        work_c = (C0 + C1) * I1 / 2 + C1 * (I_c - I1) / 2
+    else:  # cannot happen for a positive definite mass matrix
+        raise ArithmeticError("compression never ends: the mass matrix is not positive definite")
 
     # End of the impact, by the restitution law.
     if law == "poisson":
         I_end = (1 + e) * I_c
-    elif law == "newton":
-        I_end = _walk_newton(phases, starts, kc, I_c, e * C0, end_of)
-    elif law == "stronge":
-        I_end = _walk_stronge(phases, starts, kc, I_c, e * e * work_c, end_of)
+    elif law == "newton":  # C = -e*C0, C falling linearly in each phase after I_c
+        I_end = I_c + e * C0 / (-(dC1 if in_phase1 else dC2))
+        if in_phase1 and I1 is not None and I_end > I1:
+            I_end = I1 + (C1 + e * C0) / (-dC2)
+    elif law == "stronge":  # work returned since I_c = e**2 * work_c
+        work = e * e * work_c
+        span = I1 - I_c if in_phase1 and I1 is not None else None
+        if span is not None and work > -dC1 * span * span / 2:
+            work -= -dC1 * span * span / 2
+            # -C1*d + beta*d**2/2 = work with C1 <= 0, solved without cancellation.
+            beta = -dC2
+            I_end = I1 + 2 * work / (-C1 + (C1 * C1 + 2 * beta * work) ** 0.5)
+        else:
+            beta = -(dC1 if in_phase1 else dC2)
+            I_end = I_c + (2 * work / beta) ** 0.5
     else:
-        raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+        raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
 
-    # Vertices of the path up to I_end, and the values there.
-    vertices = [(zero, zero)]
-    k_end = 0
-    for k in range(1, len(phases)):
-        if phases[k][0] < I_end:
-            vertices.append((starts[k][0], phases[k][0]))
-            k_end = k
-    dI = I_end - phases[k_end][0]
-    F0, S_k, C_k = starts[k_end]
-    _, sigma, dS, dC, kind = phases[k_end]
-    F_end = F0 + sigma * dI
-    S_end = S_k + dS * dI
-    C_end = C_k + dC * dI
-    vertices.append((F_end, I_end))
-
-    if s == 0:
-        regime = STICKING if kind == STICKING else SLIDING
+    # Vertices, end values and the energy lost: the integral of S dI_F + C dI_N,
+    # exact by trapezoids because S and C are linear along each straight piece.
+    if I1 is not None and I1 < I_end:
+        d = I_end - I1
+        F_end, S_end, C_end = F1 + sig2 * d, dS2 * d, C1 + dC2 * d
+        vertices = [(zero, zero), (F1, I1), (F_end, I_end)]
+        normal_work = (C0 + C1) * I1 / 2 + (C1 + C_end) * d / 2
+        energy_loss = S0 * F1 / 2 + S_end * sig2 * d / 2 + normal_work
+        regime = kind2
     else:
-        regime = kind if k_end > 0 else SLIDING
-    diagram = _diagram(regime, s, phases[-1][1])
-
-    # Energy lost: integral of S dI_F + C dI_N along the path (exact: linear pieces).
-    energy_loss = zero
-    values = [(S0, C0)] + [(zero, starts[k][2]) for k in range(1, k_end + 1)] + [(S_end, C_end)]
-    for k in range(len(vertices) - 1):
-        dN = vertices[k + 1][1] - vertices[k][1]
-        dF = vertices[k + 1][0] - vertices[k][0]
-        (S_a, C_a), (S_b, C_b) = values[k], values[k + 1]
-        energy_loss += (S_a + S_b) * dF / 2 + (C_a + C_b) * dN / 2
-    work_r = work_c - sum(
-        (values[k][1] + values[k + 1][1]) * (vertices[k + 1][1] - vertices[k][1]) / 2
-        for k in range(len(vertices) - 1)
-    )
+        F_end, S_end, C_end = sig1 * I_end, S0 + dS1 * I_end, C0 + dC1 * I_end
+        vertices = [(zero, zero), (F_end, I_end)]
+        normal_work = (C0 + C_end) * I_end / 2
+        energy_loss = (S0 + S_end) * F_end / 2 + normal_work
+        regime = kind1
+    diagram = _diagram(regime, s, sig2)
     return (
         vertices,
         regime,
@@ -282,48 +270,8 @@ def impulse_path(
         (F_c, I_c),
         energy_loss,
         work_c,
-        work_r,
+        work_c - normal_work,
     )
-
-
-def _after_stop(a: Any, b: Any, c: Any, det: Any, mu: Any, mu_static: Any) -> tuple[Any, ...]:
-    """The phase that follows S = 0: sticking, or sliding the way c pushes."""
-    if abs(c) <= mu_static * a:
-        return (-c / a, c - c, -det / a, STICKING)
-    sigma = -mu if c > 0 else mu
-    return (sigma, -(a * sigma + c), -(b + c * sigma), REVERSAL)
-
-
-def _walk_newton(phases: list, starts: list, kc: int, I_c: Any, target: Any, end_of: Any) -> Any:
-    """I_N at which C = -target, walking the phases from maximum compression."""
-    k, I_from, C_from = kc, I_c, I_c - I_c
-    while True:
-        beta = -phases[k][3]  # > 0 after maximum compression
-        I_end = I_from + (C_from + target) / beta
-        end = end_of(k)
-        if end is None or I_end <= end:
-            return I_end
-        k += 1
-        I_from, C_from = phases[k][0], starts[k][2]
-
-
-def _walk_stronge(phases: list, starts: list, kc: int, I_c: Any, work: Any, end_of: Any) -> Any:
-    """I_N at which the normal impulse has returned ``work`` since maximum compression."""
-    k, I_from, C_from = kc, I_c, I_c - I_c
-    while True:
-        beta = -phases[k][3]
-        end = end_of(k)
-        if end is not None:
-            span = end - I_from
-            available = -C_from * span + beta * span * span / 2
-            if work > available:
-                work -= available
-                k += 1
-                I_from, C_from = phases[k][0], starts[k][2]
-                continue
-        # -C_from*d + beta*d**2/2 = work, solved without cancellation.
-        root = (C_from * C_from + 2 * beta * work) ** 0.5
-        return I_from + 2 * work / (-C_from + root) if work > 0 else I_from
 
 
 def _diagram(regime: int, s: int, last_sigma: Any) -> str:
@@ -438,32 +386,34 @@ def solve(
         S0, C0, a, b, c, det, float(e), float(mu), mu_s, law
     )
     I_F, I_N = vertices[-1]
+    path = np.array(vertices, dtype=np.float64)
+    path.flags.writeable = False
     scale = 0.5 * (S0 * S0 / a + C0 * C0 / b)
     gain = -loss > _ENERGY_GAIN_TOLERANCE * scale
     return Outcome(
-        I_N=I_N,
-        I_F=I_F,
-        regime=REGIMES[regime],
-        diagram=diagram,
-        body1=_after(body1, -I_F, I_N, -I_F * body1.y - I_N * body1.x),
-        body2=_after(body2, I_F, -I_N, I_N * body2.x - I_F * body2.y),
-        path=np.array(vertices, dtype=np.float64),
-        energy_loss=loss,
-        energy_gain_warning=gain,
-        law=law,
-        e=float(e),
-        mu=float(mu),
-        mu_static=mu_s,
-        S0=S0,
-        C0=C0,
-        a=a,
-        b=b,
-        c=c,
-        S_end=S_end,
-        C_end=C_end,
-        compression=compression,
-        work_compression=work_c,
-        work_restitution=work_r,
+        I_N,
+        I_F,
+        REGIMES[regime],
+        diagram,
+        _after(body1, -I_F, I_N, -I_F * body1.y - I_N * body1.x),
+        _after(body2, I_F, -I_N, I_N * body2.x - I_F * body2.y),
+        path,
+        loss,
+        gain,
+        law,
+        float(e),
+        float(mu),
+        mu_s,
+        S0,
+        C0,
+        a,
+        b,
+        c,
+        S_end,
+        C_end,
+        compression,
+        work_c,
+        work_r,
     )
 
 
