@@ -1,0 +1,49 @@
+"""The command line, run in-process through ``impactbench.cli.main``."""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from impactbench.cli import main
+
+IMPACT = {
+    "body1": {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0},
+    "body2": {"fixed": True},
+    "e": 0.5,
+    "mu": 0.3,
+}
+
+
+def test_solve_reads_a_file_and_prints_the_outcome(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "impact.json"
+    path.write_text(json.dumps(IMPACT))
+    assert main(["solve", str(path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["regime"] in ("sliding", "sticking", "reversal")
+    assert out["path"][0] == [0.0, 0.0]
+    # Poisson's definition (seed): I_N at the end is (1+e) x I_N at maximum compression.
+    assert out["I_N"] == pytest.approx(1.5 * out["compression"][1], rel=1e-14)
+
+
+def test_solve_reads_stdin_and_takes_a_law(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setattr(sys, "stdin", io.StringIO(json.dumps(IMPACT)))
+    assert main(["solve", "-", "--law", "newton"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["law"] == "newton"
+    assert out["C_end"] == pytest.approx(-0.5 * out["C0"], rel=1e-13)  # Newton: C_end = -e C0
+
+
+def test_bad_input_exits_2_with_the_field_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "impact.json"
+    path.write_text(json.dumps({**IMPACT, "e": 2.0}))
+    assert main(["solve", str(path)]) == 2
+    assert "e must be in [0, 1]" in capsys.readouterr().err
+    path.write_text("{not json")
+    assert main(["solve", str(path)]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
+    assert main(["solve", str(tmp_path / "missing.json")]) == 2
