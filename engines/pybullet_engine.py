@@ -582,6 +582,8 @@ class PybulletEngine:
                 slip.append(S)
                 touched = True
                 quiet = 0
+            elif not touched and substeps > 1 and C <= _QUIET_IMPULSE * scale:
+                touched = True  # the impact happened in an earlier sub-step
             elif touched:
                 quiet += 1
                 if quiet >= _SEPARATED_STEPS and C <= _QUIET_IMPULSE * scale:
