@@ -548,6 +548,8 @@ class PybulletEngine:
         quiet = 0
         steps = 0
         floor = -_extent(scene.bodies[i1]) if not world.free[i2] else -math.inf
+        free2 = world.free[i2]
+        clamp = vmax * (1 - 1e-9)
         step = pybullet.stepSimulation
         contact_points = pybullet.getContactPoints
         start = time.perf_counter()
@@ -569,10 +571,13 @@ class PybulletEngine:
                 I_T += (fx * tx + fz * ty) * dt
                 if -cp[8] > max_pen:
                     max_pen = -cp[8]
-            s1, s2 = self._read(world, i1), self._read(world, i2)
-            if not all(map(math.isfinite, s1 + s2)):
-                raise EngineError(f"NaN or infinite state after {steps} steps")
-            if max(abs(s1[3]), abs(s1[4]), abs(s1[5]), abs(s2[3]), abs(s2[4]), abs(s2[5])) >= vmax * (1 - 1e-9):
+            s1 = self._read(world, i1)
+            if free2:
+                s2 = self._read(world, i2)
+            fastest = max(abs(s1[3]), abs(s1[4]), abs(s1[5]), abs(s2[3]), abs(s2[4]), abs(s2[5]))
+            if not fastest < clamp:  # also catches NaN
+                if not all(map(math.isfinite, s1 + s2)):
+                    raise EngineError(f"NaN or infinite state after {steps} steps")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
             if s1[1] < floor:
                 raise EngineError(f"tunnelling: body {i1} passed through the ground after {steps} steps")
@@ -591,7 +596,8 @@ class PybulletEngine:
         wall = time.perf_counter() - start
         if max_pen > 0.5 * _extent(scene.bodies[i1]):
             raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m")
-        bodies = tuple(BodyState(u=s[3], v=s[4], omega=s[5]) for s in (self._read(world, k) for k in range(2)))
+        final = {i1: s1, i2: s2}
+        bodies = tuple(BodyState(u=final[k][3], v=final[k][4], omega=final[k][5]) for k in range(2))
         slip_arr = np.asarray(slip, dtype=np.float64)
         report = substeps <= 1
         return Replay(
