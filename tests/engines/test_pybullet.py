@@ -454,3 +454,29 @@ def test_gravity_acts_along_minus_scene_y(engine: PybulletEngine) -> None:
     g_dt = 9.81 * acc.dt
     expected = 0.5 * (2.0 + g_dt) - (replay.steps - 1) * g_dt
     assert replay.bodies[0].v == pytest.approx(expected, abs=1e-12)
+
+
+def test_split_impulse_does_not_stop_the_push_out(engine: PybulletEngine) -> None:
+    """btMultiBodyConstraintSolver always folds the position error into the
+    velocity row (its split-impulse branch is disabled), so useSplitImpulse
+    leaves the push-out of test_overlap_is_pushed_out_with_energy unchanged;
+    only contactERP = 0 removes it."""
+    scene = ball(0.0, -2.0, 0.0, e=0.0, gap=-1e-3)
+    split = engine.replay(scene, default_without(useSplitImpulse=1, **NO_DAMPING))
+    assert split.bodies[0].v == pytest.approx(0.08 * (1e-3 - 1e-5) * 240.0, rel=1e-9)
+    no_erp = engine.replay(scene, default_without(contactERP=0.0, **NO_DAMPING))
+    assert no_erp.bodies[0].v == pytest.approx(0.0, abs=1e-12)
+
+
+def test_few_iterations_leave_a_solver_error(engine: PybulletEngine) -> None:
+    """Projected Gauss-Seidel on the coupled (c != 0) sticking contact: the
+    accurate preset with 5 iterations instead of 200 misses the LCP answer by
+    a measured 3.9e-3 of C0 (10 iterations: 2.2e-5); the time step does not matter
+    (1/100 s gives the same 3e-16)."""
+    scene = SCENES["rod-stick-after-slide"]
+    out = truth(scene, "newton-lcp")
+    acc = engine.presets()["accurate"]
+    few = engine.replay(scene, Settings(dt=acc.dt, iterations=5, params=acc.params))
+    assert 1e-3 < error(scene, few, out) < 1e-2
+    coarse = engine.replay(scene, Settings(dt=1e-2, iterations=acc.iterations, params=acc.params))
+    assert error(scene, coarse, out) <= TOLERANCES[("pybullet", "accurate", "sticking", "newton-lcp")]
