@@ -480,3 +480,27 @@ def test_few_iterations_leave_a_solver_error(engine: PybulletEngine) -> None:
     assert 1e-3 < error(scene, few, out) < 1e-2
     coarse = engine.replay(scene, Settings(dt=1e-2, iterations=acc.iterations, params=acc.params))
     assert error(scene, coarse, out) <= TOLERANCES[("pybullet", "accurate", "sticking", "newton-lcp")]
+
+
+def test_default_joint_motors_brake_and_are_switched_off() -> None:
+    """createMultiBody gives each prismatic/revolute joint a velocity motor
+    (target 0): re-enabled with PyBullet's own force limit it stops a 1 m/s
+    joint in one free step; the adapter's bodies keep the velocity exactly."""
+    cid = pybullet.connect(pybullet.DIRECT)
+    try:
+        body = _build_body(cid, SceneBody(Disk(0.1, "sphere"), 1.0))
+        pybullet.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pybullet.resetJointState(body, 0, 0.0, 1.0, physicsClientId=cid)
+        pybullet.stepSimulation(physicsClientId=cid)
+        assert pybullet.getJointState(body, 0, physicsClientId=cid)[1] == 1.0
+        raw = pybullet.createMultiBody(
+            baseMass=0.0, linkMasses=[1.0], linkCollisionShapeIndices=[-1], linkVisualShapeIndices=[-1],
+            linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]], linkInertialFramePositions=[[0, 0, 0]],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]], linkParentIndices=[0],
+            linkJointTypes=[pybullet.JOINT_PRISMATIC], linkJointAxis=[[1, 0, 0]], physicsClientId=cid)
+        pybullet.changeDynamics(raw, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pybullet.resetJointState(raw, 0, 0.0, 1.0, physicsClientId=cid)
+        pybullet.stepSimulation(physicsClientId=cid)
+        assert abs(pybullet.getJointState(raw, 0, physicsClientId=cid)[1]) < 1e-9
+    finally:
+        pybullet.disconnect(cid)
