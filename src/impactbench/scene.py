@@ -217,16 +217,16 @@ def _check_keys(data: Mapping[str, Any], allowed: Sequence[str], path: str) -> N
     unknown = [key for key in data if key not in allowed]
     if unknown:
         where = f"{path}: " if path else ""
-        raise ValueError(
-            f"{where}unknown key {unknown[0]!r} (allowed: {', '.join(allowed)})"
-        )
+        raise ValueError(f"{where}unknown key {unknown[0]!r} (allowed: {', '.join(allowed)})")
 
 
 def _check_shape(shape: Any, path: str) -> None:
     if isinstance(shape, Disk):
         _positive(shape.radius, f"{path}.radius")
         if shape.solid not in _SOLIDS:
-            raise ValueError(f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {shape.solid!r}")
+            raise ValueError(
+                f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {shape.solid!r}"
+            )
     elif isinstance(shape, Rod):
         _positive(shape.length, f"{path}.length")
         _positive(shape.thickness, f"{path}.thickness")
@@ -271,7 +271,9 @@ def validate_scene(scene: Scene) -> Scene:
                     )
             continue
         if not _is_real(body.mass) or not (0.0 < body.mass < math.inf):
-            raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
+            raise ValueError(
+                f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}"
+            )
         _pair(body.position, f"{path}.position")
         _real(body.angle, f"{path}.angle")
         _pair(body.velocity, f"{path}.velocity")
@@ -285,9 +287,8 @@ def validate_scene(scene: Scene) -> Scene:
     mu = _real(scene.mu, "mu")
     if mu < 0.0:
         raise ValueError(f"mu must be >= 0, got {scene.mu!r}")
-    if scene.mu_static is not None:
-        if _real(scene.mu_static, "mu_static") < mu:
-            raise ValueError(f"mu_static must be >= mu ({scene.mu!r}), got {scene.mu_static!r}")
+    if scene.mu_static is not None and _real(scene.mu_static, "mu_static") < mu:
+        raise ValueError(f"mu_static must be >= mu ({scene.mu!r}), got {scene.mu_static!r}")
     if _real(scene.gravity, "gravity") < 0.0:
         raise ValueError(f"gravity must be >= 0 (its magnitude along -y), got {scene.gravity!r}")
     if not isinstance(scene.tags, tuple):
@@ -547,14 +548,14 @@ def _edges(core: list[Vec]) -> list[tuple[Vec, Vec]]:
     return [(core[i], core[(i + 1) % len(core)]) for i in range(len(core))]
 
 
-def _closest(p: Vec, core: list[Vec]) -> tuple[float, Vec, Vec | None]:
+def _closest(p: Vec, core: list[Vec], tiny: float) -> tuple[float, Vec, Vec | None]:
     """Signed distance of point ``p`` from ``core`` (negative inside a polygon), the
     closest point of the core, and the unit normal from the core towards ``p`` (None
-    when it is not defined: ``p`` on a vertex, or on a segment's line)."""
+    when it is not defined: ``p`` within ``tiny`` m of a vertex, or on a segment's line)."""
     if len(core) == 1:
         d = _sub(p, core[0])
         dist = math.hypot(*d)
-        return dist, core[0], (d[0] / dist, d[1] / dist) if dist > 0.0 else None
+        return dist, core[0], (d[0] / dist, d[1] / dist) if dist > tiny else None
     polygon = len(core) > 2
     inside = polygon
     best: tuple[float, Vec, Vec | None] = (math.inf, core[0], None)
@@ -567,13 +568,14 @@ def _closest(p: Vec, core: list[Vec]) -> tuple[float, Vec, Vec | None]:
         dist = math.hypot(*d)
         side = _cross(ab, _sub(p, a)) / length  # > 0: left of a->b, inside a CCW polygon
         inside = inside and side > 0.0
-        if 0.0 < t < 1.0 and polygon:
+        interior = tiny < t * length < length - tiny  # closest to the edge, not an end
+        if interior and polygon:
             normal: Vec | None = (ab[1] / length, -ab[0] / length)  # outward
-        elif 0.0 < t < 1.0:
+        elif interior:
             sign = 1.0 if side < 0.0 else -1.0
-            normal = (sign * ab[1] / length, -sign * ab[0] / length) if side != 0.0 else None
+            normal = (sign * ab[1] / length, -sign * ab[0] / length) if abs(side) > tiny else None
         else:
-            normal = (d[0] / dist, d[1] / dist) if dist > 0.0 else None
+            normal = (d[0] / dist, d[1] / dist) if dist > tiny else None
         if dist < best[0]:
             best = (dist, q, normal)
     if inside:
@@ -629,9 +631,10 @@ def _pair_contact(scene: Scene) -> tuple[Vec, Vec, float]:
     core_a, r_a = _core(body_a)
     core_b, r_b = _core(body_b)
     scale = max(_size(core_a, r_a), _size(core_b, r_b))
+    tiny = 1e-9 * scale
     candidates: list[tuple[float, Vec, Vec | None]] = []  # (gap, point, normal B->A)
     for v in core_a:
-        dist, w, n = _closest(v, core_b)
+        dist, w, n = _closest(v, core_b, tiny)
         if n is None:
             candidates.append((dist - r_a - r_b, v, None))
             continue
@@ -639,7 +642,7 @@ def _pair_contact(scene: Scene) -> tuple[Vec, Vec, float]:
         p_b = (w[0] + r_b * n[0], w[1] + r_b * n[1])
         candidates.append((dist - r_a - r_b, ((p_a[0] + p_b[0]) / 2, (p_a[1] + p_b[1]) / 2), n))
     for v in core_b:
-        dist, w, n_ab = _closest(v, core_a)
+        dist, w, n_ab = _closest(v, core_a, tiny)
         if n_ab is None:
             candidates.append((dist - r_a - r_b, v, None))
             continue
@@ -716,8 +719,7 @@ def contact(scene: Scene) -> Contact:
         names = "bodies[0] and bodies[1]"
     if gap > GAP_TOLERANCE:
         raise ValueError(
-            f"bodies: {names} are {gap:.3g} m apart; they must touch "
-            f"(gap <= {GAP_TOLERANCE:g} m)"
+            f"bodies: {names} are {gap:.3g} m apart; they must touch (gap <= {GAP_TOLERANCE:g} m)"
         )
     if gap < -OVERLAP_TOLERANCE:
         raise ValueError(
@@ -780,7 +782,12 @@ def analytic(scene: Scene, *, law: str = "poisson") -> Truth:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
     where = contact(scene)
     outcome = solve(
-        where.body1, where.body2, e=scene.e, mu=scene.mu, mu_static=scene.mu_static, law=law  # type: ignore[arg-type]
+        where.body1,
+        where.body2,
+        e=scene.e,
+        mu=scene.mu,
+        mu_static=scene.mu_static,
+        law=law,  # type: ignore[arg-type]
     )
     states = [BodyState(0.0, 0.0, 0.0), BodyState(0.0, 0.0, 0.0)]
     states[where.index1] = world_state(outcome.body1, where)
