@@ -1,0 +1,1 @@
+"""Scenario families as TOML data (``*.toml``), read by :mod:`impactbench.registry`."""
