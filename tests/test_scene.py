@@ -713,3 +713,19 @@ def test_analytic_rejects_receding_and_bad_law() -> None:
         analytic(receding)
     with pytest.raises(ValueError, match="law must be one of"):
         analytic(on_ground(free(Disk(0.05), (0.0, 0.05), velocity=(0.0, -1.0))), law="hooke")
+
+
+def test_rod_end_on_box_face() -> None:
+    """A rod at angle t whose lower end cap rests on the top face y = H/2 of a
+    box (cg at the origin) behaves as on the ground, lifted by H/2: contact
+    at (end_x, H/2), x1 = (L/2) cos t, y1 = (L/2) sin t + r, and the box's cg
+    H/2 below the face, x2 = -end_x."""
+    L, r, t, H, end_x = 0.4, 0.01, math.radians(50), 0.1, -0.05
+    cg = (end_x + L / 2 * math.cos(t), H / 2 + L / 2 * math.sin(t) + r)
+    where = contact(pair(free(Rod(L, 2 * r), cg, angle=t), free(Box(0.3, H), (0.0, 0.0))))
+    assert where.normal == pytest.approx((0.0, 1.0), abs=1e-14)
+    assert where.point == pytest.approx((end_x, H / 2), abs=1e-14)
+    assert (where.body1.x, where.body1.y) == pytest.approx(
+        (L / 2 * math.cos(t), L / 2 * math.sin(t) + r), abs=1e-14
+    )
+    assert (where.body2.x, where.body2.y) == pytest.approx((-end_x, H / 2), abs=1e-14)
