@@ -78,10 +78,13 @@ BODY_PARAMS: tuple[str, ...] = (
 )
 """Names passed to ``changeDynamics`` of every free body (``jointDamping`` on each of its joints)."""
 
-ADAPTER_PARAMS: tuple[str, ...] = ("advanceToContact",)
-"""The adapter's own knob: ``advanceToContact`` (bool) moves the bodies along
-their exact free flight until the gap is closed before the first step, so
-that no contact is first seen at a positive distance."""
+ADAPTER_PARAMS: tuple[str, ...] = ("advanceToContact", "diskAsSphere")
+"""The adapter's own knobs (bools): ``advanceToContact`` moves the bodies
+along their exact free flight until the gap is closed before the first step,
+so that no contact is first seen at a positive distance; ``diskAsSphere``
+collides every disk as a sphere of the same radius (the same section in the
+plane of motion, and Bullet's exact sphere algorithms instead of GJK/EPA on
+cylinders)."""
 
 PYBULLET_DEFAULTS: Mapping[str, float] = MappingProxyType(
     {
@@ -158,12 +161,12 @@ def set_mass_and_inertia(
         )
 
 
-def _collision_shape(client: int, shape: Disk | Rod | Box) -> int:
+def _collision_shape(client: int, shape: Disk | Rod | Box, disk_as_sphere: bool = False) -> int:
     """The Bullet collision shape of a scene shape, in the link frame (x, y out of plane, z)."""
     if isinstance(shape, Disk):
         if not shape.radius > 0:
             raise ValueError(f"Disk.radius must be positive, got {shape.radius!r}")
-        if shape.solid == "sphere":
+        if shape.solid == "sphere" or disk_as_sphere:
             return pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=shape.radius, physicsClientId=client)
         # GEOM_CYLINDER's axis is local z; a quarter turn about x lays it along y.
         return pybullet.createCollisionShape(
@@ -195,7 +198,7 @@ def _collision_shape(client: int, shape: Disk | Rod | Box) -> int:
     raise ValueError(f"SceneBody.shape: unsupported shape {shape!r}")  # pragma: no cover
 
 
-def _build_body(client: int, body: SceneBody) -> int:
+def _build_body(client: int, body: SceneBody, disk_as_sphere: bool = False) -> int:
     """One scene body as a PyBullet body id (see the module docstring)."""
     shape = body.shape
     if isinstance(shape, Ground):
@@ -203,7 +206,7 @@ def _build_body(client: int, body: SceneBody) -> int:
         return int(pybullet.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane, physicsClientId=client))
     if not (body.mass > 0 and math.isfinite(body.mass)):
         raise ValueError(f"SceneBody.mass must be positive and finite, got {body.mass!r}")
-    col = _collision_shape(client, shape)
+    col = _collision_shape(client, shape, disk_as_sphere)
     identity = [0.0, 0.0, 0.0, 1.0]
     body_id = int(
         pybullet.createMultiBody(
@@ -306,11 +309,13 @@ class PybulletEngine:
                         "globalCFM": 0.0,
                         "solverResidualThreshold": 0.0,
                         "numSubSteps": 0,
+                        "enableConeFriction": 0,
                         "linearDamping": 0.0,
                         "angularDamping": 0.0,
                         "jointDamping": 0.0,
                         "maxJointVelocity": 1.0e6,
                         "advanceToContact": True,
+                        "diskAsSphere": True,
                     },
                     preset="accurate",
                 ),
@@ -328,9 +333,9 @@ class PybulletEngine:
                 f"accepted: {', '.join(accepted)}"
             )
         for key, value in params.items():
-            if key == "advanceToContact":
+            if key in ADAPTER_PARAMS:
                 if not isinstance(value, bool):
-                    raise ValueError(f"Settings.params.advanceToContact must be a bool, got {value!r}")
+                    raise ValueError(f"Settings.params.{key} must be a bool, got {value!r}")
             elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"Settings.params.{key} must be a finite number, got {value!r}")
 
@@ -353,7 +358,8 @@ class PybulletEngine:
             engine_kw = {k: v for k, v in params.items() if k in ENGINE_PARAMS}
             if engine_kw:
                 pybullet.setPhysicsEngineParameter(physicsClientId=client, **engine_kw)
-            ids = tuple(_build_body(client, body) for body in scene.bodies)
+            as_sphere = bool(params.get("diskAsSphere", False))
+            ids = tuple(_build_body(client, body, as_sphere) for body in scene.bodies)
             free = tuple(not isinstance(b.shape, Ground) for b in scene.bodies)
             body_kw = {k: float(v) for k, v in params.items() if k in BODY_PARAMS and k != "jointDamping"}
             for body_id, is_free in zip(ids, free):
@@ -526,6 +532,16 @@ class PybulletEngine:
         S0, C0 = relative(s1, s2)
         slip = [S0]
         scale = max(abs(C0), abs(S0), 1e-12)
+        b1, b2 = scene.bodies[i1], scene.bodies[i2]
+        if isinstance(b1.shape, Disk) and isinstance(b2.shape, Disk):
+            cx, cy = s1[0] - s2[0], s1[1] - s2[1]
+            tilt = abs(math.atan2(cx * ny - cy * nx, cx * nx + cy * ny))
+            if tilt > 1e-9:
+                notes.append(
+                    f"contact normal {tilt:.2g} rad off the line of centres "
+                    "(GJK/EPA on two cylinders; diskAsSphere avoids it)"
+                )
+        reach = 0.25 * _extent(b1)
         if gap0 > _GAP_TOLERANCE:
             notes.append(f"first contact at a gap of {gap0:.3g} m: the bounce loses up to gap/dt = {gap0 / dt:.3g} m/s")
         elif gap0 < -_GAP_TOLERANCE:
@@ -571,6 +587,11 @@ class PybulletEngine:
                 I_T += (fx * tx + fz * ty) * dt
                 if -cp[8] > max_pen:
                     max_pen = -cp[8]
+                if cp[9] > 0.0 and math.hypot(cp[5][0] - point[0], cp[5][2] - point[1]) > reach:
+                    notes.append(
+                        f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {steps} steps: "
+                        "the replay includes a second impact"
+                    )
             s1 = self._read(world, i1)
             if free2:
                 s2 = self._read(world, i2)

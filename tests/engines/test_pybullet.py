@@ -504,3 +504,59 @@ def test_default_joint_motors_brake_and_are_switched_off() -> None:
         assert abs(pybullet.getJointState(raw, 0, physicsClientId=cid)[1]) < 1e-9
     finally:
         pybullet.disconnect(cid)
+
+
+# ---------------------------------------------------------------- the scenario registry
+from dataclasses import replace as _replace  # noqa: E402
+
+from impactbench.metrics import errors  # noqa: E402
+from impactbench.registry import default_registry  # noqa: E402
+from impactbench.scene import analytic  # noqa: E402
+
+REGISTRY = default_registry()
+
+
+@pytest.mark.parametrize("name", REGISTRY.names())
+def test_registry_accurate_matches_bullets_model(engine: PybulletEngine, name: str) -> None:
+    """Every scenario: the accurate replay against newton-lcp with Bullet's one
+    friction coefficient (mu_static = mu), through the project's metrics."""
+    scene = REGISTRY.scenario(name)
+    model = analytic(_replace(scene, mu_static=None), law="newton-lcp")
+    replay = engine.replay(scene, engine.presets()["accurate"])
+    err = errors(model, replay)
+    assert err.velocity <= TOLERANCES[("pybullet", "accurate", model.outcome.regime, "newton-lcp")]
+    assert err.regime_match
+    assert err.impulse_normal is not None and abs(err.impulse_normal) <= 1e-12
+    if scene.mu_static is not None and scene.mu_static != scene.mu:
+        assert any("mu_static" in n for n in replay.notes)
+
+
+def test_cone_friction_loses_cylinder_pair_friction(engine: PybulletEngine) -> None:
+    """Measured: two cylinders meeting obliquely (normal 30 deg from vertical,
+    GJK/EPA contact) with enableConeFriction = 1 (PyBullet's default) report the
+    whole friction mu*I_N along the out-of-plane direction, which no joint can
+    take: the in-plane friction impulse is ~1e-6 instead of mu*I_N = 0.026 N*s.
+    Pyramid friction (0) restores it up to the GJK normal error; spheres
+    (diskAsSphere) make it exact."""
+    scene = REGISTRY.scenario("disk-disk-oblique-slide")
+    model = analytic(scene, law="newton-lcp")
+    d = engine.presets()["default"]
+    cone = engine.replay(scene, Settings(dt=d.dt, iterations=d.iterations, params={**NO_DAMPING, "contactSlop": 0.0}))
+    assert abs(cone.impulse_tangent) < 1e-3 * model.outcome.I_F
+    assert any("line of centres" in n for n in cone.notes)
+    pyramid = engine.replay(scene, Settings(dt=d.dt, iterations=d.iterations,
+                                            params={**NO_DAMPING, "contactSlop": 0.0, "enableConeFriction": 0}))
+    assert pyramid.impulse_tangent == pytest.approx(model.outcome.I_F, rel=5e-3)
+    accurate = engine.replay(scene, engine.presets()["accurate"])
+    assert accurate.impulse_tangent == pytest.approx(model.outcome.I_F, rel=1e-12)
+
+
+def test_second_contact_is_noted(engine: PybulletEngine) -> None:
+    """A small fast-spinning box (registry 'box-corner-measured-like', omega
+    after impact 53 rad/s) turns its next corner onto the ground within the
+    default 1/240 s steps: the replay includes a second impact and says so."""
+    scene = REGISTRY.scenario("box-corner-measured-like")
+    replay = engine.replay(scene)
+    assert any("second contact" in n for n in replay.notes)
+    accurate = engine.replay(scene, engine.presets()["accurate"])
+    assert not any("second contact" in n for n in accurate.notes)
