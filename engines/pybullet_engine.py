@@ -269,7 +269,10 @@ class PybulletEngine:
         )
 
     def __del__(self) -> None:
-        self.close()
+        try:
+            self.close()
+        except (AttributeError, TypeError):  # interpreter shutdown: pybullet already torn down
+            pass
 
     def close(self) -> None:
         """Disconnect every cached PyBullet world."""

@@ -27,7 +27,8 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_o
 
 # Tolerances per engine x preset x regime x reference law, on the error above.
 # Measured with pybullet 3.2.7 (max over the scenes below):
-#   accurate vs newton-lcp        9.3e-16 (all regimes): the solver converges to the LCP answer;
+#   accurate vs newton-lcp        9.3e-16 (all regimes; 1.9e-15 over the scenario registry):
+#                                 the solver converges to the LCP answer;
 #   accurate vs poisson           1.0e-15 on single-mode impacts and impacts with c = 0;
 #   default vs newton-lcp         2.2e-3 sliding, 1.9e-3 sticking, 3.7e-3 reversal
 #                                 (slop/dt, the 0.04 damping and the 1e-7 residual threshold).
