@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 import pybullet
 
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration, validate_scene
 
 from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
 
@@ -393,9 +393,8 @@ class PybulletEngine:
             settings = self.presets()["default"]
         params = dict(settings.params)
         self._check_params(params)
-        if not (0.0 <= scene.e <= 1.0):
-            raise ValueError(f"scene.e must be in [0, 1], got {scene.e!r}")
-        if not (0.0 <= scene.mu <= MAX_COMBINED_FRICTION):
+        validate_scene(scene)
+        if scene.mu > MAX_COMBINED_FRICTION:
             raise ValueError(
                 f"scene.mu must be in [0, {MAX_COMBINED_FRICTION:g}] (Bullet clamps friction at 10), got {scene.mu!r}"
             )
@@ -566,7 +565,9 @@ class PybulletEngine:
         touched = False
         quiet = 0
         steps = 0
-        floor = -_extent(scene.bodies[i1]) if not world.free[i2] else -math.inf
+        # Tunnelling: body 1 moved through body 2 along the first normal.
+        through = -(gap0 + _extent(b1) + _extent(b2))
+        start1, start2 = s1, s2
         free2 = world.free[i2]
         clamp = vmax * (1 - 1e-9)
         step = pybullet.stepSimulation
@@ -603,8 +604,12 @@ class PybulletEngine:
                 if not all(map(math.isfinite, s1 + s2)):
                     raise EngineError(f"NaN or infinite state after {steps} steps")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
-            if s1[1] < floor:
-                raise EngineError(f"tunnelling: body {i1} passed through the ground after {steps} steps")
+            moved = ((s1[0] - start1[0]) - (s2[0] - start2[0])) * nx + ((s1[1] - start1[1]) - (s2[1] - start2[1])) * ny
+            if moved < through:
+                raise EngineError(
+                    f"tunnelling: body {i1} passed through body {i2} after {steps} steps "
+                    f"(moved {-moved:.3g} m along the normal without a stopping contact)"
+                )
             I_N += step_N
             S, C = relative(s1, s2)
             if abs(step_N) > _QUIET_IMPULSE * abs(I_N):

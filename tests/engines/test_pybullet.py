@@ -561,3 +561,18 @@ def test_second_contact_is_noted(engine: PybulletEngine) -> None:
     assert any("second contact" in n for n in replay.notes)
     accurate = engine.replay(scene, engine.presets()["accurate"])
     assert not any("second contact" in n for n in accurate.notes)
+
+
+def test_tunnelling_raises(engine: PybulletEngine) -> None:
+    """A 1 cm sphere 5 cm above a 2 mm rod (beyond contactBreakingThreshold
+    0.02 m, so no speculative contact) at 100 m/s moves 0.42 m per 1/240 s
+    step: it passes through the rod without a contact (no CCD)."""
+    sphere = SceneBody(Disk(0.01, "sphere"), 0.1, (0.0, 0.001 + 0.01 + 0.05), 0.0, (0.0, -100.0), 0.0)
+    thin = SceneBody(Rod(1.0, 0.002), 1.0, (0.0, 0.0), 0.0, (0.0, 0.0), 0.0)
+    with pytest.raises(EngineError, match="tunnelling"):
+        engine.replay(Scene("through", (sphere, thin), 0.5, 0.3))
+
+
+def test_invalid_scene_is_rejected(engine: PybulletEngine) -> None:
+    with pytest.raises(ValueError, match="e must be in"):
+        engine.replay(Scene("bad", ball(0.0, -2.0, 0.0).bodies, 1.5, 0.3))
