@@ -576,3 +576,14 @@ def test_tunnelling_raises(engine: PybulletEngine) -> None:
 def test_invalid_scene_is_rejected(engine: PybulletEngine) -> None:
     with pytest.raises(ValueError, match="e must be in"):
         engine.replay(Scene("bad", ball(0.0, -2.0, 0.0).bodies, 1.5, 0.3))
+
+
+def test_max_joint_velocity_clamps(engine: PybulletEngine) -> None:
+    """btMultiBody clamps joint velocities at maxJointVelocity (100 by
+    default): a frictionless sphere spinning at 150 rad/s leaves at 100."""
+    scene = ball(0.0, -2.0, 150.0, e=0.5, mu=0.0)
+    default = engine.replay(scene, default_without(**NO_DAMPING))
+    assert default.bodies[0].omega == pytest.approx(100.0, abs=1e-9)
+    assert any("maxJointVelocity 100" in n for n in default.notes)
+    accurate = engine.replay(scene, engine.presets()["accurate"])
+    assert accurate.bodies[0].omega == pytest.approx(150.0, abs=1e-9)
