@@ -1,0 +1,469 @@
+"""Replay a Scene in pymunk (Chipmunk2D): the engine is planar, so scene x-y is world x-y.
+
+Chipmunk's contact model, read from its ``cpArbiter.c`` and ``cpSpaceStep.c``:
+
+- each step integrates positions first, then finds overlapping shapes, then
+  solves; a contact is seen only once the shapes overlap (``distance <= 0``);
+- restitution is Newton's: at the pre-step the target ``bounce = e * vrn`` is
+  taken from the relative normal velocity at the contact point, and the solver
+  drives the normal velocity to ``-bounce``; ``e`` and the friction
+  coefficient of a pair are the *products* of the two shapes' values;
+- friction is a Coulomb box ``|jt| <= mu * jn`` with one coefficient (no
+  static/kinetic distinction), solved by sequential impulses per contact
+  point (normal and tangent from the same velocities, so ``iterations``
+  matter when the normal and tangent are coupled, as for a tilted rod);
+- penetration recovery (``collision_slop``, ``collision_bias``) works on
+  separate bias velocities that move positions only; it adds no real velocity;
+- ``damping`` is the fraction of velocity kept after one second (1 = none);
+  sleeping is off unless ``sleep_time_threshold`` is set (default inf).
+
+Settings ``params`` accepted (see :data:`PARAMS`): ``collision_slop`` (m),
+``collision_bias`` (fraction of overlap left after 1 s), ``collision_persistence``
+(steps), ``damping`` (fraction of velocity left after 1 s), ``lead_in``
+(``"touching"``: start at the scene pose as a user would, so the first contact
+is seen one step of motion later, overlapping; ``"exact"``: start so that the
+first overlap is seen at the scene pose, ``lead_in_depth`` m deep),
+``lead_in_depth`` (m), ``separation_steps`` (steps without contact impulse
+that end the impact) and ``slip_tolerance`` (fraction of the approach speed
+below which slip counts as zero when classifying the regime).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
+
+from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
+
+__all__ = ["PARAMS", "PymunkEngine", "material"]
+
+PARAMS: Mapping[str, Any] = MappingProxyType(
+    {
+        "collision_slop": 0.1,
+        "collision_bias": (1.0 - 0.1) ** 60,
+        "collision_persistence": 3,
+        "damping": 1.0,
+        "lead_in": "touching",
+        "lead_in_depth": 1e-9,
+        "separation_steps": 2,
+        "slip_tolerance": 1e-3,
+    }
+)
+"""Accepted ``Settings.params`` keys and their values when not given (pymunk's own
+defaults for the Space knobs, checked against ``pymunk.Space()`` in the tests)."""
+
+_LEAD_INS = ("touching", "exact")
+_QUIET = 1e-12
+"""A step whose contact impulse is below this fraction of the largest one so far
+counts as without impulse (rounding after the impact)."""
+_GROUND_DEPTH = 1.0
+"""Depth of the static box that stands for the half-space y <= 0, m."""
+
+
+@dataclass(frozen=True, slots=True)
+class Material:
+    """Per-shape coefficients whose Chipmunk products are the scene's e and mu."""
+
+    elasticity: tuple[float, float]
+    """Shape elasticity of scene body 0 and body 1 (product = scene e)."""
+    friction: tuple[float, float]
+    """Shape friction of scene body 0 and body 1 (product = scene mu)."""
+
+
+def material(scene: Scene) -> Material:
+    """Shape coefficients for the scene: Chipmunk multiplies the two shapes'
+    elasticities and frictions, so the first free body carries e and mu and the
+    other body carries 1."""
+    first = 0 if not isinstance(scene.bodies[0].shape, Ground) else 1
+    el = [1.0, 1.0]
+    fr = [1.0, 1.0]
+    el[first] = float(scene.e)
+    fr[first] = float(scene.mu)
+    return Material(elasticity=(el[0], el[1]), friction=(fr[0], fr[1]))
+
+
+def _check_params(params: Mapping[str, Any]) -> dict[str, Any]:
+    unknown = sorted(set(params) - set(PARAMS))
+    if unknown:
+        raise ValueError(
+            f"Settings.params: unknown pymunk keys {unknown}; accepted: {', '.join(PARAMS)}"
+        )
+    merged = {**PARAMS, **params}
+    for name in ("collision_slop", "lead_in_depth", "slip_tolerance"):
+        if not (isinstance(merged[name], (int, float)) and merged[name] >= 0 and math.isfinite(merged[name])):
+            raise ValueError(f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}")
+    for name in ("collision_bias", "damping"):
+        if not (isinstance(merged[name], (int, float)) and 0.0 <= merged[name] <= 1.0):
+            raise ValueError(f"Settings.params.{name} must be in [0, 1], got {merged[name]!r}")
+    for name in ("collision_persistence", "separation_steps"):
+        if not (isinstance(merged[name], int) and merged[name] >= 1):
+            raise ValueError(f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}")
+    if merged["lead_in"] not in _LEAD_INS:
+        raise ValueError(f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}")
+    return merged
+
+
+def _extent(body: SceneBody) -> float:
+    """Half the largest size of a body's shape, m (0 for the ground)."""
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return shape.radius
+    if isinstance(shape, Rod):
+        return shape.length / 2.0 + shape.thickness / 2.0
+    if isinstance(shape, Box):
+        return 0.5 * math.hypot(shape.width, shape.height)
+    return 0.0
+
+
+def _smallest_half_size(body: SceneBody) -> float:
+    """Half the thinnest size of a body's shape, m (inf for the ground)."""
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return shape.radius
+    if isinstance(shape, Rod):
+        return shape.thickness / 2.0
+    if isinstance(shape, Box):
+        return min(shape.width, shape.height) / 2.0
+    return math.inf
+
+
+def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymunk.Shape:
+    if isinstance(shape, Disk):
+        return pymunk.Circle(body, shape.radius)
+    if isinstance(shape, Rod):
+        half = shape.length / 2.0
+        return pymunk.Segment(body, (-half, 0.0), (half, 0.0), shape.thickness / 2.0)
+    if isinstance(shape, Box):
+        w, h = shape.width / 2.0, shape.height / 2.0
+        return pymunk.Poly(body, [(-w, -h), (w, -h), (w, h), (-w, h)], radius=0.0)
+    if isinstance(shape, Ground):
+        W = ground_half_width
+        return pymunk.Poly(body, [(-W, -_GROUND_DEPTH), (W, -_GROUND_DEPTH), (W, 0.0), (-W, 0.0)], radius=0.0)
+    raise ValueError(f"scene body shape must be disk, rod, box or ground, got {shape!r}")
+
+
+class _World:
+    """One pymunk Space holding the scene's two bodies, and the per-step contact log."""
+
+    def __init__(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        space = pymunk.Space()
+        space.iterations = settings.iterations
+        space.collision_slop = float(params["collision_slop"])
+        space.collision_bias = float(params["collision_bias"])
+        space.collision_persistence = int(params["collision_persistence"])
+        space.damping = float(params["damping"])
+        space.gravity = (0.0, -float(scene.gravity))
+        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
+        ground_half_width = max(100.0, 100.0 * span)
+        mat = material(scene)
+        self.bodies: list[pymunk.Body] = []
+        self.shapes: list[pymunk.Shape] = []
+        for i, sb in enumerate(scene.bodies):
+            if isinstance(sb.shape, Ground):
+                body = space.static_body
+            else:
+                k = radius_of_gyration(sb)
+                if not (sb.mass > 0 and math.isfinite(sb.mass)):
+                    raise ValueError(f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}")
+                body = pymunk.Body(sb.mass, sb.mass * k * k)
+                space.add(body)
+            shape = _make_shape(body, sb.shape, ground_half_width)
+            shape.elasticity = mat.elasticity[i]
+            shape.friction = mat.friction[i]
+            space.add(shape)
+            self.bodies.append(body)
+            self.shapes.append(shape)
+        self.space = space
+        self.log: list[tuple[Any, ...]] = []
+        space.on_collision(post_solve=self._post_solve)
+
+    def _post_solve(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        """Record (Jx, Jy on shapes[0]'s body, normal from shapes[0] to shapes[1],
+        mean contact points on shapes[0] and shapes[1], deepest overlap, number of
+        points, whether shapes[0] is scene body 0). Never raises: pymunk would
+        swallow the exception."""
+        j = arbiter.total_impulse
+        n = arbiter.normal
+        pts = arbiter.contact_point_set.points
+        ax = ay = bx = by = 0.0
+        depth = 0.0
+        for p in pts:
+            ax += p.point_a.x
+            ay += p.point_a.y
+            bx += p.point_b.x
+            by += p.point_b.y
+            depth = max(depth, -p.distance)
+        c = 1.0 / max(len(pts), 1)
+        self.log.append(
+            (j.x, j.y, n.x, n.y, ax * c, ay * c, bx * c, by * c, depth, len(pts), arbiter.shapes[0] is self.shapes[0])
+        )
+
+    def place(self, scene: Scene, advance: float) -> None:
+        """Put each free body at its scene pose moved along its own motion by ``advance`` s."""
+        for sb, body in zip(scene.bodies, self.bodies):
+            if isinstance(sb.shape, Ground):
+                continue
+            body.position = (sb.position[0] + sb.velocity[0] * advance, sb.position[1] + sb.velocity[1] * advance)
+            body.angle = sb.angle + sb.omega * advance
+            body.velocity = sb.velocity
+            body.angular_velocity = sb.omega
+        for sb, body in zip(scene.bodies, self.bodies):
+            if not isinstance(sb.shape, Ground):
+                self.space.reindex_shapes_for_body(body)
+
+    def overlap(self) -> float:
+        """Deepest overlap of the two shapes at their current poses, m (<= 0 when apart)."""
+        cps = self.shapes[0].shapes_collide(self.shapes[1])
+        if not cps.points:
+            return -math.inf
+        return max(-p.distance for p in cps.points)
+
+
+def _time_of_first_overlap(world: _World, scene: Scene, depth: float, dt: float) -> float:
+    """Time, s from the scene pose along the bodies' own motion, at which the
+    shapes overlap by ``depth`` m (found by probing Chipmunk's own collision
+    test; negative times would mean the scene starts overlapping)."""
+    h = 1e-6 * dt
+    for _ in range(60):
+        world.place(scene, h)
+        d1 = world.overlap()
+        world.place(scene, 2.0 * h)
+        d2 = world.overlap()
+        if math.isfinite(d1) and math.isfinite(d2) and d2 > d1 >= 0.0:
+            rate = (d2 - d1) / h
+            return h + (depth - d1) / rate
+        h *= 2.0
+    raise EngineError("no contact: the scene's bodies do not approach within the probe horizon")
+
+
+def _velocity_at(body: pymunk.Body, px: float, py: float) -> tuple[float, float]:
+    """Velocity of the material point of ``body`` at world point (px, py), m/s."""
+    vx, vy = body.velocity
+    w = body.angular_velocity
+    rx, ry = px - body.position.x, py - body.position.y
+    return vx - w * ry, vy + w * rx
+
+
+class PymunkEngine:
+    """pymunk / Chipmunk2D adapter (see the module docstring for the contact model)."""
+
+    name = "pymunk"
+
+    @property
+    def version(self) -> str:
+        return f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version.split('-')[0]})"
+
+    def presets(self) -> Mapping[str, Settings]:
+        """``default``: pymunk's own Space settings, a 1/60 s step (the step of
+        pymunk's examples and tutorial) and bodies started touching;
+        ``accurate``: 1e-4 s steps, 1000 iterations, no slop, no position
+        recovery, first overlap seen at the scene pose."""
+        return MappingProxyType(
+            {
+                "default": Settings(
+                    dt=1.0 / 60.0, iterations=10, max_steps=2000, params=dict(PARAMS), preset="default"
+                ),
+                "accurate": Settings(
+                    dt=1e-4,
+                    iterations=1000,
+                    max_steps=20000,
+                    params={**PARAMS, "collision_slop": 0.0, "collision_bias": 1.0, "lead_in": "exact", "lead_in_depth": 1e-12,
+                            "slip_tolerance": 1e-6},
+                    preset="accurate",
+                ),
+            }
+        )
+
+    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
+        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
+        if settings is None:
+            settings = self.presets()["default"]
+        params = _check_params(settings.params)
+        kinds = [isinstance(b.shape, Ground) for b in scene.bodies]
+        if all(kinds):
+            raise ValueError("scene.bodies: at most one body may be the ground")
+        index1 = _index1(scene)
+        notes: list[str] = []
+        if scene.mu_static is not None and scene.mu_static != scene.mu:
+            notes.append(
+                f"Chipmunk has one friction coefficient: mu_static {scene.mu_static} ignored, "
+                f"mu {scene.mu} used for sticking and sliding"
+            )
+
+        t0 = time.perf_counter()
+        world = _World(scene, settings, params)
+        dt = settings.dt
+        if params["lead_in"] == "exact":
+            t_hit = _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), dt)
+            world.place(scene, t_hit - dt)
+        else:
+            world.place(scene, 0.0)
+        build_s = time.perf_counter() - t0
+
+        b1, b2 = world.bodies[index1], world.bodies[1 - index1]
+        space, log = world.space, world.log
+        slip: list[float] = []
+        jn_total = jt_total = 0.0
+        max_depth = 0.0
+        contact_steps = quiet = 0
+        first_depth: float | None = None
+        most_points = 0
+        peak = 0.0
+        sep_steps = int(params["separation_steps"])
+        steps = 0
+        t1 = time.perf_counter()
+        while True:
+            if steps >= settings.max_steps:
+                if contact_steps == 0:
+                    raise EngineError(
+                        f"no contact within max_steps {settings.max_steps}: the bodies missed or tunnelled"
+                    )
+                raise EngineError(
+                    f"no separation within max_steps {settings.max_steps} ({contact_steps} steps with impulse)"
+                )
+            log.clear()
+            space.step(dt)
+            steps += 1
+            impulse = False
+            for jx, jy, nx, ny, ax, ay, bx, by, depth, npts, first_is_0 in log:
+                on1 = first_is_0 == (index1 == 0)  # shapes[0] is body 1
+                sgn = 1.0 if on1 else -1.0
+                # Normal into body 1: arbiter.normal points from shapes[0] to shapes[1].
+                n1x, n1y = -sgn * nx, -sgn * ny
+                j1x, j1y = sgn * jx, sgn * jy
+                tx, ty = n1y, -n1x
+                # Contact points on body 1 and body 2 (Chipmunk's r1, r2 ends).
+                p1x, p1y, p2x, p2y = (ax, ay, bx, by) if on1 else (bx, by, ax, ay)
+                if first_depth is None:
+                    first_depth = depth
+                    if kinds[0] != kinds[1] and n1y < 0.5:
+                        raise EngineError(
+                            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), "
+                            "not the ground's +y"
+                        )
+                    # Slip before the impact, at the first contact points.
+                    sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
+                    slip.append(_scene_slip(sb1, b1, p1x, p1y, sb2, b2, p2x, p2y, tx, ty))
+                max_depth = max(max_depth, depth)
+                most_points = max(most_points, npts)
+                size = math.hypot(jx, jy)
+                peak = max(peak, size)
+                if size > _QUIET * peak:
+                    impulse = True
+                    jn_total += j1x * n1x + j1y * n1y
+                    jt_total -= j1x * tx + j1y * ty
+                    v1 = _velocity_at(b1, p1x, p1y)
+                    v2 = _velocity_at(b2, p2x, p2y)
+                    slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
+            if impulse:
+                contact_steps += 1
+                quiet = 0
+            elif contact_steps:
+                quiet += 1
+                if quiet >= sep_steps:
+                    break
+        wall_s = time.perf_counter() - t1
+
+        states = []
+        for sb, body in zip(scene.bodies, world.bodies):
+            if isinstance(sb.shape, Ground):
+                states.append(BodyState(0.0, 0.0, 0.0))
+                continue
+            vx, vy = body.velocity
+            w = body.angular_velocity
+            if not all(math.isfinite(q) for q in (vx, vy, w, body.position.x, body.position.y)):
+                raise EngineError(f"non-finite state after {steps} steps: the engine diverged")
+            states.append(BodyState(float(vx), float(vy), float(w)))
+        thinnest = min(_smallest_half_size(b) for b in scene.bodies)
+        if max_depth > thinnest:
+            notes.append(
+                f"overlap {max_depth:.3g} m exceeds half the thinnest body size {thinnest:.3g} m"
+            )
+        if kinds[0] != kinds[1]:
+            for sb, body in zip(scene.bodies, world.bodies):
+                if not isinstance(sb.shape, Ground) and body.position.y < 0.0:
+                    raise EngineError(
+                        f"tunnelling: a body's centre ended below the ground (y = {body.position.y:.3g} m)"
+                    )
+        slip_arr = np.asarray(slip, dtype=np.float64)
+        scale = max(abs(s) for s in (slip_arr[0], *_approach(scene))) if slip_arr.size else 1.0
+        regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
+        if params["lead_in"] == "touching" and first_depth is not None and first_depth > 0:
+            notes.append(
+                f"first contact seen {first_depth:.3g} m deep, one step of motion past the touching pose"
+            )
+        if most_points > 1:
+            notes.append(f"{most_points} contact points, solved one after the other")
+        if contact_steps > 1:
+            notes.append(f"impulse spread over {contact_steps} steps")
+        if scene.gravity and contact_steps:
+            notes.append("gravity acts during the impact steps")
+        return Replay(
+            engine=self.name,
+            version=self.version,
+            settings=settings,
+            bodies=tuple(states),
+            impulse_normal=jn_total,
+            impulse_tangent=jt_total,
+            slip=slip_arr,
+            regime=regime,
+            max_penetration=max_depth,
+            steps=steps,
+            wall_s=wall_s,
+            build_s=build_s,
+            notes=tuple(notes),
+        )
+
+
+def _approach(scene: Scene) -> tuple[float, ...]:
+    """Speeds of the scene's bodies (m/s), a scale for the slip tolerance."""
+    return tuple(math.hypot(*b.velocity) for b in scene.bodies) or (1.0,)
+
+
+def _scene_slip(
+    sb1: SceneBody,
+    b1: pymunk.Body,
+    p1x: float,
+    p1y: float,
+    sb2: SceneBody,
+    b2: pymunk.Body,
+    p2x: float,
+    p2y: float,
+    tx: float,
+    ty: float,
+) -> float:
+    """Slip S0 before the impact: the scene's velocities at each body's contact
+    point, relative, along the tangent (tx, ty), m/s."""
+
+    def vel(sb: SceneBody, body: pymunk.Body, px: float, py: float) -> tuple[float, float]:
+        if isinstance(sb.shape, Ground):
+            return 0.0, 0.0
+        rx, ry = px - body.position.x, py - body.position.y
+        return sb.velocity[0] - sb.omega * ry, sb.velocity[1] + sb.omega * rx
+
+    v1, v2 = vel(sb1, b1, p1x, p1y), vel(sb2, b2, p2x, p2y)
+    return (v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty
+
+
+def _index1(scene: Scene) -> int:
+    """Index of the contact's body 1 (the body the normal points into).
+
+    Uses ``impactbench.scene.contact`` when available; otherwise the free body
+    of a ground scene, or the first body of two free ones.
+    """
+    try:
+        from impactbench.scene import contact  # type: ignore[attr-defined]
+    except ImportError:
+        contact = None
+    if contact is not None:
+        return int(contact(scene).index1)
+    return 1 if isinstance(scene.bodies[0].shape, Ground) else 0
