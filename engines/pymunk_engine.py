@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
 
@@ -49,7 +50,7 @@ __all__ = ["PARAMS", "PymunkEngine", "material"]
 PARAMS: Mapping[str, Any] = MappingProxyType(
     {
         "collision_slop": 0.1,
-        "collision_bias": (1.0 - 0.1) ** 60,
+        "collision_bias": 0.0017970074436457143,  # Chipmunk's cpfpow(1 - 0.1f, 60)
         "collision_persistence": 3,
         "damping": 1.0,
         "lead_in": "touching",
@@ -66,6 +67,7 @@ _QUIET = 1e-12
 """A step whose contact impulse is below this fraction of the largest one so far
 counts as without impulse (rounding after the impact)."""
 _GROUND_DEPTH = 1.0
+_SHAPE_ORDER = {pymunk.Circle: 0, pymunk.Segment: 1, pymunk.Poly: 2}
 """Depth of the static box that stands for the half-space y <= 0, m."""
 
 
@@ -222,10 +224,15 @@ class _World:
 
     def overlap(self) -> float:
         """Deepest overlap of the two shapes at their current poses, m (<= 0 when apart)."""
-        cps = self.shapes[0].shapes_collide(self.shapes[1])
-        if not cps.points:
+        # Shape.shapes_collide of pymunk 7.4 asserts when the shapes are apart
+        # (count 0), so the Chipmunk call behind it is used directly, with the
+        # shapes in Chipmunk's own order (circle, segment, poly): in the other
+        # order the distance comes back with the wrong sign.
+        a, b = sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)])
+        cps = _cp.cpShapesCollide(a._shape, b._shape)
+        if cps.count == 0:
             return -math.inf
-        return max(-p.distance for p in cps.points)
+        return max(-cps.points[i].distance for i in range(cps.count))
 
 
 def _time_of_first_overlap(world: _World, scene: Scene, depth: float, dt: float) -> float:
@@ -288,9 +295,7 @@ class PymunkEngine:
         if settings is None:
             settings = self.presets()["default"]
         params = _check_params(settings.params)
-        kinds = [isinstance(b.shape, Ground) for b in scene.bodies]
-        if all(kinds):
-            raise ValueError("scene.bodies: at most one body may be the ground")
+        kinds = _check_scene(scene)
         index1 = _index1(scene)
         notes: list[str] = []
         if scene.mu_static is not None and scene.mu_static != scene.mu:
@@ -310,6 +315,7 @@ class PymunkEngine:
         build_s = time.perf_counter() - t0
 
         b1, b2 = world.bodies[index1], world.bodies[1 - index1]
+        free = None if kinds[0] == kinds[1] else world.bodies[kinds.index(False)]
         space, log = world.space, world.log
         slip: list[float] = []
         jn_total = jt_total = 0.0
@@ -333,6 +339,11 @@ class PymunkEngine:
             log.clear()
             space.step(dt)
             steps += 1
+            if not log and contact_steps == 0 and free is not None and free.position.y < 0.0:
+                raise EngineError(
+                    f"tunnelling: the body passed below the ground (y = {free.position.y:.3g} m) "
+                    f"without a contact in step {steps}"
+                )
             impulse = False
             for jx, jy, nx, ny, ax, ay, bx, by, depth, npts, first_is_0 in log:
                 on1 = first_is_0 == (index1 == 0)  # shapes[0] is body 1
@@ -422,6 +433,28 @@ class PymunkEngine:
             build_s=build_s,
             notes=tuple(notes),
         )
+
+
+def _check_scene(scene: Scene) -> list[bool]:
+    """Validate what the adapter relies on; return which bodies are the ground."""
+    if len(scene.bodies) != 2:
+        raise ValueError(f"scene.bodies must hold two bodies, got {len(scene.bodies)}")
+    kinds = [isinstance(b.shape, Ground) for b in scene.bodies]
+    if all(kinds):
+        raise ValueError("scene.bodies: at most one body may be the ground")
+    for i, b in enumerate(scene.bodies):
+        for name in ("position", "velocity"):
+            if not all(isinstance(q, (int, float)) and math.isfinite(q) for q in getattr(b, name)):
+                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}")
+        for name in ("angle", "omega"):
+            q = getattr(b, name)
+            if not (isinstance(q, (int, float)) and math.isfinite(q)):
+                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {q!r}")
+    if not (isinstance(scene.e, (int, float)) and 0.0 <= scene.e <= 1.0):
+        raise ValueError(f"scene.e must be in [0, 1], got {scene.e!r}")
+    if not (isinstance(scene.mu, (int, float)) and 0.0 <= scene.mu and math.isfinite(scene.mu)):
+        raise ValueError(f"scene.mu must be finite and >= 0, got {scene.mu!r}")
+    return kinds
 
 
 def _approach(scene: Scene) -> tuple[float, ...]:
