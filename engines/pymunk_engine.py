@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
@@ -185,28 +186,37 @@ class _World:
             self.bodies.append(body)
             self.shapes.append(shape)
         self.space = space
+        self._body_a = _ffi.new("cpBody *[1]")
+        self._body_b = _ffi.new("cpBody *[1]")
+        self._body0 = self.bodies[0]._body
         self.log: list[tuple[Any, ...]] = []
         space.on_collision(post_solve=self._post_solve)
 
     def _post_solve(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         """Record (Jx, Jy on shapes[0]'s body, normal from shapes[0] to shapes[1],
         mean contact points on shapes[0] and shapes[1], deepest overlap, number of
-        points, whether shapes[0] is scene body 0). Never raises: pymunk would
-        swallow the exception."""
-        j = arbiter.total_impulse
-        n = arbiter.normal
-        pts = arbiter.contact_point_set.points
+        points, whether shapes[0] belongs to scene body 0). Never raises: pymunk
+        would swallow the exception."""
+        # Read through Chipmunk's C accessors (the same ones pymunk's Arbiter
+        # properties call) to keep the per-step cost of the harness small.
+        arb = arbiter._arbiter
+        j = _cp.cpArbiterTotalImpulse(arb)
+        cps = _cp.cpArbiterGetContactPointSet(arb)
+        _cp.cpArbiterGetBodies(arb, self._body_a, self._body_b)
+        count = cps.count
         ax = ay = bx = by = 0.0
         depth = 0.0
-        for p in pts:
-            ax += p.point_a.x
-            ay += p.point_a.y
-            bx += p.point_b.x
-            by += p.point_b.y
+        for i in range(count):
+            p = cps.points[i]
+            ax += p.pointA.x
+            ay += p.pointA.y
+            bx += p.pointB.x
+            by += p.pointB.y
             depth = max(depth, -p.distance)
-        c = 1.0 / max(len(pts), 1)
+        c = 1.0 / max(count, 1)
         self.log.append(
-            (j.x, j.y, n.x, n.y, ax * c, ay * c, bx * c, by * c, depth, len(pts), arbiter.shapes[0] is self.shapes[0])
+            (j.x, j.y, cps.normal.x, cps.normal.y, ax * c, ay * c, bx * c, by * c, depth, count,
+             self._body_a[0] == self._body0)
         )
 
     def place(self, scene: Scene, advance: float) -> None:
@@ -322,6 +332,7 @@ class PymunkEngine:
         max_depth = 0.0
         contact_steps = quiet = 0
         first_depth: float | None = None
+        c0 = residual = 0.0
         most_points = 0
         peak = 0.0
         sep_steps = int(params["separation_steps"])
@@ -363,7 +374,9 @@ class PymunkEngine:
                         )
                     # Slip before the impact, at the first contact points.
                     sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
-                    slip.append(_scene_slip(sb1, b1, p1x, p1y, sb2, b2, p2x, p2y, tx, ty))
+                    dvx, dvy = _scene_relative(sb1, b1, p1x, p1y, sb2, b2, p2x, p2y)
+                    slip.append(dvx * tx + dvy * ty)
+                    c0 = -(dvx * n1x + dvy * n1y)
                 max_depth = max(max_depth, depth)
                 most_points = max(most_points, npts)
                 size = math.hypot(jx, jy)
@@ -375,6 +388,9 @@ class PymunkEngine:
                     v1 = _velocity_at(b1, p1x, p1y)
                     v2 = _velocity_at(b2, p2x, p2y)
                     slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
+                    if contact_steps == 0 and npts == 1:
+                        c_after = -((v1[0] - v2[0]) * n1x + (v1[1] - v2[1]) * n1y)
+                        residual = c_after + scene.e * c0
             if impulse:
                 contact_steps += 1
                 quiet = 0
@@ -411,6 +427,11 @@ class PymunkEngine:
         if params["lead_in"] == "touching" and first_depth is not None and first_depth > 0:
             notes.append(
                 f"first contact seen {first_depth:.3g} m deep, one step of motion past the touching pose"
+            )
+        if abs(residual) > float(params["slip_tolerance"]) * scale:
+            notes.append(
+                f"solver not converged in {settings.iterations} iterations: normal velocity after the "
+                f"impact step misses Newton's -e*C0 by {residual:.3g} m/s"
             )
         if most_points > 1:
             notes.append(f"{most_points} contact points, solved one after the other")
@@ -462,7 +483,7 @@ def _approach(scene: Scene) -> tuple[float, ...]:
     return tuple(math.hypot(*b.velocity) for b in scene.bodies) or (1.0,)
 
 
-def _scene_slip(
+def _scene_relative(
     sb1: SceneBody,
     b1: pymunk.Body,
     p1x: float,
@@ -471,11 +492,9 @@ def _scene_slip(
     b2: pymunk.Body,
     p2x: float,
     p2y: float,
-    tx: float,
-    ty: float,
-) -> float:
-    """Slip S0 before the impact: the scene's velocities at each body's contact
-    point, relative, along the tangent (tx, ty), m/s."""
+) -> tuple[float, float]:
+    """Velocity of body 1's contact point relative to body 2's before the impact
+    (the scene's velocities), world frame, m/s."""
 
     def vel(sb: SceneBody, body: pymunk.Body, px: float, py: float) -> tuple[float, float]:
         if isinstance(sb.shape, Ground):
@@ -484,7 +503,7 @@ def _scene_slip(
         return sb.velocity[0] - sb.omega * ry, sb.velocity[1] + sb.omega * rx
 
     v1, v2 = vel(sb1, b1, p1x, p1y), vel(sb2, b2, p2x, p2y)
-    return (v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty
+    return v1[0] - v2[0], v1[1] - v2[1]
 
 
 def _index1(scene: Scene) -> int:

@@ -277,6 +277,7 @@ def test_default_iterations_leave_coupled_sticking_unconverged() -> None:
     err_default = error(scene, ENGINE.replay(scene, PRESETS["default"]), out)
     low, high = DISTORTIONS["iterations=10, coupled sticking (box corner, mu=0.5)"]
     assert low <= err_default <= high
+    assert any("not converged in 10 iterations" in n for n in ENGINE.replay(scene, PRESETS["default"]).notes)
     more = dataclasses.replace(PRESETS["default"], iterations=1000)
     assert error(scene, ENGINE.replay(scene, more), out) < 1e-9  # same dt, same deep contact
 
@@ -325,6 +326,7 @@ def test_damping_is_velocity_kept_per_second() -> None:
     settings = dataclasses.replace(PRESETS["accurate"], dt=1e-2, max_steps=200)
     r = ENGINE.replay(free, settings)
     assert r.bodies[0].u == 1.0  # 50 free steps, then the impact (frictionless: u kept)
+    assert r.bodies[0].v == pytest.approx(0.5 * 1.0, rel=1e-12)  # no gravity: arrives at 1 m/s, leaves at e*1
     damped = dataclasses.replace(settings, params=dict(settings.params, damping=0.5))
     r = ENGINE.replay(free, damped)
     assert r.bodies[0].u == pytest.approx(0.5 ** (r.steps * 1e-2), rel=1e-9)
