@@ -19,13 +19,20 @@ import math
 import statistics
 import time
 
-from impactbench.engines.pymunk_engine import PymunkEngine, _check_params, _time_of_first_overlap, _World
+from impactbench.engines.pymunk_engine import (
+    PymunkEngine,
+    _check_params,
+    _time_of_first_overlap,
+    _World,
+)
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody
 
 
 def scenes() -> list[Scene]:
     th = math.radians(40.0)
-    rod = SceneBody(Rod(1.0, 0.02), 1.0, (0.5 * math.cos(th), 0.01 + 0.5 * math.sin(th)), th, (1.0, -2.0), 0.0)
+    rod = SceneBody(
+        Rod(1.0, 0.02), 1.0, (0.5 * math.cos(th), 0.01 + 0.5 * math.sin(th)), th, (1.0, -2.0), 0.0
+    )
     tb = math.radians(30.0)
     corner = (-0.2 * math.cos(tb) + 0.1 * math.sin(tb), -0.2 * math.sin(tb) - 0.1 * math.cos(tb))
     box = SceneBody(Box(0.4, 0.2), 1.0, (-corner[0], -corner[1]), tb, (0.3, -1.5), 0.0)
@@ -43,7 +50,11 @@ def bare(scene: Scene, engine: PymunkEngine, preset: str, steps: int) -> float:
     params = _check_params(settings.params)
     world = _World(scene, settings, params)
     if params["lead_in"] == "exact":
-        world.place(scene, _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt) - settings.dt)
+        world.place(
+            scene,
+            _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt)
+            - settings.dt,
+        )
     else:
         world.place(scene, 0.0)
     world.space.on_collision(post_solve=None)
@@ -60,8 +71,10 @@ def main() -> None:
     args = parser.parse_args()
     engine = PymunkEngine()
     print(engine.version)
-    print(f"{'scene':6} {'preset':8} {'steps':>5} {'build us':>9} {'step us':>8} {'replay us':>10} "
-          f"{'bare us':>8} {'loop/bare':>9} {'replay/bare':>11}")
+    print(
+        f"{'scene':6} {'preset':8} {'steps':>5} {'build us':>9} {'step us':>8} {'replay us':>10} "
+        f"{'bare us':>8} {'loop/bare':>9} {'replay/bare':>11}"
+    )
     for scene in scenes():
         for preset in ("default", "accurate"):
             settings = engine.presets()[preset]
@@ -75,9 +88,12 @@ def main() -> None:
                 loops.append(r.wall_s)
                 plain.append(bare(scene, engine, preset, r.steps))
             b = statistics.median(plain)
-            print(f"{scene.name:6} {preset:8} {r.steps:5d} {statistics.median(build) * 1e6:9.1f} "
-                  f"{statistics.median(step) * 1e6:8.2f} {statistics.median(total) * 1e6:10.1f} "
-                  f"{b * 1e6:8.2f} {statistics.median(loops) / b:9.2f} {statistics.median(total) / b:11.1f}")
+            t, loop = statistics.median(total), statistics.median(loops)
+            print(
+                f"{scene.name:6} {preset:8} {r.steps:5d} {statistics.median(build) * 1e6:9.1f} "
+                f"{statistics.median(step) * 1e6:8.2f} {t * 1e6:10.1f} "
+                f"{b * 1e6:8.2f} {loop / b:9.2f} {t / b:11.1f}"
+            )
 
 
 if __name__ == "__main__":

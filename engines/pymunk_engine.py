@@ -102,16 +102,26 @@ def _check_params(params: Mapping[str, Any]) -> dict[str, Any]:
         )
     merged = {**PARAMS, **params}
     for name in ("collision_slop", "lead_in_depth", "slip_tolerance"):
-        if not (isinstance(merged[name], (int, float)) and merged[name] >= 0 and math.isfinite(merged[name])):
-            raise ValueError(f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}")
+        if not (
+            isinstance(merged[name], (int, float))
+            and merged[name] >= 0
+            and math.isfinite(merged[name])
+        ):
+            raise ValueError(
+                f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}"
+            )
     for name in ("collision_bias", "damping"):
         if not (isinstance(merged[name], (int, float)) and 0.0 <= merged[name] <= 1.0):
             raise ValueError(f"Settings.params.{name} must be in [0, 1], got {merged[name]!r}")
     for name in ("collision_persistence", "separation_steps"):
         if not (isinstance(merged[name], int) and merged[name] >= 1):
-            raise ValueError(f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}")
+            raise ValueError(
+                f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}"
+            )
     if merged["lead_in"] not in _LEAD_INS:
-        raise ValueError(f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}")
+        raise ValueError(
+            f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}"
+        )
     return merged
 
 
@@ -150,7 +160,9 @@ def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymu
         return pymunk.Poly(body, [(-w, -h), (w, -h), (w, h), (-w, h)], radius=0.0)
     if isinstance(shape, Ground):
         W = ground_half_width
-        return pymunk.Poly(body, [(-W, -_GROUND_DEPTH), (W, -_GROUND_DEPTH), (W, 0.0), (-W, 0.0)], radius=0.0)
+        return pymunk.Poly(
+            body, [(-W, -_GROUND_DEPTH), (W, -_GROUND_DEPTH), (W, 0.0), (-W, 0.0)], radius=0.0
+        )
     raise ValueError(f"scene body shape must be disk, rod, box or ground, got {shape!r}")
 
 
@@ -165,7 +177,9 @@ class _World:
         space.collision_persistence = int(params["collision_persistence"])
         space.damping = float(params["damping"])
         space.gravity = (0.0, -float(scene.gravity))
-        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
+        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(
+            _extent(b) for b in scene.bodies
+        )
         ground_half_width = max(100.0, 100.0 * span)
         mat = material(scene)
         self.bodies: list[pymunk.Body] = []
@@ -176,7 +190,9 @@ class _World:
             else:
                 k = radius_of_gyration(sb)
                 if not (sb.mass > 0 and math.isfinite(sb.mass)):
-                    raise ValueError(f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}")
+                    raise ValueError(
+                        f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}"
+                    )
                 body = pymunk.Body(sb.mass, sb.mass * k * k)
                 space.add(body)
             shape = _make_shape(body, sb.shape, ground_half_width)
@@ -215,8 +231,19 @@ class _World:
             depth = max(depth, -p.distance)
         c = 1.0 / max(count, 1)
         self.log.append(
-            (j.x, j.y, cps.normal.x, cps.normal.y, ax * c, ay * c, bx * c, by * c, depth, count,
-             self._body_a[0] == self._body0)
+            (
+                j.x,
+                j.y,
+                cps.normal.x,
+                cps.normal.y,
+                ax * c,
+                ay * c,
+                bx * c,
+                by * c,
+                depth,
+                count,
+                self._body_a[0] == self._body0,
+            )
         )
 
     def place(self, scene: Scene, advance: float) -> None:
@@ -224,7 +251,10 @@ class _World:
         for sb, body in zip(scene.bodies, self.bodies):
             if isinstance(sb.shape, Ground):
                 continue
-            body.position = (sb.position[0] + sb.velocity[0] * advance, sb.position[1] + sb.velocity[1] * advance)
+            body.position = (
+                sb.position[0] + sb.velocity[0] * advance,
+                sb.position[1] + sb.velocity[1] * advance,
+            )
             body.angle = sb.angle + sb.omega * advance
             body.velocity = sb.velocity
             body.angular_velocity = sb.omega
@@ -287,14 +317,24 @@ class PymunkEngine:
         return MappingProxyType(
             {
                 "default": Settings(
-                    dt=1.0 / 60.0, iterations=10, max_steps=2000, params=dict(PARAMS), preset="default"
+                    dt=1.0 / 60.0,
+                    iterations=10,
+                    max_steps=2000,
+                    params=dict(PARAMS),
+                    preset="default",
                 ),
                 "accurate": Settings(
                     dt=1e-4,
                     iterations=1000,
                     max_steps=20000,
-                    params={**PARAMS, "collision_slop": 0.0, "collision_bias": 1.0, "lead_in": "exact", "lead_in_depth": 1e-12,
-                            "slip_tolerance": 1e-6},
+                    params={
+                        **PARAMS,
+                        "collision_slop": 0.0,
+                        "collision_bias": 1.0,
+                        "lead_in": "exact",
+                        "lead_in_depth": 1e-12,
+                        "slip_tolerance": 1e-6,
+                    },
                     preset="accurate",
                 ),
             }
@@ -342,10 +382,12 @@ class PymunkEngine:
             if steps >= settings.max_steps:
                 if contact_steps == 0:
                     raise EngineError(
-                        f"no contact within max_steps {settings.max_steps}: the bodies missed or tunnelled"
+                        f"no contact within max_steps {settings.max_steps}: "
+                        "the bodies missed or tunnelled"
                     )
                 raise EngineError(
-                    f"no separation within max_steps {settings.max_steps} ({contact_steps} steps with impulse)"
+                    f"no separation within max_steps {settings.max_steps} "
+                    f"({contact_steps} steps with impulse)"
                 )
             log.clear()
             space.step(dt)
@@ -369,7 +411,8 @@ class PymunkEngine:
                     first_depth = depth
                     if kinds[0] != kinds[1] and n1y < 0.5:
                         raise EngineError(
-                            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), "
+                            "tunnelling: first contact normal into body 1 is "
+                            f"({n1x:.3g}, {n1y:.3g}), "
                             "not the ground's +y"
                         )
                     # Slip before the impact, at the first contact points.
@@ -419,18 +462,21 @@ class PymunkEngine:
             for sb, body in zip(scene.bodies, world.bodies):
                 if not isinstance(sb.shape, Ground) and body.position.y < 0.0:
                     raise EngineError(
-                        f"tunnelling: a body's centre ended below the ground (y = {body.position.y:.3g} m)"
+                        "tunnelling: a body's centre ended below the ground "
+                        f"(y = {body.position.y:.3g} m)"
                     )
         slip_arr = np.asarray(slip, dtype=np.float64)
         scale = max(abs(s) for s in (slip_arr[0], *_approach(scene))) if slip_arr.size else 1.0
         regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
         if params["lead_in"] == "touching" and first_depth is not None and first_depth > 0:
             notes.append(
-                f"first contact seen {first_depth:.3g} m deep, one step of motion past the touching pose"
+                f"first contact seen {first_depth:.3g} m deep, "
+                "one step of motion past the touching pose"
             )
         if abs(residual) > float(params["slip_tolerance"]) * scale:
             notes.append(
-                f"solver not converged in {settings.iterations} iterations: normal velocity after the "
+                f"solver not converged in {settings.iterations} iterations: "
+                "normal velocity after the "
                 f"impact step misses Newton's -e*C0 by {residual:.3g} m/s"
             )
         if most_points > 1:
@@ -466,7 +512,9 @@ def _check_scene(scene: Scene) -> list[bool]:
     for i, b in enumerate(scene.bodies):
         for name in ("position", "velocity"):
             if not all(isinstance(q, (int, float)) and math.isfinite(q) for q in getattr(b, name)):
-                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}")
+                raise ValueError(
+                    f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}"
+                )
         for name in ("angle", "omega"):
             q = getattr(b, name)
             if not (isinstance(q, (int, float)) and math.isfinite(q)):

@@ -52,14 +52,30 @@ PRESETS = ENGINE.presets()
 
 
 # ---------------------------------------------------------------- scenes
-def disk_scene(u: float = 0.5, v: float = -1.0, w: float = 0.0, e: float = 0.5, mu: float = 0.3,
-               radius: float = 0.1, solid: str = "cylinder") -> Scene:
-    body = SceneBody(Disk(radius, solid), 2.0, (0.0, radius), 0.0, (u, v), w)  # type: ignore[arg-type]
+def disk_scene(
+    u: float = 0.5,
+    v: float = -1.0,
+    w: float = 0.0,
+    e: float = 0.5,
+    mu: float = 0.3,
+    radius: float = 0.1,
+    solid: str = "cylinder",
+) -> Scene:
+    shape = Disk(radius, solid)  # type: ignore[arg-type]
+    body = SceneBody(shape, 2.0, (0.0, radius), 0.0, (u, v), w)
     return Scene("disk", (body, SceneBody(Ground())), e, mu)
 
 
-def rod_scene(u: float = 0.0, v: float = -2.0, w: float = 0.0, e: float = 0.5, mu: float = 0.3,
-              theta_deg: float = 40.0, length: float = 1.0, thickness: float = 0.02) -> Scene:
+def rod_scene(
+    u: float = 0.0,
+    v: float = -2.0,
+    w: float = 0.0,
+    e: float = 0.5,
+    mu: float = 0.3,
+    theta_deg: float = 40.0,
+    length: float = 1.0,
+    thickness: float = 0.02,
+) -> Scene:
     """Rod whose lower cap touches y = 0 at the origin; cg L/2 up the axis."""
     th, r = math.radians(theta_deg), thickness / 2.0
     pos = (0.5 * length * math.cos(th), r + 0.5 * length * math.sin(th))
@@ -67,8 +83,16 @@ def rod_scene(u: float = 0.0, v: float = -2.0, w: float = 0.0, e: float = 0.5, m
     return Scene("rod", (body, SceneBody(Ground())), e, mu)
 
 
-def box_scene(u: float = 0.3, v: float = -1.5, w: float = 0.0, e: float = 0.4, mu: float = 0.5,
-              theta_deg: float = 30.0, width: float = 0.4, height: float = 0.2) -> Scene:
+def box_scene(
+    u: float = 0.3,
+    v: float = -1.5,
+    w: float = 0.0,
+    e: float = 0.4,
+    mu: float = 0.5,
+    theta_deg: float = 30.0,
+    width: float = 0.4,
+    height: float = 0.2,
+) -> Scene:
     """Box standing on its corner (-w/2, -h/2) at the origin."""
     th = math.radians(theta_deg)
     cx, cy = -width / 2.0, -height / 2.0
@@ -84,29 +108,51 @@ def contact_point(scene: Scene) -> tuple[float, float]:
     if isinstance(s, Disk):
         return px, 0.0
     if isinstance(s, Rod):
-        ends = [(px + sg * s.length / 2 * math.cos(th), py + sg * s.length / 2 * math.sin(th)) for sg in (-1, 1)]
+        ends = [
+            (px + sg * s.length / 2 * math.cos(th), py + sg * s.length / 2 * math.sin(th))
+            for sg in (-1, 1)
+        ]
         return min(ends, key=lambda q: q[1])[0], 0.0
     assert isinstance(s, Box)
     corners = []
     for sx in (-1, 1):
         for sy in (-1, 1):
             lx, ly = sx * s.width / 2, sy * s.height / 2
-            corners.append((px + lx * math.cos(th) - ly * math.sin(th), py + lx * math.sin(th) + ly * math.cos(th)))
+            corners.append(
+                (
+                    px + lx * math.cos(th) - ly * math.sin(th),
+                    py + lx * math.sin(th) + ly * math.cos(th),
+                )
+            )
     return min(corners, key=lambda q: q[1])[0], 0.0
 
 
 def truth(scene: Scene, law: str) -> ib.Outcome:
     b = scene.bodies[0]
     cx, cy = contact_point(scene)
-    body1 = ib.Body(mass=b.mass, k=radius_of_gyration(b), x=b.position[0] - cx, y=b.position[1] - cy,
-                    u=b.velocity[0], v=b.velocity[1], omega=b.omega)
-    return ib.solve(body1, ib.Body.fixed(), e=scene.e, mu=scene.mu, mu_static=scene.mu_static, law=law)  # type: ignore[arg-type]
+    body1 = ib.Body(
+        mass=b.mass,
+        k=radius_of_gyration(b),
+        x=b.position[0] - cx,
+        y=b.position[1] - cy,
+        u=b.velocity[0],
+        v=b.velocity[1],
+        omega=b.omega,
+    )
+    return ib.solve(
+        body1, ib.Body.fixed(), e=scene.e, mu=scene.mu, mu_static=scene.mu_static, law=law
+    )  # type: ignore[arg-type]
 
 
 def error(scene: Scene, replay: ib.Outcome | object, out: ib.Outcome) -> float:
     got = replay.bodies[0]  # type: ignore[attr-defined]
     k = radius_of_gyration(scene.bodies[0])
-    return max(abs(got.u - out.body1.u), abs(got.v - out.body1.v), k * abs(got.omega - out.body1.omega)) / out.C0
+    return (
+        max(
+            abs(got.u - out.body1.u), abs(got.v - out.body1.v), k * abs(got.omega - out.body1.omega)
+        )
+        / out.C0
+    )
 
 
 # Single-step impacts, regime by the newton-lcp solution (checked in the test).
@@ -142,9 +188,19 @@ def test_accurate_matches_newton_lcp(name: str, scene: Scene, regime: str) -> No
     assert r.notes == ()
 
 
-SINGLE_MODE = [c for c in LCP_CASES if c[0] in
-               ("disk sliding", "sphere sticking", "rod sliding S0=0", "rod sliding", "rod sticking S0=0",
-                "rod spinning sliding")]
+SINGLE_MODE = [
+    c
+    for c in LCP_CASES
+    if c[0]
+    in (
+        "disk sliding",
+        "sphere sticking",
+        "rod sliding S0=0",
+        "rod sliding",
+        "rod sticking S0=0",
+        "rod spinning sliding",
+    )
+]
 
 
 @pytest.mark.parametrize(("name", "scene", "regime"), SINGLE_MODE, ids=[c[0] for c in SINGLE_MODE])
@@ -153,13 +209,18 @@ def test_accurate_matches_routh_poisson_single_mode(name: str, scene: Scene, reg
     (C is linear in I_N along a single straight path), so the engine matches physics."""
     out = truth(scene, "poisson")
     assert out.regime == regime
-    assert error(scene, ENGINE.replay(scene, PRESETS["accurate"]), out) <= TOLERANCES[
-        ("accurate", "poisson", "single-mode")
-    ]
+    assert (
+        error(scene, ENGINE.replay(scene, PRESETS["accurate"]), out)
+        <= TOLERANCES[("accurate", "poisson", "single-mode")]
+    )
 
 
-MODE_CHANGE = [("rod stops mid-impact", rod_scene(u=1.0, mu=1.0)), ("rod reverses", rod_scene(u=1.0, mu=0.3)),
-               ("box stops mid-impact", box_scene(mu=0.5)), ("box reverses", box_scene(mu=0.1))]
+MODE_CHANGE = [
+    ("rod stops mid-impact", rod_scene(u=1.0, mu=1.0)),
+    ("rod reverses", rod_scene(u=1.0, mu=0.3)),
+    ("box stops mid-impact", box_scene(mu=0.5)),
+    ("box reverses", box_scene(mu=0.1)),
+]
 
 
 @pytest.mark.parametrize(("name", "scene"), MODE_CHANGE, ids=[c[0] for c in MODE_CHANGE])
@@ -227,12 +288,19 @@ def test_two_free_disks_match_newton_lcp() -> None:
     bottom = SceneBody(Disk(0.2), 3.0, (0.0, -0.2), 0.0, (0.0, 0.5), 1.0)
     scene = Scene("two disks", (top, bottom), 0.6, 0.4)
     k1, k2 = radius_of_gyration(top), radius_of_gyration(bottom)
-    out = ib.solve(ib.Body(mass=1.0, k=k1, x=0.0, y=0.1, u=0.2, v=-1.0, omega=0.0),
-                   ib.Body(mass=3.0, k=k2, x=0.0, y=0.2, u=0.0, v=0.5, omega=1.0),
-                   e=0.6, mu=0.4, law="newton-lcp")
+    out = ib.solve(
+        ib.Body(mass=1.0, k=k1, x=0.0, y=0.1, u=0.2, v=-1.0, omega=0.0),
+        ib.Body(mass=3.0, k=k2, x=0.0, y=0.2, u=0.0, v=0.5, omega=1.0),
+        e=0.6,
+        mu=0.4,
+        law="newton-lcp",
+    )
     r = ENGINE.replay(scene, PRESETS["accurate"])
     for got, want, k in ((r.bodies[0], out.body1, k1), (r.bodies[1], out.body2, k2)):
-        assert max(abs(got.u - want.u), abs(got.v - want.v), k * abs(got.omega - want.omega)) < 1e-9 * out.C0
+        assert (
+            max(abs(got.u - want.u), abs(got.v - want.v), k * abs(got.omega - want.omega))
+            < 1e-9 * out.C0
+        )
     assert r.impulse_normal == pytest.approx(out.I_N, rel=1e-9)
     assert r.impulse_tangent == pytest.approx(out.I_F, rel=1e-9)
 
@@ -253,7 +321,9 @@ def test_default_preset_is_pymunks_own_space() -> None:
     assert p.iterations == space.iterations
     assert p.params["collision_slop"] == pytest.approx(space.collision_slop, rel=1e-7)
     assert p.params["collision_bias"] == pytest.approx(space.collision_bias, rel=1e-12)
-    assert p.params["collision_bias"] == pytest.approx((1 - 0.1) ** 60, rel=1e-5)  # the documented pow(1-0.1, 60)
+    assert p.params["collision_bias"] == pytest.approx(
+        (1 - 0.1) ** 60, rel=1e-5
+    )  # the documented pow(1-0.1, 60)
     assert p.params["collision_persistence"] == space.collision_persistence
     assert p.params["damping"] == space.damping == 1.0
     assert math.isinf(space.sleep_time_threshold)  # sleeping is off out of the box
@@ -264,8 +334,12 @@ def test_default_disk_is_exact_despite_deep_first_contact() -> None:
     contact (overlap C0*dt) costs nothing."""
     scene = disk_scene(u=0.5, w=4.0, mu=0.5)
     r = ENGINE.replay(scene, PRESETS["default"])
-    assert error(scene, r, truth(scene, "newton-lcp")) <= TOLERANCES[("default", "newton-lcp", "disk")]
-    assert r.max_penetration == pytest.approx(1.0 / 60.0, rel=1e-9)  # C0 * dt, left in place by slop 0.1
+    assert (
+        error(scene, r, truth(scene, "newton-lcp")) <= TOLERANCES[("default", "newton-lcp", "disk")]
+    )
+    assert r.max_penetration == pytest.approx(
+        1.0 / 60.0, rel=1e-9
+    )  # C0 * dt, left in place by slop 0.1
     assert any("deep" in n for n in r.notes)
 
 
@@ -277,12 +351,17 @@ def test_default_iterations_leave_coupled_sticking_unconverged() -> None:
     err_default = error(scene, ENGINE.replay(scene, PRESETS["default"]), out)
     low, high = DISTORTIONS["iterations=10, coupled sticking (box corner, mu=0.5)"]
     assert low <= err_default <= high
-    assert any("not converged in 10 iterations" in n for n in ENGINE.replay(scene, PRESETS["default"]).notes)
+    assert any(
+        "not converged in 10 iterations" in n
+        for n in ENGINE.replay(scene, PRESETS["default"]).notes
+    )
     more = dataclasses.replace(PRESETS["default"], iterations=1000)
     assert error(scene, ENGINE.replay(scene, more), out) < 1e-9  # same dt, same deep contact
 
 
-@pytest.mark.parametrize("scene", [rod_scene(u=-1.0, mu=0.3), rod_scene(mu=0.3)], ids=["sliding", "S0=0"])
+@pytest.mark.parametrize(
+    "scene", [rod_scene(u=-1.0, mu=0.3), rod_scene(mu=0.3)], ids=["sliding", "S0=0"]
+)
 def test_default_translating_rod_sliding_is_accurate(scene: Scene) -> None:
     """Pure translation keeps a capsule's contact point fixed on the body, and sliding
     needs few iterations: the default preset is right here."""
@@ -298,8 +377,14 @@ def test_touching_lead_in_shifts_a_spinning_rods_contact_by_one_step() -> None:
     low, high = DISTORTIONS["touching lead-in, spinning rod, dt=1/60"]
     assert low <= error(scene, ENGINE.replay(scene, PRESETS["default"]), out) <= high
     touching = dict(PRESETS["accurate"].params, lead_in="touching")
-    errs = [error(scene, ENGINE.replay(scene, dataclasses.replace(PRESETS["accurate"], dt=dt, params=touching)), out)
-            for dt in (1e-3, 1e-4)]
+    errs = [
+        error(
+            scene,
+            ENGINE.replay(scene, dataclasses.replace(PRESETS["accurate"], dt=dt, params=touching)),
+            out,
+        )
+        for dt in (1e-3, 1e-4)
+    ]
     assert errs[0] / errs[1] == pytest.approx(10.0, rel=0.05)  # first order in dt
     assert error(scene, ENGINE.replay(scene, PRESETS["accurate"]), out) < 1e-9
 
@@ -321,12 +406,15 @@ def test_collision_bias_moves_positions_but_adds_no_velocity() -> None:
 def test_damping_is_velocity_kept_per_second() -> None:
     """Default damping 1 keeps free flight unchanged; damping d scales v by d**t."""
     scene = disk_scene(u=1.0, v=-1.0, mu=0.0)
-    free = dataclasses.replace(scene, bodies=(dataclasses.replace(scene.bodies[0], position=(0.0, 0.6)),
-                                              scene.bodies[1]))
+    free = dataclasses.replace(
+        scene, bodies=(dataclasses.replace(scene.bodies[0], position=(0.0, 0.6)), scene.bodies[1])
+    )
     settings = dataclasses.replace(PRESETS["accurate"], dt=1e-2, max_steps=200)
     r = ENGINE.replay(free, settings)
     assert r.bodies[0].u == 1.0  # 50 free steps, then the impact (frictionless: u kept)
-    assert r.bodies[0].v == pytest.approx(0.5 * 1.0, rel=1e-12)  # no gravity: arrives at 1 m/s, leaves at e*1
+    assert r.bodies[0].v == pytest.approx(
+        0.5 * 1.0, rel=1e-12
+    )  # no gravity: arrives at 1 m/s, leaves at e*1
     damped = dataclasses.replace(settings, params=dict(settings.params, damping=0.5))
     r = ENGINE.replay(free, damped)
     assert r.bodies[0].u == pytest.approx(0.5 ** (r.steps * 1e-2), rel=1e-9)
@@ -336,8 +424,12 @@ def test_separation_detection_with_e_zero() -> None:
     """e = 0 leaves the disk resting in the overlap with zero impulse: separation is
     'no impulse for separation_steps steps', not 'no overlap'."""
     scene = disk_scene(u=0.3, e=0.0, mu=0.0)
-    r = ENGINE.replay(scene, dataclasses.replace(PRESETS["accurate"],
-                                                 params=dict(PRESETS["accurate"].params, separation_steps=5)))
+    r = ENGINE.replay(
+        scene,
+        dataclasses.replace(
+            PRESETS["accurate"], params=dict(PRESETS["accurate"].params, separation_steps=5)
+        ),
+    )
     assert r.steps == 6
     assert r.bodies[0].v == pytest.approx(0.0, abs=1e-15)
 
@@ -357,7 +449,9 @@ def test_step_budget_raises() -> None:
         ENGINE.replay(disk_scene(), settings)
 
 
-@pytest.mark.parametrize(("speed", "reason"), [(-80.0, "first contact normal"), (-150.0, "passed below")])
+@pytest.mark.parametrize(
+    ("speed", "reason"), [(-80.0, "first contact normal"), (-150.0, "passed below")]
+)
 def test_tunnelling_raises(speed: float, reason: str) -> None:
     """A 1 cm disk moving speed*dt per step: at 0.8 m it is first seen deep in the
     1 m ground box, nearer its bottom face (normal points down); at 1.5 m it is past
@@ -368,7 +462,9 @@ def test_tunnelling_raises(speed: float, reason: str) -> None:
 
 
 def test_unknown_and_bad_params_raise() -> None:
-    with pytest.raises(ValueError, match=r"unknown pymunk keys \['erp'\]; accepted: collision_slop"):
+    with pytest.raises(
+        ValueError, match=r"unknown pymunk keys \['erp'\]; accepted: collision_slop"
+    ):
         ENGINE.replay(disk_scene(), Settings(params={"erp": 0.2}))
     with pytest.raises(ValueError, match="lead_in"):
         ENGINE.replay(disk_scene(), Settings(params={"lead_in": "early"}))
@@ -378,8 +474,10 @@ def test_unknown_and_bad_params_raise() -> None:
 
 def test_bad_scene_raises() -> None:
     scene = disk_scene()
-    bad = dataclasses.replace(scene, bodies=(dataclasses.replace(scene.bodies[0], velocity=(math.nan, -1.0)),
-                                             scene.bodies[1]))
+    bad = dataclasses.replace(
+        scene,
+        bodies=(dataclasses.replace(scene.bodies[0], velocity=(math.nan, -1.0)), scene.bodies[1]),
+    )
     with pytest.raises(ValueError, match=r"scene.bodies\[0\].velocity must be finite"):
         ENGINE.replay(bad)
     with pytest.raises(ValueError, match="at most one body may be the ground"):
