@@ -501,3 +501,41 @@ def test_counter_clockwise_spin_maps_to_pymunk() -> None:
     r = ENGINE.replay(scene, PRESETS["accurate"])
     assert r.slip[0] == pytest.approx(0.5, rel=1e-12)
     assert r.bodies[0].u < 0.0 and r.bodies[0].omega < 5.0
+
+
+def test_two_free_disks_oblique_contact_frame() -> None:
+    """Disk 1 touches disk 2 along n = (sin 30deg, cos 30deg) (into disk 1). In the
+    contact frame (t = (n_y, -n_x), n; right-handed, so omega is unchanged)
+    x1 = x2 = 0, y1 = r1, y2 = r2; velocities are the world ones projected on t, n."""
+    a = math.radians(30.0)
+    n = (math.sin(a), math.cos(a))
+    t = (n[1], -n[0])
+    r1, r2 = 0.1, 0.2
+    c2 = (0.3, -0.1)
+    c1 = (c2[0] + (r1 + r2) * n[0], c2[1] + (r1 + r2) * n[1])
+    v1, v2, w1, w2 = (0.4, -1.2), (-0.1, 0.3), 2.0, -1.0
+    top = SceneBody(Disk(r1), 1.0, c1, 0.0, v1, w1)
+    bottom = SceneBody(Disk(r2), 2.5, c2, 0.0, v2, w2)
+    scene = Scene("oblique disks", (top, bottom), 0.8, 0.25)
+
+    def frame(v: tuple[float, float]) -> tuple[float, float]:
+        return v[0] * t[0] + v[1] * t[1], v[0] * n[0] + v[1] * n[1]
+
+    k1, k2 = radius_of_gyration(top), radius_of_gyration(bottom)
+    (u1, vn1), (u2, vn2) = frame(v1), frame(v2)
+    out = ib.solve(
+        ib.Body(mass=1.0, k=k1, x=0.0, y=r1, u=u1, v=vn1, omega=w1),
+        ib.Body(mass=2.5, k=k2, x=0.0, y=r2, u=u2, v=vn2, omega=w2),
+        e=0.8,
+        mu=0.25,
+        law="newton-lcp",
+    )
+    r = ENGINE.replay(scene, PRESETS["accurate"])
+    assert r.impulse_normal == pytest.approx(out.I_N, rel=1e-9)
+    assert r.impulse_tangent == pytest.approx(out.I_F, rel=1e-9)
+    assert r.slip[0] == pytest.approx(out.S0, abs=1e-9)
+    for got, want in ((r.bodies[0], out.body1), (r.bodies[1], out.body2)):
+        gu, gv = frame((got.u, got.v))
+        assert gu == pytest.approx(want.u, abs=1e-9 * out.C0)
+        assert gv == pytest.approx(want.v, abs=1e-9 * out.C0)
+        assert got.omega == pytest.approx(want.omega, abs=1e-8 * out.C0)
