@@ -555,15 +555,8 @@ def _scene_relative(
 
 
 def _index1(scene: Scene) -> int:
-    """Index of the contact's body 1 (the body the normal points into).
-
-    Uses ``impactbench.scene.contact`` when available; otherwise the free body
-    of a ground scene, or the first body of two free ones.
-    """
-    try:
-        from impactbench.scene import contact  # type: ignore[attr-defined]
-    except ImportError:
-        contact = None
-    if contact is not None:
-        return int(contact(scene).index1)
+    """Index of the contact's body 1 (the body the normal points into): the free
+    body of a ground scene, else ``scene.bodies[0]`` (the rule of
+    :func:`impactbench.scene.contact`, which is not called here because it
+    rejects scenes that start apart, which the adapter can replay)."""
     return 1 if isinstance(scene.bodies[0].shape, Ground) else 0

@@ -539,3 +539,82 @@ def test_two_free_disks_oblique_contact_frame() -> None:
         assert gu == pytest.approx(want.u, abs=1e-9 * out.C0)
         assert gv == pytest.approx(want.v, abs=1e-9 * out.C0)
         assert got.omega == pytest.approx(want.omega, abs=1e-8 * out.C0)
+
+
+# ---------------------------------------------------------------- the scenario registry
+def _registry() -> list[Scene]:
+    from impactbench.registry import scenarios
+
+    return list(scenarios())
+
+
+def world_error(scene: Scene, replay: object, truth_bodies: tuple[object, ...], C0: float) -> float:
+    """max(|du|, |dv|, k|domega|) over the free bodies, world frame, / C0."""
+    worst = 0.0
+    for body, got, want in zip(scene.bodies, replay.bodies, truth_bodies):  # type: ignore[attr-defined]
+        if isinstance(body.shape, Ground):
+            continue
+        k = radius_of_gyration(body)
+        worst = max(
+            worst,
+            abs(got.u - want.u),  # type: ignore[attr-defined]
+            abs(got.v - want.v),  # type: ignore[attr-defined]
+            k * abs(got.omega - want.omega),  # type: ignore[attr-defined]
+        )
+    return worst / C0
+
+
+REGISTRY = _registry()
+
+
+@pytest.mark.parametrize("scene", REGISTRY, ids=[s.name for s in REGISTRY])
+def test_registry_accurate_matches_newton_lcp(scene: Scene) -> None:
+    """Every registered scenario: the accurate replay is the engine's own model solved
+    exactly. A scene with mu_static > mu is compared with its mu_static = mu twin,
+    since Chipmunk has one coefficient (and the replay says so)."""
+    from impactbench.scene import analytic
+
+    r = ENGINE.replay(scene, PRESETS["accurate"])
+    single = scene.mu_static is not None and scene.mu_static != scene.mu
+    reference = dataclasses.replace(scene, mu_static=None) if single else scene
+    t = analytic(reference, law="newton-lcp")
+    tol = TOLERANCES[("accurate", "newton-lcp", t.outcome.regime)]
+    assert world_error(scene, r, t.bodies, t.outcome.C0) <= tol
+    assert r.impulse_normal == pytest.approx(t.outcome.I_N, rel=tol)
+    assert r.impulse_tangent == pytest.approx(t.outcome.I_F, rel=tol, abs=tol * t.outcome.I_N)
+    assert r.regime == t.outcome.regime
+    assert any("mu_static" in n for n in r.notes) == single
+
+
+@pytest.mark.parametrize("scene", REGISTRY, ids=[s.name for s in REGISTRY])
+def test_registry_accurate_against_routh_poisson(scene: Scene) -> None:
+    """Single mode (Poisson sliding throughout, or sticking from S0 = 0): the engine is
+    right. Otherwise its error against Poisson is newton-lcp's (the model)."""
+    from impactbench.scene import analytic
+
+    if scene.mu_static is not None and scene.mu_static != scene.mu:
+        scene = dataclasses.replace(scene, mu_static=None)
+    r = ENGINE.replay(scene, PRESETS["accurate"])
+    physics, model = analytic(scene, law="poisson"), analytic(scene, law="newton-lcp")
+    err = world_error(scene, r, physics.bodies, physics.outcome.C0)
+    out = physics.outcome
+    if out.regime == "sliding" or (out.regime == "sticking" and out.S0 == 0.0):
+        assert err <= TOLERANCES[("accurate", "poisson", "single-mode")]
+    else:
+        gap = world_error(scene, type("R", (), {"bodies": model.bodies})(), physics.bodies, out.C0)
+        assert err == pytest.approx(gap, rel=1e-6, abs=1e-9)
+
+
+DISKS_ON_GROUND = [
+    s for s in REGISTRY if "disk" in s.tags and "disk-disk" not in s.tags and s.mu_static is None
+]
+
+
+@pytest.mark.parametrize("scene", DISKS_ON_GROUND, ids=[s.name for s in DISKS_ON_GROUND])
+def test_registry_default_disks_on_ground_are_exact(scene: Scene) -> None:
+    from impactbench.scene import analytic
+
+    t = analytic(scene, law="newton-lcp")
+    r = ENGINE.replay(scene, PRESETS["default"])
+    err = world_error(scene, r, t.bodies, t.outcome.C0)
+    assert err <= TOLERANCES[("default", "newton-lcp", "disk")]
