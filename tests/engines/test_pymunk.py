@@ -551,7 +551,8 @@ def _registry() -> list[Scene]:
 def world_error(scene: Scene, replay: object, truth_bodies: tuple[object, ...], C0: float) -> float:
     """max(|du|, |dv|, k|domega|) over the free bodies, world frame, / C0."""
     worst = 0.0
-    for body, got, want in zip(scene.bodies, replay.bodies, truth_bodies):  # type: ignore[attr-defined]
+    got_bodies = replay.bodies  # type: ignore[attr-defined]
+    for body, got, want in zip(scene.bodies, got_bodies, truth_bodies):
         if isinstance(body.shape, Ground):
             continue
         k = radius_of_gyration(body)
