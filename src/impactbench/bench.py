@@ -1,7 +1,10 @@
 """``impactbench bench``: the benchmark suite, its results file and its figures.
 
 Part one solves the seed's four impulse-diagram types (Fig. 4 a-d) under each
-restitution law and draws their diagrams.
+restitution law and draws their diagrams. Part two replays the registered
+scenarios in every engine under both presets and summarises the errors per
+engine, preset and regime, against Routh-Poisson (physics) and against the
+one-step newton-lcp impulse (the engines' own model).
 """
 
 from __future__ import annotations
@@ -12,10 +15,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .examples import FIG4, fig4
 from .routh import LAWS
 
-__all__ = ["run", "solver_table"]
+__all__ = ["engine_rows", "run", "solver_table"]
 
 
 def solver_table() -> list[dict[str, Any]]:
@@ -56,8 +61,73 @@ def _format(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def engine_rows(*, quick: bool, progress: bool = True) -> list[dict[str, Any]]:
+    """One row per scenario, engine and preset: errors, regime, steps and time.
+
+    ``quick`` takes the first two scenarios of each regime instead of all.
+    """
+    from .compare import compare
+    from .registry import scenarios
+
+    scenes = list(scenarios())
+    if quick:
+        picked: list[Any] = []
+        for regime in ("sliding", "sticking", "reversal"):
+            picked += [s for s in scenes if regime in s.tags and s not in picked][:2]
+        scenes = picked
+    rows: list[dict[str, Any]] = []
+    for i, scene in enumerate(scenes, 1):
+        if progress:
+            print(f"  [{i}/{len(scenes)}] {scene.name}", flush=True)
+        for preset in ("default", "accurate"):
+            result = compare(scene, preset=preset)
+            for engine, entry in result["engines"].items():
+                row = {"scene": scene.name, "regime": result["truth"]["regime"], "engine": engine, "preset": preset}
+                if "error" in entry:
+                    rows.append({**row, "error": entry["error"]})
+                    continue
+                rows.append(
+                    {
+                        **row,
+                        "engine_regime": entry["regime"],
+                        "physics": entry["errors"]["physics"]["velocity"],
+                        "model": entry["errors"]["model"]["velocity"],
+                        "steps": entry["steps"],
+                        "wall_s": entry["wall_s"],
+                        "version": entry["version"],
+                    }
+                )
+    return rows
+
+
+def _summary(rows: list[dict[str, Any]]) -> str:
+    """Median and worst velocity error per engine, preset and regime."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["engine"], row["preset"], row["regime"]), []).append(row)
+    head = (
+        f"{'engine':<10}{'preset':<10}{'regime':<10}{'n':>3}{'fail':>5}"
+        f"{'physics med':>13}{'max':>10}{'model med':>11}{'max':>10}{'ms/impact':>11}"
+    )
+    lines = [head, "-" * len(head)]
+    for (engine, preset, regime), group in sorted(groups.items()):
+        ok = [r for r in group if "error" not in r]
+        if not ok:
+            lines.append(f"{engine:<10}{preset:<10}{regime:<10}{len(group):>3}{len(group):>5}")
+            continue
+        phys = np.array([r["physics"] for r in ok])
+        model = np.array([r["model"] for r in ok])
+        wall = np.median([r["wall_s"] for r in ok]) * 1e3
+        lines.append(
+            f"{engine:<10}{preset:<10}{regime:<10}{len(group):>3}{len(group) - len(ok):>5}"
+            f"{np.median(phys):>13.2e}{phys.max():>10.2e}{np.median(model):>11.2e}{model.max():>10.2e}{wall:>11.3f}"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def run(*, out: Path, quick: bool = False) -> int:
-    """Run the suite, write ``out/solver.json`` and the diagrams; print a summary."""
+    """Run the suite, write ``out/solver.json``, ``out/engines.json`` and the
+    diagrams; print the summaries."""
     from .diagram import save
 
     out.mkdir(parents=True, exist_ok=True)
@@ -67,5 +137,12 @@ def run(*, out: Path, quick: bool = False) -> int:
         save(fig4(kind).solve(), out / f"fig4{kind}.svg", title=f"Fig. 4{kind}")
     print("Routh impulse-diagram solver: the seed's Fig. 4 types under each law")
     print(_format(rows))
-    print(f"wrote {out / 'solver.json'} and {len(FIG4)} diagrams (fig4a.svg .. fig4d.svg) to {out}/")
+    print(f"wrote {out / 'solver.json'} and {len(FIG4)} diagrams (fig4a.svg .. fig4d.svg) to {out}/\n")
+
+    print("Engine replays of the registered scenarios" + (" (quick: two per regime)" if quick else ""))
+    replays = engine_rows(quick=quick)
+    (out / "engines.json").write_text(json.dumps(replays, indent=2))
+    print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
+    print(_summary(replays))
+    print(f"wrote {out / 'engines.json'}")
     return 0

@@ -48,7 +48,11 @@ def compare(
         "engines": {},
     }
     for name in engines:
-        adapter = get_engine(name)
+        try:
+            adapter = get_engine(name)
+        except ImportError as error:
+            result["engines"][name] = {"error": f"engine not available: {error}"}
+            continue
         chosen = (settings or {}).get(name)
         if chosen is None:
             presets = adapter.presets()
