@@ -280,6 +280,8 @@ def _bounce(model: mujoco.MjModel, data: mujoco.MjData, dampratio: float) -> flo
     data.qvel[0] = -1.0
     for _ in range(100000):
         mujoco.mj_step(model, data)
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not math.isfinite(data.qvel[0]):
+            return math.inf  # unstable at this dampratio: counts as too little damping
         if data.efc_force.size == 0 or data.efc_force[0] <= 0.0:
             if data.qvel[0] > 0 or data.qpos[0] > 0.1:
                 return max(float(data.qvel[0]), 0.0)
@@ -298,7 +300,8 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
         _CAL_XML.format(dt=dt, integrator=integrator, tc=timeconst, imp=MAX_IMP))
     model.body_invweight0[1] *= 1e-6
     data = mujoco.MjData(model)
-    lo, hi = math.log(1e-4), math.log(5.0)  # e falls as dampratio grows
+    # e falls as dampratio grows; below dt/timeconst the spring is stiffer than the step resolves
+    lo, hi = math.log(max(1e-4, dt / timeconst)), math.log(5.0)
     if not _bounce(model, data, math.exp(hi)) <= e <= _bounce(model, data, math.exp(lo)):
         raise EngineError(f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}")
     for _ in range(60):

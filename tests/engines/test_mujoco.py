@@ -1,0 +1,430 @@
+"""MuJoCo adapter against the analytic solver, and each MuJoCo distortion made visible.
+
+Truth: ``impactbench.solve`` for a free body on the ground (body 1 = the free
+body, x1/y1 from the pose of its lowest point). Errors are
+``max(|du|, |dv|, k*|domega|) / C0``: velocity errors as a fraction of the
+approach speed (k = radius of gyration).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import impactbench as ib
+from impactbench.engines import EngineError, Settings, get_engine
+from impactbench.engines.mujoco_engine import (
+    MujocoEngine,
+    calibrated_dampratio,
+    continuous_dampratio,
+    mjcf,
+)
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
+
+# Tolerance table (same numbers in docs/engines/mujoco.md): (preset, regime) ->
+# largest error / C0 against newton-lcp (the engine's own model) and against
+# Routh-Poisson (physics). "convex" is the convex-contact closed form of
+# test_floating_while_sliding. Measured sizes are in the doc.
+TOLERANCES: dict[tuple[str, str], dict[str, float]] = {
+    # one-step recipe, elliptic cone, margin 1e-6, regularisation x1e-3: measured <= 1.1e-7
+    ("accurate", "sticking"): {"newton-lcp": 1e-6, "poisson": 1e-6},
+    # Routh-Poisson reverses mid-impact where newton-lcp sticks: measured 0.0126 (rod 0.7 rad)
+    ("accurate", "sticking-vs-reversal"): {"newton-lcp": 1e-6, "poisson": 0.02},
+    # sliding: the convex model's floating; against its closed form measured <= 1e-7,
+    # against newton-lcp measured 0.325 (sphere S0 = 3 C0) and 0.10 (rod)
+    ("accurate", "sliding"): {"convex": 1e-6, "newton-lcp": 0.35},
+    # default: e is ignored; the head-on bounce has e_eff in this band (measured 0.136)
+    # and the error against newton-lcp is |e - e_eff| of C0
+    ("default", "head-on"): {"e_min": 0.10, "e_max": 0.16, "newton-lcp-minus-e-gap": 1e-9},
+}
+
+ENGINE = MujocoEngine()
+ACCURATE = ENGINE.presets()["accurate"]
+DEFAULT = ENGINE.presets()["default"]
+
+
+def with_params(settings: Settings, **params: object) -> Settings:
+    return Settings(dt=settings.dt, iterations=settings.iterations, max_steps=settings.max_steps,
+                    params={**settings.params, **params})
+
+
+def disk(u: float, v: float, w: float, *, e: float = 0.5, mu: float = 0.3, solid: str = "sphere",
+         r: float = 0.1) -> Scene:
+    return Scene("disk", (SceneBody(Disk(r, solid), 1.0, (0.0, r), 0.0, (u, v), w), SceneBody(Ground())), e, mu)  # type: ignore[arg-type]
+
+
+def rod(theta: float, u: float, v: float, w: float, *, e: float = 0.5, mu: float = 0.3,
+        L: float = 1.0, t: float = 0.02) -> Scene:
+    """A rod whose lower cap touches the ground at x = 0 (cap centre at (0, t/2))."""
+    c = (L / 2 * math.cos(theta), L / 2 * math.sin(theta) + t / 2)
+    return Scene("rod", (SceneBody(Rod(L, t), 1.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
+
+
+def box(theta: float, u: float, v: float, w: float, *, e: float = 0.5, mu: float = 1.0,
+        W: float = 0.4, H: float = 0.2) -> Scene:
+    """A box standing on its lowest corner at the origin."""
+    corners = [(sx * W / 2, sy * H / 2) for sx in (-1, 1) for sy in (-1, 1)]
+    rot = [(x * math.cos(theta) - y * math.sin(theta), x * math.sin(theta) + y * math.cos(theta)) for x, y in corners]
+    low = min(rot, key=lambda p: p[1])
+    c = (-low[0], -low[1])
+    return Scene("box", (SceneBody(Box(W, H), 2.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
+
+
+def contact_point(body: SceneBody) -> tuple[float, float]:
+    """Lowest point of the free body (the scenes above put it on y = 0)."""
+    cx, cy = body.position
+    th = body.angle
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return cx, cy - shape.radius
+    if isinstance(shape, Rod):
+        ends = [(cx + s * shape.length / 2 * math.cos(th), cy + s * shape.length / 2 * math.sin(th)) for s in (-1, 1)]
+        x, y = min(ends, key=lambda p: p[1])
+        return x, y - shape.thickness / 2
+    if isinstance(shape, Box):
+        pts = [(cx + x * math.cos(th) - y * math.sin(th), cy + x * math.sin(th) + y * math.cos(th))
+               for x in (-shape.width / 2, shape.width / 2) for y in (-shape.height / 2, shape.height / 2)]
+        return min(pts, key=lambda p: p[1])
+    raise TypeError(shape)
+
+
+def truth_body(scene: Scene) -> ib.Body:
+    b = scene.bodies[0]
+    px, py = contact_point(b)
+    return ib.Body(b.mass, radius_of_gyration(b), b.position[0] - px, b.position[1] - py,
+                   b.velocity[0], b.velocity[1], b.omega)
+
+
+def truth(scene: Scene, law: str) -> ib.Outcome:
+    return ib.solve(truth_body(scene), ib.Body.fixed(), e=scene.e, mu=scene.mu, law=law)  # type: ignore[arg-type]
+
+
+def error(scene: Scene, replay: object, u: float, v: float, w: float) -> float:
+    b = replay.bodies[0]  # type: ignore[attr-defined]
+    k = radius_of_gyration(scene.bodies[0])
+    C0 = truth(scene, "newton-lcp").C0
+    return max(abs(b.u - u), abs(b.v - v), k * abs(b.omega - w)) / C0
+
+
+def error_vs(scene: Scene, replay: object, law: str) -> float:
+    o = truth(scene, law)
+    return error(scene, replay, o.body1.u, o.body1.v, o.body1.omega)
+
+
+STICKING = {
+    "sphere-head-on": disk(0.0, -1.0, 0.0),
+    "sphere-spin-stick": disk(1.0, -1.0, 0.0),
+    "cylinder-stick": disk(1.0, -1.0, 0.0, solid="cylinder"),
+    "rod-40deg-stick": rod(0.7, 0.0, -1.0, 0.0, mu=0.8),
+    "box-corner-stick": box(0.5, 0.0, -1.0, 0.0, mu=1.0),
+}
+SLIDING = {
+    "sphere-slide": disk(3.0, -1.0, 0.0),
+    "sphere-backspin-slide": disk(1.0, -1.0, -30.0),
+    "rod-17deg-slide": rod(0.3, 0.5, -1.0, 0.0),
+    "rod-40deg-slide": rod(0.7, -1.0, -1.0, 0.0),
+}
+
+
+def test_engine_protocol_and_presets() -> None:
+    engine = get_engine("mujoco")
+    assert engine.name == "mujoco"
+    assert engine.version == mujoco.__version__
+    presets = engine.presets()
+    assert {"default", "accurate"} <= set(presets)
+    assert presets["default"].dt == 0.002  # MuJoCo's default timestep (mjOption.timestep)
+    assert presets["default"].params == {}
+
+
+def test_unknown_param_is_rejected_naming_it() -> None:
+    with pytest.raises(ValueError, match=r"bogus.*accepted:.*solref"):
+        ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, bogus=1))
+    with pytest.raises(ValueError, match="cone"):
+        ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, cone="round"))
+
+
+def test_mjcf_has_planar_joints_no_gravity_and_one_pair() -> None:
+    model = mujoco.MjModel.from_xml_string(mjcf(rod(0.7, 0.0, -1.0, 0.0), DEFAULT))
+    assert model.nv == 3 and model.njnt == 3  # slide x, slide z, hinge: not a free joint
+    assert list(model.jnt_type) == [mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_SLIDE,
+                                    mujoco.mjtJoint.mjJNT_HINGE]
+    assert np.all(model.opt.gravity == 0.0)
+    assert model.npair == 1 and model.nexclude == 0
+    assert np.all(model.geom_contype == 0) and np.all(model.geom_conaffinity == 0)
+    # inertia about the hinge axis is m k**2 (explicit diaginertia)
+    k = radius_of_gyration(rod(0.7, 0.0, -1.0, 0.0).bodies[0])
+    assert model.body_inertia[1, 1] == pytest.approx(1.0 * k * k, rel=1e-12)
+    g = mujoco.MjModel.from_xml_string(mjcf(Scene("g", rod(0.7, 0, -1, 0).bodies, 0.5, 0.3, gravity=9.81), DEFAULT))
+    assert g.opt.gravity[2] == -9.81
+
+
+def test_rotation_sign_scene_ccw_is_hinge_positive() -> None:
+    """Scene angle theta puts the rod's +x end at (L/2 cos, L/2 sin) in (x, y) = world (x, z);
+    a positive (CCW) omega moves that end towards +z at speed omega*L/2*cos(theta)."""
+    scene = rod(0.7, 0.0, 0.0, 2.0)
+    model = mujoco.MjModel.from_xml_string(mjcf(scene, DEFAULT))
+    data = mujoco.MjData(model)
+    b = scene.bodies[0]
+    data.qpos[:] = (*b.position, b.angle)
+    data.qvel[:] = (0.0, 0.0, b.omega)
+    mujoco.mj_forward(model, data)
+    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "g0")
+    axis = data.geom_xmat[gid].reshape(3, 3)[:, 2]  # capsule axis (fromto along local x)
+    assert abs(axis[1]) < 1e-12
+    assert abs(abs(axis[0]) - math.cos(0.7)) < 1e-12 and abs(abs(axis[2]) - math.sin(0.7)) < 1e-12
+    assert np.sign(axis[0]) == np.sign(axis[2])  # tilted up to the right: CCW
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, 1, vel, 0)
+    omega_world = vel[0:3]
+    assert omega_world == pytest.approx([0.0, -2.0, 0.0], abs=1e-12)  # CCW in x-z is about -y
+    end = np.array([b.position[0] + 0.5 * math.cos(0.7), 0.0, b.position[1] + 0.5 * math.sin(0.7)])
+    v_end = np.cross(omega_world, end - data.xipos[1])
+    assert v_end[2] == pytest.approx(2.0 * 0.5 * math.cos(0.7), rel=1e-12)
+    assert v_end[0] == pytest.approx(-2.0 * 0.5 * math.sin(0.7), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(STICKING))
+def test_accurate_sticking_matches_newton_lcp_and_poisson(name: str) -> None:
+    scene = STICKING[name]
+    rep = ENGINE.replay(scene, ACCURATE)
+    tol = TOLERANCES[("accurate", "sticking")]
+    assert truth(scene, "newton-lcp").regime == "sticking"
+    assert rep.regime == "sticking"
+    assert error_vs(scene, rep, "newton-lcp") < tol["newton-lcp"]
+    assert error_vs(scene, rep, "poisson") < tol["poisson"]
+    o = truth(scene, "newton-lcp")
+    assert abs(rep.impulse_normal - o.I_N) < tol["newton-lcp"] * o.C0 * scene.bodies[0].mass
+    assert abs(rep.impulse_tangent - o.I_F) < tol["newton-lcp"] * o.C0 * scene.bodies[0].mass
+    assert rep.slip[0] == pytest.approx(o.S0, abs=1e-12)
+    if scene.bodies[0].shape == Disk(0.1, "cylinder"):
+        # cylinder-plane gives several coincident contacts: their force split is
+        # ill-posed and mj_contactForce's sum is off (measured I_N 2.466 vs 1.5)
+        assert len(rep.notes) == 1 and "mj_contactForce sums to" in rep.notes[0]
+    else:
+        assert rep.notes == ()
+
+
+def test_accurate_reversal_scene_is_the_engines_model_not_routh() -> None:
+    """Rod at 0.7 rad, u = 1: Routh-Poisson slides, stops and reverses; the
+    one-step engine sticks. Model error (vs Poisson) recorded, solver error tiny."""
+    scene = rod(0.7, 1.0, -1.0, 0.0)
+    assert truth(scene, "poisson").regime == "reversal"
+    rep = ENGINE.replay(scene, ACCURATE)
+    tol = TOLERANCES[("accurate", "sticking-vs-reversal")]
+    assert error_vs(scene, rep, "newton-lcp") < tol["newton-lcp"]
+    err = error_vs(scene, rep, "poisson")
+    assert 1e-3 < err < tol["poisson"]
+
+
+def convex_sliding(scene: Scene) -> tuple[float, float, float]:
+    """Post-impact velocities of MuJoCo's convex contact when the contact slides.
+
+    MuJoCo's soft convex model (no complementarity between normal velocity and
+    force) gives, for a sliding contact at the cone boundary, a separating
+    normal velocity increased by mu*|S_end| on top of the Newton target:
+    C_end = -(e*C0 + mu*|S_end|), with I_F = sigma*I_N, sigma = mu*sign(S).
+    With eqs. 11-12: S_end = S0 - (a*sigma + c)*I_N and
+    C_end = C0 - (c*sigma + b)*I_N; for S_end of the sign of S0 this is
+    linear in I_N: C0 - (c*sigma + b)*I_N = -e*C0 - mu*s*(S0 - (a*sigma + c)*I_N).
+    """
+    b1 = truth_body(scene)
+    o = ib.solve(b1, ib.Body.fixed(), e=scene.e, mu=scene.mu, law="newton-lcp")
+    s = math.copysign(1.0, o.S0)
+    sigma = scene.mu * s
+    a, b, c, S0, C0, mu = o.a, o.b, o.c, o.S0, o.C0, scene.mu
+    I_N = ((1 + scene.e) * C0 + mu * s * S0) / ((c * sigma + b) + mu * s * (a * sigma + c))
+    I_F = sigma * I_N
+    k2 = b1.k ** 2
+    u = b1.u - I_F / b1.mass
+    v = b1.v + I_N / b1.mass
+    w = b1.omega + (-I_F * b1.y - I_N * b1.x) / (b1.mass * k2)
+    return u, v, w
+
+
+@pytest.mark.parametrize("name", sorted(SLIDING))
+def test_floating_while_sliding(name: str) -> None:
+    """One-step recipe on a sliding contact: the normal velocity exceeds the
+    Newton value e*C0 by mu*|S_end| (the convex model's floating); the closed
+    form above matches, newton-lcp does not."""
+    scene = SLIDING[name]
+    rep = ENGINE.replay(scene, ACCURATE)
+    tol = TOLERANCES[("accurate", "sliding")]
+    assert rep.regime == "sliding"
+    u, v, w = convex_sliding(scene)
+    assert error(scene, rep, u, v, w) < tol["convex"]
+    o = truth(scene, "newton-lcp")
+    lcp_err = error_vs(scene, rep, "newton-lcp")
+    assert 1e-3 < lcp_err < tol["newton-lcp"]
+    # normal separation speed of the contact point: v - omega*x1 (eq. 10 sign)
+    b = rep.bodies[0]
+    x1 = truth_body(scene).x
+    extra = (b.v - b.omega * x1) - scene.e * o.C0
+    assert extra == pytest.approx(scene.mu * abs(rep.slip[-1]), rel=1e-5)
+    assert any("floating while sliding" in n for n in rep.notes)
+
+
+@pytest.mark.parametrize(("cone", "solver", "impratio"),
+                         [(c, s, i) for c, s, i in itertools.product(("elliptic", "pyramidal"),
+                                                                     ("Newton", "CG", "PGS"), (1.0, 100.0))
+                          if not (c == "elliptic" and s == "PGS" and i == 100.0)])
+def test_floating_survives_every_cone_solver_impratio(cone: str, solver: str, impratio: float) -> None:
+    """No cone, solver or impratio removes the spurious normal velocity (measured:
+    elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s)."""
+    scene = SLIDING["sphere-slide"]
+    rep = ENGINE.replay(scene, with_params(ACCURATE, cone=cone, solver=solver, impratio=impratio))
+    extra = rep.bodies[0].v - scene.e * 1.0
+    assert extra > 0.9 * scene.mu * abs(rep.slip[-1])
+    assert extra > 0.3
+
+
+def test_pgs_elliptic_high_impratio_drops_friction_instead() -> None:
+    """The one combination without floating (elliptic, PGS, impratio 100) applies no
+    friction at all within 100 iterations: u keeps its approach value."""
+    scene = SLIDING["sphere-slide"]
+    rep = ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0))
+    assert rep.bodies[0].u == pytest.approx(3.0, abs=1e-3)
+    assert rep.bodies[0].v == pytest.approx(scene.e, abs=1e-3)
+
+
+@pytest.mark.parametrize("e", [0.2, 0.9])
+def test_default_preset_ignores_e(e: float) -> None:
+    """Out of the box (solref 0.02 1, solimp 0.9 0.95 ...) a head-on bounce has
+    e of about 0.13 whatever e the scene asks (brief: 'about 0.13')."""
+    rep = ENGINE.replay(disk(0.0, -1.0, 0.0, e=e), DEFAULT)
+    e_eff = rep.bodies[0].v / 1.0
+    tol = TOLERANCES[("default", "head-on")]
+    assert tol["e_min"] < e_eff < tol["e_max"]
+    assert abs(e_eff - e) > 0.05
+    assert any("no restitution coefficient" in n for n in rep.notes)
+    other = ENGINE.replay(disk(0.0, -1.0, 0.0, e=0.5), DEFAULT)
+    assert other.bodies[0].v == pytest.approx(e_eff, abs=1e-12)
+    accurate = ENGINE.replay(disk(0.0, -1.0, 0.0, e=e), ACCURATE)
+    assert accurate.bodies[0].v == pytest.approx(e, abs=1e-6)
+    gap = error_vs(disk(0.0, -1.0, 0.0, e=e), rep, "newton-lcp") - abs(e - e_eff)
+    assert abs(gap) < tol["newton-lcp-minus-e-gap"]
+
+
+def test_pyramidal_cone_ignores_solreffriction() -> None:
+    """Sphere u = 1 (sticks under newton-lcp). With the one-step solreffriction
+    (damping dmax/dt) an elliptic cone stops the slip; a pyramidal cone uses the
+    normal solref damping (1 + e)*dmax/dt on its edges, so the slip reverses to
+    -e*S0, and changing solreffriction changes nothing."""
+    scene = STICKING["sphere-spin-stick"]
+    ell = ENGINE.replay(scene, ACCURATE)
+    pyr = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal"))
+    pyr2 = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal", solreffriction=(-1e-9, -123.0)))
+    assert abs(ell.slip[-1]) < 1e-6
+    assert pyr.slip[-1] == pytest.approx(-scene.e * pyr.slip[0], abs=1e-3)
+    assert pyr.regime == "reversal"
+    assert pyr2.bodies[0] == pyr.bodies[0]
+    assert any("pyramidal cone" in n for n in pyr.notes)
+
+
+def test_solreffriction_exists_only_on_pairs() -> None:
+    """MJCF schema: solreffriction is an attribute of contact/pair, not of geom."""
+    with pytest.raises(ValueError, match="solreffriction"):
+        mujoco.MjModel.from_xml_string(
+            '<mujoco><worldbody><geom type="sphere" size="1" solreffriction="0.01 1"/></worldbody></mujoco>')
+    model = mujoco.MjModel.from_xml_string(mjcf(disk(1.0, -1.0, 0.0), ACCURATE))
+    assert model.pair_solreffriction[0, 1] < 0  # the one-step damping, direct form
+
+
+def test_geom_friction_combines_by_max_and_pair_overrides() -> None:
+    """MuJoCo docs (Contact parameters): with equal priority the contact friction
+    is the element-wise max of the two geoms'; an explicit pair sets its own."""
+    xml = """<mujoco><worldbody><geom type="plane" size="1 1 1" friction="0.2 0.005 0.0001"/>
+    <body pos="0 0 0.099"><freejoint/><geom type="sphere" size="0.1" friction="0.5 0.005 0.0001"/></body>
+    </worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 1 and data.contact[0].friction[0] == pytest.approx(0.5)
+    pair = mujoco.MjModel.from_xml_string(mjcf(disk(1.0, -1.0, 0.0, mu=0.37), DEFAULT))
+    assert pair.pair_friction[0, 0] == pytest.approx(0.37)
+
+
+def test_zero_distance_contact_acts_one_step_late() -> None:
+    """Touching at exactly zero distance with margin 0: no constraint in step 1,
+    the impulse acts on a pose moved by one step, an error O(dt) (halves with dt);
+    the accurate preset's 1e-6 m margin removes it."""
+    scene = rod(0.7, 0.0, -1.0, 1.0, mu=0.8)
+    errs = []
+    for dt in (5e-4, 2.5e-4):
+        rep = ENGINE.replay(scene, Settings(dt=dt, iterations=100, params={**ACCURATE.params, "margin": 0.0}))
+        assert any("first contact constraint at step 2" in n for n in rep.notes)
+        errs.append(error_vs(scene, rep, "newton-lcp"))
+    assert errs[0] > 1e-5
+    assert errs[1] / errs[0] == pytest.approx(0.5, abs=0.05)
+    rep = ENGINE.replay(scene, ACCURATE)
+    assert not rep.notes
+    assert error_vs(scene, rep, "newton-lcp") < TOLERANCES[("accurate", "sticking")]["newton-lcp"]
+
+
+def test_continuous_dampratio_inverts_the_closed_form() -> None:
+    """e = exp(-zeta*pi/sqrt(1 - zeta**2)) (linear spring-damper, continuous time)."""
+    for e in (0.1, 0.5, 0.9):
+        z = continuous_dampratio(e)
+        assert math.exp(-z * math.pi / math.sqrt(1 - z * z)) == pytest.approx(e, rel=1e-12)
+
+
+@pytest.mark.parametrize("dt", [1e-4, 5e-4])
+def test_compliant_calibration_reproduces_e(dt: float) -> None:
+    """Calibrated per time step, the compliant contact bounces a sphere with the
+    asked e; the calibration differs from the continuous formula and between time steps."""
+    e, tc = 0.5, 2e-3
+    scene = disk(0.0, -1.0, 0.0, e=e)
+    settings = Settings(dt=dt, iterations=100, max_steps=20000,
+                        params={"restitution": "compliant", "timeconst": tc, "cone": "elliptic",
+                                "tolerance": 1e-12, "invweight_scale": 1e-3})
+    rep = ENGINE.replay(scene, settings)
+    assert rep.bodies[0].v == pytest.approx(e, abs=1e-6)
+    assert len(rep.slip) - 1 >= 2  # steps in contact: spread over several, unlike the one-step recipe
+    zeta = calibrated_dampratio(e, dt, tc)
+    assert abs(zeta - continuous_dampratio(e)) > 1e-3
+    # the continuous-limit damping ratio gives another e at this time step
+    raw = ENGINE.replay(scene, with_params(settings, solref=(tc, continuous_dampratio(e))))
+    assert abs(raw.bodies[0].v - e) > 1e-3
+
+
+def test_compliant_calibration_depends_on_dt() -> None:
+    assert abs(calibrated_dampratio(0.5, 1e-4, 2e-3) - calibrated_dampratio(0.5, 5e-4, 2e-3)) > 1e-3
+
+
+def test_model_reused_across_initial_states() -> None:
+    engine = MujocoEngine()
+    first = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
+    second = engine.replay(disk(3.0, -2.0, 5.0), ACCURATE)
+    third = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
+    assert len(engine._cache) == 1
+    assert third.bodies == first.bodies and third.slip.tolist() == first.slip.tolist()
+    fresh = MujocoEngine().replay(disk(3.0, -2.0, 5.0), ACCURATE)
+    assert fresh.bodies == second.bodies
+    engine.replay(disk(1.0, -1.0, 0.0, mu=0.5), ACCURATE)
+    assert len(engine._cache) == 2  # another material: another model
+
+
+def test_no_contact_within_budget_is_an_error() -> None:
+    scene = Scene("away", (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.2), 0.0, (0.0, 1.0), 0.0),
+                           SceneBody(Ground())), 0.5, 0.3)
+    with pytest.raises(EngineError, match="no contact"):
+        ENGINE.replay(scene, Settings(dt=1e-3, max_steps=50))
+
+
+def test_no_separation_within_budget_is_an_error() -> None:
+    with pytest.raises(EngineError, match="no separation"):
+        ENGINE.replay(disk(0.0, -1.0, 0.0), Settings(dt=0.002, iterations=100, max_steps=5))
+
+
+def test_tunnelling_is_an_error() -> None:
+    with pytest.raises(EngineError, match="tunnelling"):
+        ENGINE.replay(disk(0.0, -200.0, 0.0, r=0.01), DEFAULT)
+
+
+def test_mu_static_is_noted() -> None:
+    scene = Scene("ms", disk(1.0, -1.0, 0.0).bodies, 0.5, 0.3, mu_static=0.6)
+    rep = ENGINE.replay(scene, ACCURATE)
+    assert any("mu_static" in n for n in rep.notes)
