@@ -401,6 +401,10 @@ class MujocoEngine:
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
         """Play the scene's impact until the bodies separate.
 
+        The loop only steps and copies the state; impulses are read afterwards
+        as the momentum change of body 1 minus the gravity impulse (exact for
+        any integrator, since contact and gravity are the only forces), and
+        the slip from the post-step velocities at each step's contact point.
         Raises EngineError on NaN, divergence, tunnelling, no contact or no
         separation within ``settings.max_steps``.
         """
@@ -413,104 +417,128 @@ class MujocoEngine:
                 a = built.qadr[index]
                 data.qpos[a:a + 3] = (body.position[0], body.position[1], body.angle)
                 data.qvel[a:a + 3] = (body.velocity[0], body.velocity[1], body.omega)
-        i1, i2 = _order(scene)
-        notes = self._static_notes(scene, o)
+        i1, _ = _order(scene)
+        a1 = built.qadr[i1]
+        m1 = scene.bodies[i1].mass
         dt = settings.dt
-        force = np.zeros(6)
-        impulse = np.zeros(3)  # world frame, on body 1, from mj_contactForce
-        gen_impulse = np.zeros(2)  # world x, z impulse on body 1 from M*qacc - qfrc_smooth
-        mqacc = np.zeros(model.nv)
-        a1 = built.qadr.get(i1)
-        a2 = built.qadr.get(i2)
-        normal = tangent = None
-        slip: list[float] = []
-        max_pen = 0.0
-        quiet = 0
-        touched = False
-        first_step: int | None = None
-        steps = 0
+        g_dv = -scene.gravity * dt  # gravity's velocity change per step along z
+        speed = max(max(math.hypot(*b.velocity) for b in scene.bodies), abs(g_dv), 1e-12)
+        quiet_tol = 1e-12 * speed
+        max_steps = settings.max_steps
         size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
+        qpos = np.empty((max_steps + 1, model.nq))
+        qvel = np.empty((max_steps + 1, model.nv))
+        qpos[0] = data.qpos
+        qvel[0] = data.qvel
+        contact_steps: list[int] = []
+        points: list[tuple[float, float]] = []
+        normal: tuple[float, float] | None = None
+        max_pen = 0.0
+        max_ncon = 0
+        quiet = 0
+        step = 0
+        separated = False
+        step_fn = mujoco.mj_step
         t0 = time.perf_counter()
-        for steps in range(1, settings.max_steps + 1):
-            qpos_before = data.qpos.copy()
-            mujoco.mj_step(model, data)
+        for step in range(1, max_steps + 1):
+            step_fn(model, data)
+            qpos[step] = data.qpos
+            qvel[step] = data.qvel
             ncon = data.ncon
-            step_impulse = np.zeros(3)
-            pos = np.zeros(3)
-            for j in range(ncon):
-                con = data.contact[j]
-                mujoco.mj_contactForce(model, data, j, force)
-                frame = con.frame.reshape(3, 3)
-                step_impulse += frame.T @ force[:3] * dt
-                pos += con.pos
-                max_pen = max(max_pen, -float(con.dist))
-            if not np.all(np.isfinite(data.qvel)) or not np.all(np.isfinite(data.qpos)):
-                raise EngineError(f"MuJoCo diverged: NaN state at step {steps}")
-            if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-                raise EngineError(f"MuJoCo diverged: bad qacc at step {steps}")
-            if max_pen > size:
-                raise EngineError(f"tunnelling: penetration {max_pen:.3g} m exceeds the body half-thickness {size:.3g} m")
-            mujoco.mj_mulM(model, data, mqacc, data.qacc)
-            gen = (mqacc - data.qfrc_smooth) * dt
-            if a1 is not None:
-                step_gen = gen[a1:a1 + 2]
-            else:  # body 1 is never the ground (see _order); kept for completeness
-                step_gen = -gen[a2:a2 + 2] if a2 is not None else np.zeros(2)
-            active = ncon > 0 and float(np.linalg.norm(step_gen)) > 0.0
-            if active:
-                if not touched:
-                    first_step = steps
-                    n3 = data.contact[0].frame[:3]
-                    normal = np.array([n3[0], n3[2]])  # scene frame, into body 1
-                    tangent = np.array([normal[1], -normal[0]])
-                    slip.append(self._slip(scene, data, built, i1, i2, pos / ncon, normal, tangent, qpos_before, before=True))
-                touched = True
-                quiet = 0
-                impulse += step_impulse
-                gen_impulse += step_gen
-                slip.append(self._slip(scene, data, built, i1, i2, pos / ncon, normal, tangent, qpos_before))
-            elif touched:
+            if ncon:
+                dvx = qvel[step, a1] - qvel[step - 1, a1]
+                dvz = qvel[step, a1 + 1] - qvel[step - 1, a1 + 1] - g_dv
+                if abs(dvx) > quiet_tol or abs(dvz) > quiet_tol:
+                    con = data.contact[0]
+                    dist = float(con.dist)
+                    if ncon > 1:
+                        dist = min(float(c) for c in data.contact.dist[:ncon])
+                        max_ncon = max(max_ncon, ncon)
+                    pen = -dist
+                    if pen > max_pen:
+                        max_pen = pen
+                        if pen > size:
+                            raise EngineError(f"tunnelling: penetration {pen:.3g} m exceeds the body "
+                                              f"half-thickness {size:.3g} m at step {step}")
+                    pos = con.pos
+                    if normal is None:
+                        frame = con.frame
+                        normal = (float(frame[0]), float(frame[2]))  # scene frame, into body 1
+                    contact_steps.append(step)
+                    points.append((float(pos[0]), float(pos[2])))
+                    quiet = 0
+                    continue
+            if contact_steps:
                 quiet += 1
                 if quiet >= _SEPARATED_STEPS:
+                    separated = True
                     break
-        else:
-            wall = time.perf_counter() - t0
-            if not touched:
-                raise EngineError(f"no contact within {settings.max_steps} steps")
-            raise EngineError(f"no separation within {settings.max_steps} steps ({wall:.3g} s)")
         wall = time.perf_counter() - t0
-        if normal is None or tangent is None:  # pragma: no cover - set at the first contact
-            raise EngineError("contact frame missing")
-        i_n = float(gen_impulse @ normal)
-        i_f = -float(gen_impulse @ tangent)
-        cf_n = float(impulse[0] * normal[0] + impulse[2] * normal[1])
-        cf_f = -float(impulse[0] * tangent[0] + impulse[2] * tangent[1])
-        if math.hypot(cf_n - i_n, cf_f - i_f) > 1e-6 * max(abs(i_n), 1e-9):
-            notes.append(f"mj_contactForce sums to (I_N, I_F) = ({cf_n:.6g}, {cf_f:.6g}) N*s, not the "
-                         f"momentum change ({i_n:.6g}, {i_f:.6g}) N*s: redundant contacts or near-hard "
-                         f"regularisation make the force split ill-posed; the momentum change is reported")
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
+        if not (np.all(np.isfinite(qvel[:step + 1])) and np.all(np.isfinite(qpos[:step + 1]))):
+            raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
+        if not contact_steps or normal is None:
+            raise EngineError(f"no contact within {max_steps} steps")
+        if not separated:
+            raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)")
+        n = np.array(normal)
+        t = np.array([n[1], -n[0]])
+        idx = np.array(contact_steps)
+        dv = qvel[idx, a1:a1 + 2] - qvel[idx - 1, a1:a1 + 2]
+        dv[:, 1] -= g_dv
+        impulse = m1 * dv.sum(axis=0)  # world (x, z) on body 1
+        i_n = float(impulse @ n)
+        i_f = -float(impulse @ t)
+        slip = self._slip_history(scene, built, qpos, qvel, idx, np.array(points), t)
+        history = np.concatenate(([slip[0]], slip[1]))
         bodies = []
         for index in range(2):
             if index in built.qadr:
                 a = built.qadr[index]
-                bodies.append(BodyState(float(data.qvel[a]), float(data.qvel[a + 1]), float(data.qvel[a + 2])))
+                bodies.append(BodyState(float(qvel[step, a]), float(qvel[step, a + 1]), float(qvel[step, a + 2])))
             else:
                 bodies.append(BodyState(0.0, 0.0, 0.0))
-        history = np.array(slip, dtype=np.float64)
-        scale = max(abs(history[0]), max(math.hypot(*b.velocity) for b in scene.bodies), 1e-9)
+        scale = max(abs(history[0]), speed)
         regime = regime_from_slip(history, tolerance=1e-4 * scale)
-        if first_step is not None and first_step > 1:
-            notes.append(f"first contact constraint at step {first_step}: the impact acts on a pose moved by "
-                         f"{first_step - 1} step(s) (contact at zero distance makes no constraint with margin 0)")
+        notes = self._static_notes(scene, o)
+        if contact_steps[0] > 1:
+            notes.append(f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
+                         f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)")
         if o.restitution == "one-step" and regime == "sliding" and scene.mu > 0:
             notes.append(f"floating while sliding: the convex contact model adds a normal velocity of about "
                          f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s")
+        if max_ncon > 1:
+            notes.append(f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
+                         f"impulses are the momentum change")
         return Replay(
             engine=self.name, version=self.version, settings=settings, bodies=tuple(bodies),
             impulse_normal=i_n, impulse_tangent=i_f, slip=history, regime=regime,
-            max_penetration=max(max_pen, 0.0), steps=steps, wall_s=wall, build_s=built.build_s,
+            max_penetration=max(max_pen, 0.0), steps=step, wall_s=wall, build_s=built.build_s,
             notes=tuple(notes),
         )
+
+    @staticmethod
+    def _slip_history(scene: Scene, built: _Built, qpos: Any, qvel: Any, idx: Any, points: Any,
+                      tangent: Any) -> tuple[float, Any]:
+        """S (eq. 11 sign) before the impact and after each contact step: velocity of
+        body 1's material point minus body 2's along the tangent, at the step's
+        contact point, lever arms from the pose the contact was found at."""
+        i1, i2 = _order(scene)
+        before = 0.0
+        after = np.zeros(len(idx))
+        for index, sign in ((i1, 1.0), (i2, -1.0)):
+            if index not in built.qadr:
+                continue
+            a = built.qadr[index]
+            rx = points[:, 0] - qpos[idx - 1, a]
+            rz = points[:, 1] - qpos[idx - 1, a + 1]
+            u, v, w = qvel[idx, a], qvel[idx, a + 1], qvel[idx, a + 2]
+            after += sign * ((u - w * rz) * tangent[0] + (v + w * rx) * tangent[1])
+            b = scene.bodies[index]
+            before += sign * ((b.velocity[0] - b.omega * rz[0]) * tangent[0]
+                              + (b.velocity[1] + b.omega * rx[0]) * tangent[1])
+        return float(before), after
 
     @staticmethod
     def _static_notes(scene: Scene, o: _Options) -> list[str]:
@@ -523,27 +551,6 @@ class MujocoEngine:
         if scene.mu_static is not None and scene.mu_static != scene.mu:
             notes.append(f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}")
         return notes
-
-    @staticmethod
-    def _slip(scene: Scene, data: mujoco.MjData, built: _Built, i1: int, i2: int, point3: Any,
-              normal: Any, tangent: Any, qpos_before: Any, before: bool = False) -> float:
-        """S (eq. 11 sign): velocity of body 1's material point minus body 2's, along the
-        tangent, at the contact point of the step (lever arms from the pose the contact was found at)."""
-        px, py = float(point3[0]), float(point3[2])
-        vel = []
-        for index in (i1, i2):
-            if index not in built.qadr:
-                vel.append(np.zeros(2))
-                continue
-            a = built.qadr[index]
-            if before:
-                b = scene.bodies[index]
-                u, v, w = b.velocity[0], b.velocity[1], b.omega
-            else:
-                u, v, w = data.qvel[a], data.qvel[a + 1], data.qvel[a + 2]
-            cx, cy = qpos_before[a], qpos_before[a + 1]
-            vel.append(np.array([u - w * (py - cy), v + w * (px - cx)]))
-        return float((vel[0] - vel[1]) @ tangent)
 
 
 def _size(shape: Any) -> float:

@@ -200,10 +200,10 @@ def test_accurate_sticking_matches_newton_lcp_and_poisson(name: str) -> None:
     assert abs(rep.impulse_normal - o.I_N) < tol["newton-lcp"] * o.C0 * scene.bodies[0].mass
     assert abs(rep.impulse_tangent - o.I_F) < tol["newton-lcp"] * o.C0 * scene.bodies[0].mass
     assert rep.slip[0] == pytest.approx(o.S0, abs=1e-12)
-    if scene.bodies[0].shape == Disk(0.1, "cylinder"):
-        # cylinder-plane gives several coincident contacts: their force split is
-        # ill-posed and mj_contactForce's sum is off (measured I_N 2.466 vs 1.5)
-        assert len(rep.notes) == 1 and "mj_contactForce sums to" in rep.notes[0]
+    if isinstance(scene.bodies[0].shape, Box) or scene.bodies[0].shape == Disk(0.1, "cylinder"):
+        # cylinder-plane and box-corner-plane give several contacts along the depth:
+        # their force split is ill-posed (mj_contactForce summed: I_N 2.466 vs 1.5)
+        assert len(rep.notes) == 1 and "coincident contacts" in rep.notes[0]
     else:
         assert rep.notes == ()
 
@@ -428,3 +428,25 @@ def test_mu_static_is_noted() -> None:
     scene = Scene("ms", disk(1.0, -1.0, 0.0).bodies, 0.5, 0.3, mu_static=0.6)
     rep = ENGINE.replay(scene, ACCURATE)
     assert any("mu_static" in n for n in rep.notes)
+
+
+def test_two_free_spheres_match_newton_lcp_in_scene_order() -> None:
+    """Two free spheres, centres on a vertical line, the lower listed first: body 1
+    of the contact is the upper one (normal into it is +y), bodies come back in
+    scene order. Truth: solve with x1 = x2 = 0, y1 = r1, y2 = r2."""
+    r1, r2 = 0.1, 0.15
+    lower = SceneBody(Disk(r2, "sphere"), 3.0, (0.0, 0.0), 0.0, (0.0, 0.5), 4.0)
+    upper = SceneBody(Disk(r1, "sphere"), 1.0, (0.0, r1 + r2), 0.0, (0.5, -1.0), 0.0)
+    scene = Scene("two", (lower, upper), 0.6, 0.5)
+    rep = ENGINE.replay(scene, ACCURATE)
+    b1 = ib.Body(1.0, radius_of_gyration(upper), 0.0, r1, 0.5, -1.0, 0.0)
+    b2 = ib.Body(3.0, radius_of_gyration(lower), 0.0, r2, 0.0, 0.5, 4.0)
+    o = ib.solve(b1, b2, e=0.6, mu=0.5, law="newton-lcp")
+    assert o.regime == "sticking"
+    got_upper, got_lower = rep.bodies[1], rep.bodies[0]
+    tol = TOLERANCES[("accurate", "sticking")]["newton-lcp"] * o.C0
+    for got, want in ((got_upper, o.body1), (got_lower, o.body2)):
+        assert abs(got.u - want.u) < tol and abs(got.v - want.v) < tol
+        assert abs(got.omega - want.omega) * 0.1 < tol
+    assert rep.impulse_normal == pytest.approx(o.I_N, abs=tol)
+    assert rep.impulse_tangent == pytest.approx(o.I_F, abs=tol)
