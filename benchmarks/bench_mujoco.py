@@ -5,6 +5,8 @@ medians (over N repeats) measured in the same run, and the ratio
 
     overhead = (replay wall time - bare mj_step loop for the same steps) / bare loop
 
+for the whole ``replay()`` call and for its stepping loop alone (``loop``),
+
 where the bare loop steps the same compiled model from the same state for the
 same number of steps with no readout.
 """
@@ -48,7 +50,7 @@ def main() -> None:
     engine = MujocoEngine()
     print(f"MuJoCo {engine.version}; medians over {args.repeats} repeats")
     header = (f"{'scene':14s} {'preset':9s} {'steps':>5s} {'build ms':>9s} {'reuse ms':>9s} "
-              f"{'step us':>8s} {'replay ms':>10s} {'loop ms':>8s} {'bare ms':>8s} {'overhead':>9s}")
+              f"{'step us':>8s} {'replay ms':>10s} {'loop ms':>8s} {'bare ms':>8s} {'overhead':>9s} {'loop ovh':>9s}")
     print(header)
     for name, scene in SCENES.items():
         for preset in ("default", "accurate"):
@@ -73,7 +75,7 @@ def main() -> None:
             replay, loop, bare = statistics.median(replays), statistics.median(loops), statistics.median(bares)
             print(f"{name:14s} {preset:9s} {steps:5d} {build * 1e3:9.3f} {reuse * 1e3:9.4f} "
                   f"{bare / steps * 1e6:8.2f} {replay * 1e3:10.3f} {loop * 1e3:8.3f} {bare * 1e3:8.3f} "
-                  f"{(replay - bare) / bare:9.1%}")
+                  f"{(replay - bare) / bare:9.1%} {(loop - bare) / bare:9.1%}")
     print("build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;")
     print("step: bare mj_step; replay: whole replay() call; loop: its stepping loop with readout.")
 

@@ -450,3 +450,45 @@ def test_two_free_spheres_match_newton_lcp_in_scene_order() -> None:
         assert abs(got.omega - want.omega) * 0.1 < tol
     assert rep.impulse_normal == pytest.approx(o.I_N, abs=tol)
     assert rep.impulse_tangent == pytest.approx(o.I_F, abs=tol)
+
+
+def contact_force_impulse(scene: Scene, settings: Settings, steps: int) -> float:
+    """Sum over steps of mj_contactForce (contact frame, normal first) times dt, normal part."""
+    model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
+    scale = settings.params.get("invweight_scale", 1.0)
+    model.body_invweight0[1:] *= scale
+    data = mujoco.MjData(model)
+    b = scene.bodies[0]
+    data.qpos[:] = (*b.position, b.angle)
+    data.qvel[:] = (*b.velocity, b.omega)
+    force = np.zeros(6)
+    total = 0.0
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+        for j in range(data.ncon):
+            mujoco.mj_contactForce(model, data, j, force)
+            total += force[0] * settings.dt
+    return total
+
+
+def test_contact_force_agrees_with_momentum_for_one_contact() -> None:
+    """Sphere, default contact softness: summed mj_contactForce*dt equals the reported
+    I_N (the momentum change) to the solver tolerance. With MuJoCo's default
+    tolerance 1e-8 the Newton solver stops early and efc_force, computed from that
+    qacc, differs by a measured 1.5e-6 relative; at tolerance 1e-12 by < 1e-9."""
+    scene = disk(1.0, -1.0, 0.0)
+    rep = ENGINE.replay(scene, DEFAULT)
+    assert contact_force_impulse(scene, DEFAULT, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-5)
+    tight = with_params(DEFAULT, tolerance=1e-12)
+    rep = ENGINE.replay(scene, tight)
+    assert contact_force_impulse(scene, tight, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-9)
+
+
+def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:
+    """Cylinder (several contacts along its depth), near-hard accurate preset: the
+    summed contact forces disagree with the momentum change, which is what the
+    adapter reports (I_N = 1.5 = (1 + e)*m*C0 exactly for this sticking impact)."""
+    scene = STICKING["cylinder-stick"]
+    rep = ENGINE.replay(scene, ACCURATE)
+    assert rep.impulse_normal == pytest.approx(1.5, abs=1e-6)
+    assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
