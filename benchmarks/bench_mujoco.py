@@ -56,20 +56,22 @@ def main() -> None:
         for preset in ("default", "accurate"):
             settings = engine.presets()[preset]
             builds, reuses, replays, loops, bares = [], [], [], [], []
-            steps = 0
-            for _ in range(args.repeats):
+            for _ in range(args.repeats):  # build: MJCF text + compile, as on a family's first replay
                 t0 = time.perf_counter()
                 model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
                 builds.append(time.perf_counter() - t0)
+            rep = engine.replay(scene, settings)  # compiles once; later replays reuse the model
+            steps = rep.steps
+            for _ in range(args.repeats):
                 t0 = time.perf_counter()
                 rep = engine.replay(scene, settings)
                 replays.append(time.perf_counter() - t0)
                 reuses.append(rep.build_s)
                 loops.append(rep.wall_s)
-                steps = rep.steps
-                data = mujoco.MjData(model)
-                if settings.params.get("invweight_scale", 1.0) != 1.0:
-                    model.body_invweight0[1:] *= settings.params["invweight_scale"]
+            if settings.params.get("invweight_scale", 1.0) != 1.0:
+                model.body_invweight0[1:] *= settings.params["invweight_scale"]
+            data = mujoco.MjData(model)
+            for _ in range(args.repeats):
                 bares.append(bare_loop(model, data, scene, steps))
             build, reuse = statistics.median(builds), statistics.median(reuses)
             replay, loop, bare = statistics.median(replays), statistics.median(loops), statistics.median(bares)
