@@ -24,10 +24,31 @@ from impactbench.engines.mujoco_engine import MujocoEngine, mjcf
 from impactbench.scene import Disk, Ground, Rod, Scene, SceneBody
 
 SCENES = {
-    "sphere-slide": Scene("sphere-slide", (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.1), 0.0, (3.0, -1.0), 0.0),
-                                           SceneBody(Ground())), 0.5, 0.3),
-    "rod-40deg": Scene("rod-40deg", (SceneBody(Rod(1.0, 0.02), 1.0, (0.5 * math.cos(0.7), 0.5 * math.sin(0.7) + 0.01),
-                                               0.7, (0.0, -1.0), 0.0), SceneBody(Ground())), 0.5, 0.8),
+    "sphere-slide": Scene(
+        "sphere-slide",
+        (
+            SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.1), 0.0, (3.0, -1.0), 0.0),
+            SceneBody(Ground()),
+        ),
+        0.5,
+        0.3,
+    ),
+    "rod-40deg": Scene(
+        "rod-40deg",
+        (
+            SceneBody(
+                Rod(1.0, 0.02),
+                1.0,
+                (0.5 * math.cos(0.7), 0.5 * math.sin(0.7) + 0.01),
+                0.7,
+                (0.0, -1.0),
+                0.0,
+            ),
+            SceneBody(Ground()),
+        ),
+        0.5,
+        0.8,
+    ),
 }
 
 
@@ -49,14 +70,18 @@ def main() -> None:
     args = parser.parse_args()
     engine = MujocoEngine()
     print(f"MuJoCo {engine.version}; medians over {args.repeats} repeats")
-    header = (f"{'scene':14s} {'preset':9s} {'steps':>5s} {'build ms':>9s} {'reuse ms':>9s} "
-              f"{'step us':>8s} {'replay ms':>10s} {'loop ms':>8s} {'bare ms':>8s} {'overhead':>9s} {'loop ovh':>9s}")
+    header = (
+        f"{'scene':14s} {'preset':9s} {'steps':>5s} {'build ms':>9s} {'reuse ms':>9s} "
+        f"{'step us':>8s} {'replay ms':>10s} {'loop ms':>8s} {'bare ms':>8s} {'overhead':>9s} {'loop ovh':>9s}"
+    )
     print(header)
     for name, scene in SCENES.items():
         for preset in ("default", "accurate"):
             settings = engine.presets()[preset]
             builds, reuses, replays, loops, bares = [], [], [], [], []
-            for _ in range(args.repeats):  # build: MJCF text + compile, as on a family's first replay
+            for _ in range(
+                args.repeats
+            ):  # build: MJCF text + compile, as on a family's first replay
                 t0 = time.perf_counter()
                 model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
                 builds.append(time.perf_counter() - t0)
@@ -74,11 +99,19 @@ def main() -> None:
             for _ in range(args.repeats):
                 bares.append(bare_loop(model, data, scene, steps))
             build, reuse = statistics.median(builds), statistics.median(reuses)
-            replay, loop, bare = statistics.median(replays), statistics.median(loops), statistics.median(bares)
-            print(f"{name:14s} {preset:9s} {steps:5d} {build * 1e3:9.3f} {reuse * 1e3:9.4f} "
-                  f"{bare / steps * 1e6:8.2f} {replay * 1e3:10.3f} {loop * 1e3:8.3f} {bare * 1e3:8.3f} "
-                  f"{(replay - bare) / bare:9.1%} {(loop - bare) / bare:9.1%}")
-    print("build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;")
+            replay, loop, bare = (
+                statistics.median(replays),
+                statistics.median(loops),
+                statistics.median(bares),
+            )
+            print(
+                f"{name:14s} {preset:9s} {steps:5d} {build * 1e3:9.3f} {reuse * 1e3:9.4f} "
+                f"{bare / steps * 1e6:8.2f} {replay * 1e3:10.3f} {loop * 1e3:8.3f} {bare * 1e3:8.3f} "
+                f"{(replay - bare) / bare:9.1%} {(loop - bare) / bare:9.1%}"
+            )
+    print(
+        "build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;"
+    )
     print("step: bare mj_step; replay: whole replay() call; loop: its stepping loop with readout.")
 
 

@@ -78,12 +78,18 @@ _DEFAULT_PARAMS: dict[str, Any] = {
 ACCEPTED_PARAMS: tuple[str, ...] = tuple(sorted(_DEFAULT_PARAMS))
 """Names accepted in ``Settings.params``."""
 
-_SOLVERS = {"PGS": mujoco.mjtSolver.mjSOL_PGS, "CG": mujoco.mjtSolver.mjSOL_CG,
-            "Newton": mujoco.mjtSolver.mjSOL_NEWTON}
+_SOLVERS = {
+    "PGS": mujoco.mjtSolver.mjSOL_PGS,
+    "CG": mujoco.mjtSolver.mjSOL_CG,
+    "Newton": mujoco.mjtSolver.mjSOL_NEWTON,
+}
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
-_INTEGRATORS = {"Euler": mujoco.mjtIntegrator.mjINT_EULER, "RK4": mujoco.mjtIntegrator.mjINT_RK4,
-                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+_INTEGRATORS = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
 _RESTITUTION = ("engine", "one-step", "compliant")
 _ENGINE_SOLREF = (0.02, 1.0)
 _ENGINE_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -113,7 +119,9 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in value)
     except TypeError as exc:
-        raise ValueError(f"params[{name!r}] must be a sequence of {n} numbers, got {value!r}") from exc
+        raise ValueError(
+            f"params[{name!r}] must be a sequence of {n} numbers, got {value!r}"
+        ) from exc
     if len(out) != n or not all(math.isfinite(v) for v in out):
         raise ValueError(f"params[{name!r}] must be {n} finite numbers, got {value!r}")
     return out
@@ -131,20 +139,30 @@ def _options(scene: Scene, settings: Settings) -> _Options:
         if p[name] not in table:
             raise ValueError(f"params[{name!r}] must be one of {', '.join(table)}, got {p[name]!r}")
     if p["restitution"] not in _RESTITUTION:
-        raise ValueError(f"params['restitution'] must be one of {', '.join(_RESTITUTION)}, got {p['restitution']!r}")
+        raise ValueError(
+            f"params['restitution'] must be one of {', '.join(_RESTITUTION)}, got {p['restitution']!r}"
+        )
     if not float(p["impratio"]) >= 1.0:
         raise ValueError(f"params['impratio'] must be >= 1, got {p['impratio']!r}")
     if int(p["noslip_iterations"]) < 0:
-        raise ValueError(f"params['noslip_iterations'] must be >= 0, got {p['noslip_iterations']!r}")
+        raise ValueError(
+            f"params['noslip_iterations'] must be >= 0, got {p['noslip_iterations']!r}"
+        )
     if not float(p["margin"]) >= 0.0:
         raise ValueError(f"params['margin'] must be >= 0 m, got {p['margin']!r}")
     if not float(p["tolerance"]) >= 0.0:
         raise ValueError(f"params['tolerance'] must be >= 0, got {p['tolerance']!r}")
     if not 0.0 < float(p["invweight_scale"]) <= 1.0:
-        raise ValueError(f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}")
+        raise ValueError(
+            f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}"
+        )
     dt, e = settings.dt, scene.e
     solimp = _floats("solimp", p["solimp"], 5) if p["solimp"] is not None else None
-    srf = _floats("solreffriction", p["solreffriction"], 2) if p["solreffriction"] is not None else None
+    srf = (
+        _floats("solreffriction", p["solreffriction"], 2)
+        if p["solreffriction"] is not None
+        else None
+    )
     given = p["solref"] is not None
     solref = _floats("solref", p["solref"], 2) if given else None
     timeconst = None if p["timeconst"] is None else float(p["timeconst"])
@@ -169,10 +187,19 @@ def _options(scene: Scene, settings: Settings) -> _Options:
     if solref is None or solimp is None:  # pragma: no cover - every branch above sets both
         raise ValueError("params: solref and solimp could not be derived")
     return _Options(
-        solver=p["solver"], cone=p["cone"], impratio=float(p["impratio"]), integrator=p["integrator"],
-        noslip_iterations=int(p["noslip_iterations"]), tolerance=float(p["tolerance"]),
-        solref=(solref[0], solref[1]), solimp=solimp, solreffriction=srf, margin=float(p["margin"]),
-        restitution=mode, timeconst=timeconst, invweight_scale=float(p["invweight_scale"]),
+        solver=p["solver"],
+        cone=p["cone"],
+        impratio=float(p["impratio"]),
+        integrator=p["integrator"],
+        noslip_iterations=int(p["noslip_iterations"]),
+        tolerance=float(p["tolerance"]),
+        solref=(solref[0], solref[1]),
+        solimp=solimp,
+        solreffriction=srf,
+        margin=float(p["margin"]),
+        restitution=mode,
+        timeconst=timeconst,
+        invweight_scale=float(p["invweight_scale"]),
         solref_given=given,
     )
 
@@ -188,18 +215,24 @@ def _geom(shape: Any, name: str) -> str:
             raise ValueError(f"Disk.radius must be positive, got {shape.radius!r}")
         if shape.solid == "sphere":
             return f'<geom name="{name}" type="sphere" size="{shape.radius!r}"/>'
-        return f'<geom name="{name}" type="cylinder" size="{shape.radius!r} {DEPTH!r}" zaxis="0 1 0"/>'
+        return (
+            f'<geom name="{name}" type="cylinder" size="{shape.radius!r} {DEPTH!r}" zaxis="0 1 0"/>'
+        )
     if isinstance(shape, Rod):
         if not (shape.length > 0 and shape.thickness > 0):
             raise ValueError(f"Rod.length and Rod.thickness must be positive, got {shape!r}")
         h = shape.length / 2.0
-        return (f'<geom name="{name}" type="capsule" size="{shape.thickness / 2.0!r}" '
-                f'fromto="{-h!r} 0 0 {h!r} 0 0"/>')
+        return (
+            f'<geom name="{name}" type="capsule" size="{shape.thickness / 2.0!r}" '
+            f'fromto="{-h!r} 0 0 {h!r} 0 0"/>'
+        )
     if isinstance(shape, Box):
         if not (shape.width > 0 and shape.height > 0):
             raise ValueError(f"Box.width and Box.height must be positive, got {shape!r}")
-        return (f'<geom name="{name}" type="box" '
-                f'size="{shape.width / 2.0!r} {DEPTH!r} {shape.height / 2.0!r}"/>')
+        return (
+            f'<geom name="{name}" type="box" '
+            f'size="{shape.width / 2.0!r} {DEPTH!r} {shape.height / 2.0!r}"/>'
+        )
     raise ValueError(f"shape must be Disk, Rod, Box or Ground, got {type(shape).__name__}")
 
 
@@ -220,22 +253,29 @@ def mjcf(scene: Scene, settings: Settings) -> str:
     if all(isinstance(b.shape, Ground) for b in scene.bodies):
         raise ValueError("Scene.bodies: at most one body may be the ground")
     parts = [
-        "<mujoco model=\"impactbench\">",
+        '<mujoco model="impactbench">',
         '<compiler angle="radian" inertiafromgeom="false"/>',
-        f'<option timestep="{settings.dt!r}" gravity="0 0 {-scene.gravity!r}" iterations="{settings.iterations}"'
-        f' solver="{o.solver}" cone="{o.cone}" impratio="{o.impratio!r}" integrator="{o.integrator}"'
-        f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"/>',
+        (
+            f'<option timestep="{settings.dt!r}" gravity="0 0 {-scene.gravity!r}"'
+            f' iterations="{settings.iterations}" solver="{o.solver}" cone="{o.cone}"'
+            f' impratio="{o.impratio!r}" integrator="{o.integrator}"'
+            f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"/>'
+        ),
         '<default><geom contype="0" conaffinity="0"/></default>',
         "<worldbody>",
     ]
     for index, body in enumerate(scene.bodies):
         name = f"g{index}"
         if isinstance(body.shape, Ground):
-            parts.append(f'<geom name="{name}" type="plane" size="{GROUND_HALF!r} {GROUND_HALF!r} 1"/>')
+            parts.append(
+                f'<geom name="{name}" type="plane" size="{GROUND_HALF!r} {GROUND_HALF!r} 1"/>'
+            )
             continue
         if not (body.mass > 0 and math.isfinite(body.mass)):
-            raise ValueError(f"SceneBody.mass must be positive and finite for a {type(body.shape).__name__}, "
-                             f"got {body.mass!r}")
+            raise ValueError(
+                f"SceneBody.mass must be positive and finite for a {type(body.shape).__name__}, "
+                f"got {body.mass!r}"
+            )
         inertia = body.mass * radius_of_gyration(body) ** 2
         parts += [
             f'<body name="b{index}">',
@@ -247,8 +287,10 @@ def mjcf(scene: Scene, settings: Settings) -> str:
             "</body>",
         ]
     parts.append("</worldbody>")
-    pair = (f'<pair geom1="g{i2}" geom2="g{i1}" condim="3" friction="{_fmt((scene.mu, scene.mu, 0.0, 0.0, 0.0))}"'
-            f' solref="{_fmt(o.solref)}" solimp="{_fmt(o.solimp)}" margin="{o.margin!r}"')
+    pair = (
+        f'<pair geom1="g{i2}" geom2="g{i1}" condim="3" friction="{_fmt((scene.mu, scene.mu, 0.0, 0.0, 0.0))}"'
+        f' solref="{_fmt(o.solref)}" solimp="{_fmt(o.solimp)}" margin="{o.margin!r}"'
+    )
     if o.solreffriction is not None:
         pair += f' solreffriction="{_fmt(o.solreffriction)}"'
     parts += ["<contact>", pair + "/>", "</contact>", "</mujoco>"]
@@ -280,11 +322,13 @@ def _bounce(model: mujoco.MjModel, data: mujoco.MjData, dampratio: float) -> flo
     data.qvel[0] = -1.0
     for _ in range(100000):
         mujoco.mj_step(model, data)
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not math.isfinite(data.qvel[0]):
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not math.isfinite(
+            data.qvel[0]
+        ):
             return math.inf  # unstable at this dampratio: counts as too little damping
-        if data.efc_force.size == 0 or data.efc_force[0] <= 0.0:
-            if data.qvel[0] > 0 or data.qpos[0] > 0.1:
-                return max(float(data.qvel[0]), 0.0)
+        released = data.efc_force.size == 0 or data.efc_force[0] <= 0.0
+        if released and (data.qvel[0] > 0 or data.qpos[0] > 0.1):
+            return max(float(data.qvel[0]), 0.0)
     raise EngineError(f"calibration: no rebound with dampratio {dampratio!r}")
 
 
@@ -297,13 +341,16 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
     if not 0.0 < e < 1.0:
         raise ValueError(f"e must be in (0, 1) for the compliant mapping, got {e!r}")
     model = mujoco.MjModel.from_xml_string(
-        _CAL_XML.format(dt=dt, integrator=integrator, tc=timeconst, imp=MAX_IMP))
+        _CAL_XML.format(dt=dt, integrator=integrator, tc=timeconst, imp=MAX_IMP)
+    )
     model.body_invweight0[1] *= 1e-6
     data = mujoco.MjData(model)
     # e falls as dampratio grows; below dt/timeconst the spring is stiffer than the step resolves
     lo, hi = math.log(max(1e-4, dt / timeconst)), math.log(5.0)
     if not _bounce(model, data, math.exp(hi)) <= e <= _bounce(model, data, math.exp(lo)):
-        raise EngineError(f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}")
+        raise EngineError(
+            f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}"
+        )
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if _bounce(model, data, math.exp(mid)) > e:
@@ -328,12 +375,26 @@ class _Built:
 
 def _family_key(scene: Scene, settings: Settings) -> tuple[Any, ...]:
     """What the compiled model depends on: not the pose, velocity or name of the scene."""
-    bodies = tuple(replace(b, position=(0.0, 0.0), angle=0.0, velocity=(0.0, 0.0), omega=0.0)
-                   for b in scene.bodies)
+    bodies = tuple(
+        replace(b, position=(0.0, 0.0), angle=0.0, velocity=(0.0, 0.0), omega=0.0)
+        for b in scene.bodies
+    )
     order = _order(scene)
-    params = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v)
-                          for k, v in settings.params.items()))
-    return (bodies, order, scene.e, scene.mu, scene.gravity, settings.dt, settings.iterations, params)
+    params = tuple(
+        sorted(
+            (k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in settings.params.items()
+        )
+    )
+    return (
+        bodies,
+        order,
+        scene.e,
+        scene.mu,
+        scene.gravity,
+        settings.dt,
+        settings.iterations,
+        params,
+    )
 
 
 class MujocoEngine:
@@ -359,16 +420,35 @@ class MujocoEngine:
         the accuracy floor. ``compliant``: spring-damper with dampratio
         calibrated to e."""
         return {
-            "default": Settings(dt=0.002, iterations=100, max_steps=5000, params={}, preset="default"),
+            "default": Settings(
+                dt=0.002, iterations=100, max_steps=5000, params={}, preset="default"
+            ),
             "accurate": Settings(
-                dt=1e-4, iterations=100, max_steps=5000, preset="accurate",
-                params={"restitution": "one-step", "cone": "elliptic", "solver": "Newton",
-                        "tolerance": 1e-12, "margin": 1e-6, "invweight_scale": 1e-3},
+                dt=1e-4,
+                iterations=100,
+                max_steps=5000,
+                preset="accurate",
+                params={
+                    "restitution": "one-step",
+                    "cone": "elliptic",
+                    "solver": "Newton",
+                    "tolerance": 1e-12,
+                    "margin": 1e-6,
+                    "invweight_scale": 1e-3,
+                },
             ),
             "compliant": Settings(
-                dt=1e-4, iterations=100, max_steps=20000, preset="compliant",
-                params={"restitution": "compliant", "timeconst": 2e-3, "cone": "elliptic",
-                        "tolerance": 1e-12, "invweight_scale": 1e-3},
+                dt=1e-4,
+                iterations=100,
+                max_steps=20000,
+                preset="compliant",
+                params={
+                    "restitution": "compliant",
+                    "timeconst": 2e-3,
+                    "cone": "elliptic",
+                    "tolerance": 1e-12,
+                    "invweight_scale": 1e-3,
+                },
             ),
         }
 
@@ -415,8 +495,8 @@ class MujocoEngine:
         for index, body in enumerate(scene.bodies):
             if index in built.qadr:
                 a = built.qadr[index]
-                data.qpos[a:a + 3] = (body.position[0], body.position[1], body.angle)
-                data.qvel[a:a + 3] = (body.velocity[0], body.velocity[1], body.omega)
+                data.qpos[a : a + 3] = (body.position[0], body.position[1], body.angle)
+                data.qvel[a : a + 3] = (body.velocity[0], body.velocity[1], body.omega)
         i1, _ = _order(scene)
         a1 = built.qadr[i1]
         m1 = scene.bodies[i1].mass
@@ -458,8 +538,10 @@ class MujocoEngine:
                     if pen > max_pen:
                         max_pen = pen
                         if pen > size:
-                            raise EngineError(f"tunnelling: penetration {pen:.3g} m exceeds the body "
-                                              f"half-thickness {size:.3g} m at step {step}")
+                            raise EngineError(
+                                f"tunnelling: penetration {pen:.3g} m exceeds the body "
+                                f"half-thickness {size:.3g} m at step {step}"
+                            )
                     pos = con.pos
                     if normal is None:
                         frame = con.frame
@@ -476,7 +558,7 @@ class MujocoEngine:
         wall = time.perf_counter() - t0
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
-        if not (np.all(np.isfinite(qvel[:step + 1])) and np.all(np.isfinite(qpos[:step + 1]))):
+        if not (np.all(np.isfinite(qvel[: step + 1])) and np.all(np.isfinite(qpos[: step + 1]))):
             raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
         if not contact_steps or normal is None:
             raise EngineError(f"no contact within {max_steps} steps")
@@ -485,7 +567,7 @@ class MujocoEngine:
         n = np.array(normal)
         t = np.array([n[1], -n[0]])
         idx = np.array(contact_steps)
-        dv = qvel[idx, a1:a1 + 2] - qvel[idx - 1, a1:a1 + 2]
+        dv = qvel[idx, a1 : a1 + 2] - qvel[idx - 1, a1 : a1 + 2]
         dv[:, 1] -= g_dv
         impulse = m1 * dv.sum(axis=0)  # world (x, z) on body 1
         i_n = float(impulse @ n)
@@ -496,31 +578,51 @@ class MujocoEngine:
         for index in range(2):
             if index in built.qadr:
                 a = built.qadr[index]
-                bodies.append(BodyState(float(qvel[step, a]), float(qvel[step, a + 1]), float(qvel[step, a + 2])))
+                bodies.append(
+                    BodyState(
+                        float(qvel[step, a]), float(qvel[step, a + 1]), float(qvel[step, a + 2])
+                    )
+                )
             else:
                 bodies.append(BodyState(0.0, 0.0, 0.0))
         scale = max(abs(history[0]), speed)
         regime = regime_from_slip(history, tolerance=1e-4 * scale)
         notes = self._static_notes(scene, o)
         if contact_steps[0] > 1:
-            notes.append(f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
-                         f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)")
+            notes.append(
+                f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
+                f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)"
+            )
         if o.restitution == "one-step" and regime == "sliding" and scene.mu > 0:
-            notes.append(f"floating while sliding: the convex contact model adds a normal velocity of about "
-                         f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s")
+            notes.append(
+                f"floating while sliding: the convex contact model adds a normal velocity of about "
+                f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s"
+            )
         if max_ncon > 1:
-            notes.append(f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
-                         f"impulses are the momentum change")
+            notes.append(
+                f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
+                f"impulses are the momentum change"
+            )
         return Replay(
-            engine=self.name, version=self.version, settings=settings, bodies=tuple(bodies),
-            impulse_normal=i_n, impulse_tangent=i_f, slip=history, regime=regime,
-            max_penetration=max(max_pen, 0.0), steps=step, wall_s=wall, build_s=built.build_s,
+            engine=self.name,
+            version=self.version,
+            settings=settings,
+            bodies=tuple(bodies),
+            impulse_normal=i_n,
+            impulse_tangent=i_f,
+            slip=history,
+            regime=regime,
+            max_penetration=max(max_pen, 0.0),
+            steps=step,
+            wall_s=wall,
+            build_s=built.build_s,
             notes=tuple(notes),
         )
 
     @staticmethod
-    def _slip_history(scene: Scene, built: _Built, qpos: Any, qvel: Any, idx: Any, points: Any,
-                      tangent: Any) -> tuple[float, Any]:
+    def _slip_history(
+        scene: Scene, built: _Built, qpos: Any, qvel: Any, idx: Any, points: Any, tangent: Any
+    ) -> tuple[float, Any]:
         """S (eq. 11 sign) before the impact and after each contact step: velocity of
         body 1's material point minus body 2's along the tangent, at the step's
         contact point, lever arms from the pose the contact was found at."""
@@ -536,20 +638,26 @@ class MujocoEngine:
             u, v, w = qvel[idx, a], qvel[idx, a + 1], qvel[idx, a + 2]
             after += sign * ((u - w * rz) * tangent[0] + (v + w * rx) * tangent[1])
             b = scene.bodies[index]
-            before += sign * ((b.velocity[0] - b.omega * rz[0]) * tangent[0]
-                              + (b.velocity[1] + b.omega * rx[0]) * tangent[1])
+            before += sign * (
+                (b.velocity[0] - b.omega * rz[0]) * tangent[0]
+                + (b.velocity[1] + b.omega * rx[0]) * tangent[1]
+            )
         return float(before), after
 
     @staticmethod
     def _static_notes(scene: Scene, o: _Options) -> list[str]:
         notes = []
         if o.restitution == "engine" and not o.solref_given:
-            notes.append(f"MuJoCo has no restitution coefficient: solref {o.solref} ignores e = {scene.e} "
-                         f"(about 0.13 with the defaults)")
+            notes.append(
+                f"MuJoCo has no restitution coefficient: solref {o.solref} ignores e = {scene.e} "
+                f"(about 0.13 with the defaults)"
+            )
         if o.cone == "pyramidal" and o.solreffriction is not None:
             notes.append("pyramidal cone: solreffriction is ignored, friction uses solref")
         if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}")
+            notes.append(
+                f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}"
+            )
         return notes
 
 

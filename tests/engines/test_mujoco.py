@@ -48,30 +48,72 @@ DEFAULT = ENGINE.presets()["default"]
 
 
 def with_params(settings: Settings, **params: object) -> Settings:
-    return Settings(dt=settings.dt, iterations=settings.iterations, max_steps=settings.max_steps,
-                    params={**settings.params, **params})
+    return Settings(
+        dt=settings.dt,
+        iterations=settings.iterations,
+        max_steps=settings.max_steps,
+        params={**settings.params, **params},
+    )
 
 
-def disk(u: float, v: float, w: float, *, e: float = 0.5, mu: float = 0.3, solid: str = "sphere",
-         r: float = 0.1) -> Scene:
-    return Scene("disk", (SceneBody(Disk(r, solid), 1.0, (0.0, r), 0.0, (u, v), w), SceneBody(Ground())), e, mu)  # type: ignore[arg-type]
+def disk(
+    u: float,
+    v: float,
+    w: float,
+    *,
+    e: float = 0.5,
+    mu: float = 0.3,
+    solid: str = "sphere",
+    r: float = 0.1,
+) -> Scene:
+    return Scene(
+        "disk",
+        (SceneBody(Disk(r, solid), 1.0, (0.0, r), 0.0, (u, v), w), SceneBody(Ground())),
+        e,
+        mu,
+    )  # type: ignore[arg-type]
 
 
-def rod(theta: float, u: float, v: float, w: float, *, e: float = 0.5, mu: float = 0.3,
-        L: float = 1.0, t: float = 0.02) -> Scene:
+def rod(
+    theta: float,
+    u: float,
+    v: float,
+    w: float,
+    *,
+    e: float = 0.5,
+    mu: float = 0.3,
+    L: float = 1.0,
+    t: float = 0.02,
+) -> Scene:
     """A rod whose lower cap touches the ground at x = 0 (cap centre at (0, t/2))."""
     c = (L / 2 * math.cos(theta), L / 2 * math.sin(theta) + t / 2)
-    return Scene("rod", (SceneBody(Rod(L, t), 1.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
+    return Scene(
+        "rod", (SceneBody(Rod(L, t), 1.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu
+    )
 
 
-def box(theta: float, u: float, v: float, w: float, *, e: float = 0.5, mu: float = 1.0,
-        W: float = 0.4, H: float = 0.2) -> Scene:
+def box(
+    theta: float,
+    u: float,
+    v: float,
+    w: float,
+    *,
+    e: float = 0.5,
+    mu: float = 1.0,
+    W: float = 0.4,
+    H: float = 0.2,
+) -> Scene:
     """A box standing on its lowest corner at the origin."""
     corners = [(sx * W / 2, sy * H / 2) for sx in (-1, 1) for sy in (-1, 1)]
-    rot = [(x * math.cos(theta) - y * math.sin(theta), x * math.sin(theta) + y * math.cos(theta)) for x, y in corners]
+    rot = [
+        (x * math.cos(theta) - y * math.sin(theta), x * math.sin(theta) + y * math.cos(theta))
+        for x, y in corners
+    ]
     low = min(rot, key=lambda p: p[1])
     c = (-low[0], -low[1])
-    return Scene("box", (SceneBody(Box(W, H), 2.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
+    return Scene(
+        "box", (SceneBody(Box(W, H), 2.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu
+    )
 
 
 def contact_point(body: SceneBody) -> tuple[float, float]:
@@ -82,12 +124,18 @@ def contact_point(body: SceneBody) -> tuple[float, float]:
     if isinstance(shape, Disk):
         return cx, cy - shape.radius
     if isinstance(shape, Rod):
-        ends = [(cx + s * shape.length / 2 * math.cos(th), cy + s * shape.length / 2 * math.sin(th)) for s in (-1, 1)]
+        ends = [
+            (cx + s * shape.length / 2 * math.cos(th), cy + s * shape.length / 2 * math.sin(th))
+            for s in (-1, 1)
+        ]
         x, y = min(ends, key=lambda p: p[1])
         return x, y - shape.thickness / 2
     if isinstance(shape, Box):
-        pts = [(cx + x * math.cos(th) - y * math.sin(th), cy + x * math.sin(th) + y * math.cos(th))
-               for x in (-shape.width / 2, shape.width / 2) for y in (-shape.height / 2, shape.height / 2)]
+        pts = [
+            (cx + x * math.cos(th) - y * math.sin(th), cy + x * math.sin(th) + y * math.cos(th))
+            for x in (-shape.width / 2, shape.width / 2)
+            for y in (-shape.height / 2, shape.height / 2)
+        ]
         return min(pts, key=lambda p: p[1])
     raise TypeError(shape)
 
@@ -95,8 +143,15 @@ def contact_point(body: SceneBody) -> tuple[float, float]:
 def truth_body(scene: Scene) -> ib.Body:
     b = scene.bodies[0]
     px, py = contact_point(b)
-    return ib.Body(b.mass, radius_of_gyration(b), b.position[0] - px, b.position[1] - py,
-                   b.velocity[0], b.velocity[1], b.omega)
+    return ib.Body(
+        b.mass,
+        radius_of_gyration(b),
+        b.position[0] - px,
+        b.position[1] - py,
+        b.velocity[0],
+        b.velocity[1],
+        b.omega,
+    )
 
 
 def truth(scene: Scene, law: str) -> ib.Outcome:
@@ -150,15 +205,20 @@ def test_unknown_param_is_rejected_naming_it() -> None:
 def test_mjcf_has_planar_joints_no_gravity_and_one_pair() -> None:
     model = mujoco.MjModel.from_xml_string(mjcf(rod(0.7, 0.0, -1.0, 0.0), DEFAULT))
     assert model.nv == 3 and model.njnt == 3  # slide x, slide z, hinge: not a free joint
-    assert list(model.jnt_type) == [mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_SLIDE,
-                                    mujoco.mjtJoint.mjJNT_HINGE]
+    assert list(model.jnt_type) == [
+        mujoco.mjtJoint.mjJNT_SLIDE,
+        mujoco.mjtJoint.mjJNT_SLIDE,
+        mujoco.mjtJoint.mjJNT_HINGE,
+    ]
     assert np.all(model.opt.gravity == 0.0)
     assert model.npair == 1 and model.nexclude == 0
     assert np.all(model.geom_contype == 0) and np.all(model.geom_conaffinity == 0)
     # inertia about the hinge axis is m k**2 (explicit diaginertia)
     k = radius_of_gyration(rod(0.7, 0.0, -1.0, 0.0).bodies[0])
     assert model.body_inertia[1, 1] == pytest.approx(1.0 * k * k, rel=1e-12)
-    g = mujoco.MjModel.from_xml_string(mjcf(Scene("g", rod(0.7, 0, -1, 0).bodies, 0.5, 0.3, gravity=9.81), DEFAULT))
+    g = mujoco.MjModel.from_xml_string(
+        mjcf(Scene("g", rod(0.7, 0, -1, 0).bodies, 0.5, 0.3, gravity=9.81), DEFAULT)
+    )
     assert g.opt.gravity[2] == -9.81
 
 
@@ -238,7 +298,7 @@ def convex_sliding(scene: Scene) -> tuple[float, float, float]:
     a, b, c, S0, C0, mu = o.a, o.b, o.c, o.S0, o.C0, scene.mu
     I_N = ((1 + scene.e) * C0 + mu * s * S0) / ((c * sigma + b) + mu * s * (a * sigma + c))
     I_F = sigma * I_N
-    k2 = b1.k ** 2
+    k2 = b1.k**2
     u = b1.u - I_F / b1.mass
     v = b1.v + I_N / b1.mass
     w = b1.omega + (-I_F * b1.y - I_N * b1.x) / (b1.mass * k2)
@@ -267,11 +327,19 @@ def test_floating_while_sliding(name: str) -> None:
     assert any("floating while sliding" in n for n in rep.notes)
 
 
-@pytest.mark.parametrize(("cone", "solver", "impratio"),
-                         [(c, s, i) for c, s, i in itertools.product(("elliptic", "pyramidal"),
-                                                                     ("Newton", "CG", "PGS"), (1.0, 100.0))
-                          if not (c == "elliptic" and s == "PGS" and i == 100.0)])
-def test_floating_survives_every_cone_solver_impratio(cone: str, solver: str, impratio: float) -> None:
+@pytest.mark.parametrize(
+    ("cone", "solver", "impratio"),
+    [
+        (c, s, i)
+        for c, s, i in itertools.product(
+            ("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0)
+        )
+        if not (c == "elliptic" and s == "PGS" and i == 100.0)
+    ],
+)
+def test_floating_survives_every_cone_solver_impratio(
+    cone: str, solver: str, impratio: float
+) -> None:
     """No cone, solver or impratio removes the spurious normal velocity (measured:
     elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s)."""
     scene = SLIDING["sphere-slide"]
@@ -316,7 +384,9 @@ def test_pyramidal_cone_ignores_solreffriction() -> None:
     scene = STICKING["sphere-spin-stick"]
     ell = ENGINE.replay(scene, ACCURATE)
     pyr = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal"))
-    pyr2 = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal", solreffriction=(-1e-9, -123.0)))
+    pyr2 = ENGINE.replay(
+        scene, with_params(ACCURATE, cone="pyramidal", solreffriction=(-1e-9, -123.0))
+    )
     assert abs(ell.slip[-1]) < 1e-6
     assert pyr.slip[-1] == pytest.approx(-scene.e * pyr.slip[0], abs=1e-3)
     assert pyr.regime == "reversal"
@@ -328,7 +398,8 @@ def test_solreffriction_exists_only_on_pairs() -> None:
     """MJCF schema: solreffriction is an attribute of contact/pair, not of geom."""
     with pytest.raises(ValueError, match="solreffriction"):
         mujoco.MjModel.from_xml_string(
-            '<mujoco><worldbody><geom type="sphere" size="1" solreffriction="0.01 1"/></worldbody></mujoco>')
+            '<mujoco><worldbody><geom type="sphere" size="1" solreffriction="0.01 1"/></worldbody></mujoco>'
+        )
     model = mujoco.MjModel.from_xml_string(mjcf(disk(1.0, -1.0, 0.0), ACCURATE))
     assert model.pair_solreffriction[0, 1] < 0  # the one-step damping, direct form
 
@@ -354,7 +425,9 @@ def test_zero_distance_contact_acts_one_step_late() -> None:
     scene = rod(0.7, 0.0, -1.0, 1.0, mu=0.8)
     errs = []
     for dt in (5e-4, 2.5e-4):
-        rep = ENGINE.replay(scene, Settings(dt=dt, iterations=100, params={**ACCURATE.params, "margin": 0.0}))
+        rep = ENGINE.replay(
+            scene, Settings(dt=dt, iterations=100, params={**ACCURATE.params, "margin": 0.0})
+        )
         assert any("first contact constraint at step 2" in n for n in rep.notes)
         errs.append(error_vs(scene, rep, "newton-lcp"))
     assert errs[0] > 1e-5
@@ -377,12 +450,23 @@ def test_compliant_calibration_reproduces_e(dt: float) -> None:
     asked e; the calibration differs from the continuous formula and between time steps."""
     e, tc = 0.5, 2e-3
     scene = disk(0.0, -1.0, 0.0, e=e)
-    settings = Settings(dt=dt, iterations=100, max_steps=20000,
-                        params={"restitution": "compliant", "timeconst": tc, "cone": "elliptic",
-                                "tolerance": 1e-12, "invweight_scale": 1e-3})
+    settings = Settings(
+        dt=dt,
+        iterations=100,
+        max_steps=20000,
+        params={
+            "restitution": "compliant",
+            "timeconst": tc,
+            "cone": "elliptic",
+            "tolerance": 1e-12,
+            "invweight_scale": 1e-3,
+        },
+    )
     rep = ENGINE.replay(scene, settings)
     assert rep.bodies[0].v == pytest.approx(e, abs=1e-6)
-    assert len(rep.slip) - 1 >= 2  # steps in contact: spread over several, unlike the one-step recipe
+    assert (
+        len(rep.slip) - 1 >= 2
+    )  # steps in contact: spread over several, unlike the one-step recipe
     zeta = calibrated_dampratio(e, dt, tc)
     assert abs(zeta - continuous_dampratio(e)) > 1e-3
     # the continuous-limit damping ratio gives another e at this time step
@@ -408,8 +492,15 @@ def test_model_reused_across_initial_states() -> None:
 
 
 def test_no_contact_within_budget_is_an_error() -> None:
-    scene = Scene("away", (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.2), 0.0, (0.0, 1.0), 0.0),
-                           SceneBody(Ground())), 0.5, 0.3)
+    scene = Scene(
+        "away",
+        (
+            SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.2), 0.0, (0.0, 1.0), 0.0),
+            SceneBody(Ground()),
+        ),
+        0.5,
+        0.3,
+    )
     with pytest.raises(EngineError, match="no contact"):
         ENGINE.replay(scene, Settings(dt=1e-3, max_steps=50))
 
@@ -478,10 +569,14 @@ def test_contact_force_agrees_with_momentum_for_one_contact() -> None:
     qacc, differs by a measured 1.5e-6 relative; at tolerance 1e-12 by < 1e-9."""
     scene = disk(1.0, -1.0, 0.0)
     rep = ENGINE.replay(scene, DEFAULT)
-    assert contact_force_impulse(scene, DEFAULT, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-5)
+    assert contact_force_impulse(scene, DEFAULT, rep.steps) == pytest.approx(
+        rep.impulse_normal, rel=1e-5
+    )
     tight = with_params(DEFAULT, tolerance=1e-12)
     rep = ENGINE.replay(scene, tight)
-    assert contact_force_impulse(scene, tight, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-9)
+    assert contact_force_impulse(scene, tight, rep.steps) == pytest.approx(
+        rep.impulse_normal, rel=1e-9
+    )
 
 
 def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:
