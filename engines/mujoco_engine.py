@@ -74,6 +74,8 @@ _DEFAULT_PARAMS: dict[str, Any] = {
     "restitution": "engine",
     "timeconst": None,
     "invweight_scale": 1.0,
+    "ccd_tolerance": 1e-6,
+    "ccd_iterations": 35,
 }
 ACCEPTED_PARAMS: tuple[str, ...] = tuple(sorted(_DEFAULT_PARAMS))
 """Names accepted in ``Settings.params``."""
@@ -113,6 +115,8 @@ class _Options:
     timeconst: float | None
     invweight_scale: float
     solref_given: bool
+    ccd_tolerance: float
+    ccd_iterations: int
 
 
 def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
@@ -152,6 +156,10 @@ def _options(scene: Scene, settings: Settings) -> _Options:
         raise ValueError(f"params['margin'] must be >= 0 m, got {p['margin']!r}")
     if not float(p["tolerance"]) >= 0.0:
         raise ValueError(f"params['tolerance'] must be >= 0, got {p['tolerance']!r}")
+    if not float(p["ccd_tolerance"]) > 0.0:
+        raise ValueError(f"params['ccd_tolerance'] must be > 0, got {p['ccd_tolerance']!r}")
+    if int(p["ccd_iterations"]) < 1:
+        raise ValueError(f"params['ccd_iterations'] must be >= 1, got {p['ccd_iterations']!r}")
     if not 0.0 < float(p["invweight_scale"]) <= 1.0:
         raise ValueError(
             f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}"
@@ -201,6 +209,8 @@ def _options(scene: Scene, settings: Settings) -> _Options:
         timeconst=timeconst,
         invweight_scale=float(p["invweight_scale"]),
         solref_given=given,
+        ccd_tolerance=float(p["ccd_tolerance"]),
+        ccd_iterations=int(p["ccd_iterations"]),
     )
 
 
@@ -237,13 +247,11 @@ def _geom(shape: Any, name: str) -> str:
 
 
 def _order(scene: Scene) -> tuple[int, int]:
-    """(index of body 1, index of body 2): the ground is body 2; else the higher cg is body 1."""
-    b0, b1 = scene.bodies
-    if isinstance(b1.shape, Ground):
-        return 0, 1
-    if isinstance(b0.shape, Ground):
+    """(index of body 1, index of body 2) as :func:`impactbench.scene.contact` picks
+    them: the free body is body 1 on the ground, else ``scene.bodies[0]``."""
+    if isinstance(scene.bodies[0].shape, Ground):
         return 1, 0
-    return (0, 1) if b0.position[1] >= b1.position[1] else (1, 0)
+    return 0, 1
 
 
 def mjcf(scene: Scene, settings: Settings) -> str:
@@ -259,7 +267,8 @@ def mjcf(scene: Scene, settings: Settings) -> str:
             f'<option timestep="{settings.dt!r}" gravity="0 0 {-scene.gravity!r}"'
             f' iterations="{settings.iterations}" solver="{o.solver}" cone="{o.cone}"'
             f' impratio="{o.impratio!r}" integrator="{o.integrator}"'
-            f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"/>'
+            f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"'
+            f' ccd_tolerance="{o.ccd_tolerance!r}" ccd_iterations="{o.ccd_iterations}"/>'
         ),
         '<default><geom contype="0" conaffinity="0"/></default>',
         "<worldbody>",
@@ -417,7 +426,7 @@ class MujocoEngine:
         step), elliptic cone, tolerance 1e-12, a 1e-6 m margin so that a contact
         at zero distance acts in the first step, and the regularisation scaled
         by 1e-3 (``body_invweight0``) so that ``solimp`` dmax = 0.9999 is not
-        the accuracy floor. ``compliant``: spring-damper with dampratio
+        the accuracy floor, and the convex collider's tolerance 1e-12. ``compliant``: spring-damper with dampratio
         calibrated to e."""
         return {
             "default": Settings(
@@ -435,6 +444,8 @@ class MujocoEngine:
                     "tolerance": 1e-12,
                     "margin": 1e-6,
                     "invweight_scale": 1e-3,
+                    "ccd_tolerance": 1e-12,
+                    "ccd_iterations": 1000,
                 },
             ),
             "compliant": Settings(
@@ -448,6 +459,8 @@ class MujocoEngine:
                     "cone": "elliptic",
                     "tolerance": 1e-12,
                     "invweight_scale": 1e-3,
+                    "ccd_tolerance": 1e-12,
+                    "ccd_iterations": 1000,
                 },
             ),
         }
@@ -499,6 +512,7 @@ class MujocoEngine:
                 data.qvel[a : a + 3] = (body.velocity[0], body.velocity[1], body.omega)
         i1, _ = _order(scene)
         a1 = built.qadr[i1]
+        gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{i1}")
         m1 = scene.bodies[i1].mass
         dt = settings.dt
         g_dv = -scene.gravity * dt  # gravity's velocity change per step along z
@@ -537,15 +551,17 @@ class MujocoEngine:
                     pen = -dist
                     if pen > max_pen:
                         max_pen = pen
-                        if pen > size:
+                        if pen > 2.0 * size:
                             raise EngineError(
                                 f"tunnelling: penetration {pen:.3g} m exceeds the body "
-                                f"half-thickness {size:.3g} m at step {step}"
+                                f"thickness {2.0 * size:.3g} m at step {step}"
                             )
                     pos = con.pos
                     if normal is None:
+                        # the frame's normal points from con.geom[0] into con.geom[1]
                         frame = con.frame
-                        normal = (float(frame[0]), float(frame[2]))  # scene frame, into body 1
+                        sign = 1.0 if int(con.geom[1]) == gid1 else -1.0
+                        normal = (sign * float(frame[0]), sign * float(frame[2]))  # into body 1
                     contact_steps.append(step)
                     points.append((float(pos[0]), float(pos[2])))
                     quiet = 0
@@ -593,10 +609,14 @@ class MujocoEngine:
                 f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
                 f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)"
             )
-        if o.restitution == "one-step" and regime == "sliding" and scene.mu > 0:
+        if o.restitution == "one-step" and abs(history[-1]) > 1e-4 * scale and scene.mu > 0:
             notes.append(
                 f"floating while sliding: the convex contact model adds a normal velocity of about "
                 f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s"
+            )
+        if max_pen > size:
+            notes.append(
+                f"deep penetration: {max_pen:.3g} m, more than the body half-thickness {size:.3g} m"
             )
         if max_ncon > 1:
             notes.append(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -23,7 +24,20 @@ from impactbench.engines.mujoco_engine import (
     continuous_dampratio,
     mjcf,
 )
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
+from impactbench.metrics import errors
+from impactbench.registry import scenarios
+from impactbench.scene import (
+    Box,
+    Disk,
+    Ground,
+    Rod,
+    Scene,
+    SceneBody,
+    analytic,
+    contact,
+    contact_velocity,
+    radius_of_gyration,
+)
 
 # Tolerance table (same numbers in docs/engines/mujoco.md): (preset, regime) ->
 # largest error / C0 against newton-lcp (the engine's own model) and against
@@ -37,6 +51,9 @@ TOLERANCES: dict[tuple[str, str], dict[str, float]] = {
     # sliding: the convex model's floating; against its closed form measured <= 1e-7,
     # against newton-lcp measured 0.325 (sphere S0 = 3 C0) and 0.10 (rod)
     ("accurate", "sliding"): {"convex": 1e-6, "newton-lcp": 0.35},
+    # two free cylinders: MuJoCo's convex collider (not an analytic pair) leaves the
+    # normal ~2e-6 rad off even at ccd_tolerance 1e-12: measured 2.5e-6 and 4.7e-6
+    ("accurate", "sliding-convex-collider"): {"convex": 1e-5},
     # default: e is ignored; the head-on bounce has e_eff in this band (measured 0.136)
     # and the error against newton-lcp is |e - e_eff| of C0
     ("default", "head-on"): {"e_min": 0.10, "e_max": 0.16, "newton-lcp-minus-e-gap": 1e-9},
@@ -521,24 +538,24 @@ def test_mu_static_is_noted() -> None:
     assert any("mu_static" in n for n in rep.notes)
 
 
-def test_two_free_spheres_match_newton_lcp_in_scene_order() -> None:
-    """Two free spheres, centres on a vertical line, the lower listed first: body 1
-    of the contact is the upper one (normal into it is +y), bodies come back in
-    scene order. Truth: solve with x1 = x2 = 0, y1 = r1, y2 = r2."""
-    r1, r2 = 0.1, 0.15
-    lower = SceneBody(Disk(r2, "sphere"), 3.0, (0.0, 0.0), 0.0, (0.0, 0.5), 4.0)
-    upper = SceneBody(Disk(r1, "sphere"), 1.0, (0.0, r1 + r2), 0.0, (0.5, -1.0), 0.0)
+def test_two_free_spheres_body_one_is_listed_first() -> None:
+    """Two free spheres, centres on a vertical line, the lower listed first: as in
+    impactbench.scene.contact, body 1 is bodies[0] and the normal points into it
+    (-y here), so the seed's frame is the world turned by pi. Truth: solve with
+    x1 = x2 = 0, y1 = r2 (lower sphere), y2 = r1, velocities rotated by pi."""
+    r_low, r_up = 0.15, 0.1
+    lower = SceneBody(Disk(r_low, "sphere"), 3.0, (0.0, 0.0), 0.0, (0.0, 0.5), 4.0)
+    upper = SceneBody(Disk(r_up, "sphere"), 1.0, (0.0, r_low + r_up), 0.0, (0.5, -1.0), 0.0)
     scene = Scene("two", (lower, upper), 0.6, 0.5)
     rep = ENGINE.replay(scene, ACCURATE)
-    b1 = ib.Body(1.0, radius_of_gyration(upper), 0.0, r1, 0.5, -1.0, 0.0)
-    b2 = ib.Body(3.0, radius_of_gyration(lower), 0.0, r2, 0.0, 0.5, 4.0)
+    b1 = ib.Body(3.0, radius_of_gyration(lower), 0.0, r_low, -0.0, -0.5, 4.0)
+    b2 = ib.Body(1.0, radius_of_gyration(upper), 0.0, r_up, -0.5, 1.0, 0.0)
     o = ib.solve(b1, b2, e=0.6, mu=0.5, law="newton-lcp")
     assert o.regime == "sticking"
-    got_upper, got_lower = rep.bodies[1], rep.bodies[0]
     tol = TOLERANCES[("accurate", "sticking")]["newton-lcp"] * o.C0
-    for got, want in ((got_upper, o.body1), (got_lower, o.body2)):
-        assert abs(got.u - want.u) < tol and abs(got.v - want.v) < tol
-        assert abs(got.omega - want.omega) * 0.1 < tol
+    for got, want in ((rep.bodies[0], o.body1), (rep.bodies[1], o.body2)):
+        assert abs(got.u + want.u) < tol and abs(got.v + want.v) < tol  # frame turned by pi
+        assert abs(got.omega - want.omega) * 0.15 < tol
     assert rep.impulse_normal == pytest.approx(o.I_N, abs=tol)
     assert rep.impulse_tangent == pytest.approx(o.I_F, abs=tol)
 
@@ -587,3 +604,67 @@ def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:
     rep = ENGINE.replay(scene, ACCURATE)
     assert rep.impulse_normal == pytest.approx(1.5, abs=1e-6)
     assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
+
+
+def convex_outcome(b1: ib.Body, b2: ib.Body, e: float, mu: float) -> tuple[ib.Body, ib.Body]:
+    """Post-impact bodies (contact frame) of the one-step recipe in MuJoCo's convex
+    model: newton-lcp when it sticks; else sliding at I_F = mu*s*I_N, s the sign of
+    the final slip, with C_end = -(e*C0 + mu*|S_end|) (the closed form of
+    :func:`convex_sliding`, s tried as sign(S0) first, then reversed)."""
+    o = ib.solve(b1, b2, e=e, mu=mu, law="newton-lcp")
+    if o.regime == "sticking":
+        return o.body1, o.body2
+    a, b, c, S0, C0 = o.a, o.b, o.c, o.S0, o.C0
+    first = math.copysign(1.0, S0) if S0 != 0 else 1.0
+    for s in (first, -first):
+        sigma = mu * s
+        N = ((1 + e) * C0 + mu * s * S0) / ((c * sigma + b) + mu * s * (a * sigma + c))
+        if N > 0 and s * (S0 - (a * sigma + c) * N) >= 0:
+            break
+    F = sigma * N
+
+    def after(body: ib.Body, fx: float, fy: float, moment: float) -> ib.Body:
+        if body.is_fixed:
+            return body
+        return body.with_velocity(
+            body.u + fx / body.mass,
+            body.v + fy / body.mass,
+            body.omega + moment / (body.mass * body.k**2),
+        )
+
+    return (
+        after(b1, -F, N, -F * b1.y - N * b1.x),
+        after(b2, F, -N, N * b2.x - F * b2.y),
+    )
+
+
+REGISTRY = {scene.name: scene for scene in scenarios()}
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_registry_accurate_is_the_convex_one_step_model(name: str) -> None:
+    """Every registered scenario, accurate preset: newton-lcp where it sticks
+    (TOLERANCES accurate/sticking, error over C0), the convex closed form where
+    it slides or reverses (TOLERANCES accurate/sliding, error over max(C0, |S0|),
+    since a grazing scene has C0 = 2e-6 m/s)."""
+    scene = REGISTRY[name]
+    rep = ENGINE.replay(scene, ACCURATE)
+    where = contact(scene)
+    # MuJoCo has one friction coefficient: the engine's own model uses mu_static = mu
+    truth_lcp = analytic(replace(scene, mu_static=None), law="newton-lcp")
+    if truth_lcp.outcome.regime == "sticking":
+        err = errors(truth_lcp, rep).velocity
+        assert err < TOLERANCES[("accurate", "sticking")]["newton-lcp"]
+        return
+    want1, want2 = convex_outcome(where.body1, where.body2, scene.e, scene.mu)
+    scale = max(truth_lcp.outcome.C0, abs(truth_lcp.outcome.S0))
+    worst = 0.0
+    for index, want in ((where.index1, want1), (where.index2, want2)):
+        if want.is_fixed:
+            continue
+        u, v, w = contact_velocity(rep.bodies[index], where)
+        worst = max(worst, abs(u - want.u), abs(v - want.v), want.k * abs(w - want.omega))
+    pair = not any(isinstance(b.shape, Ground) for b in scene.bodies)
+    key = ("accurate", "sliding-convex-collider") if pair else ("accurate", "sliding")
+    assert worst / scale < TOLERANCES[key]["convex"]
+    assert any("floating while sliding" in n for n in rep.notes)
