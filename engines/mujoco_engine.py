@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -406,13 +407,30 @@ def _family_key(scene: Scene, settings: Settings) -> tuple[Any, ...]:
     )
 
 
+_MODELS: OrderedDict[tuple[Any, ...], _Built] = OrderedDict()
+"""Compiled models by scene family, shared by all MujocoEngine instances of a process."""
+_MODELS_LOCK = threading.Lock()
+"""Held for a whole replay: a cached MjData serves one replay at a time."""
+
+
 class MujocoEngine:
-    """Replays a Scene in MuJoCo (``mujoco`` Python bindings)."""
+    """Replays a Scene in MuJoCo (``mujoco`` Python bindings).
+
+    Compiled models are cached per scene family (everything but pose and
+    velocity) in the process, so ``get_engine("mujoco")`` called per request
+    still reuses them; replays are serialised by a lock.
+    """
 
     name = "mujoco"
 
     def __init__(self) -> None:
-        self._cache: OrderedDict[tuple[Any, ...], _Built] = OrderedDict()
+        self._cache = _MODELS
+
+    @staticmethod
+    def clear_cache() -> None:
+        """Forget every compiled model."""
+        with _MODELS_LOCK:
+            _MODELS.clear()
 
     @property
     def version(self) -> str:
@@ -503,6 +521,10 @@ class MujocoEngine:
         """
         settings = settings or self.presets()["default"]
         o = _options(scene, settings)
+        with _MODELS_LOCK:
+            return self._replay(scene, settings, o)
+
+    def _replay(self, scene: Scene, settings: Settings, o: _Options) -> Replay:
         built = self._build(scene, settings)
         model, data = built.model, built.data
         for index, body in enumerate(scene.bodies):
@@ -590,13 +612,14 @@ class MujocoEngine:
         i_f = -float(impulse @ t)
         slip = self._slip_history(scene, built, qpos, qvel, idx, np.array(points), t)
         history = np.concatenate(([slip[0]], slip[1]))
+        last = contact_steps[-1]  # the state when the contact let go (before gravity acts on)
         bodies = []
         for index in range(2):
             if index in built.qadr:
                 a = built.qadr[index]
                 bodies.append(
                     BodyState(
-                        float(qvel[step, a]), float(qvel[step, a + 1]), float(qvel[step, a + 2])
+                        float(qvel[last, a]), float(qvel[last, a + 1]), float(qvel[last, a + 2])
                     )
                 )
             else:

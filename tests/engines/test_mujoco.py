@@ -497,13 +497,17 @@ def test_compliant_calibration_depends_on_dt() -> None:
 
 def test_model_reused_across_initial_states() -> None:
     engine = MujocoEngine()
+    engine.clear_cache()
     first = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
     second = engine.replay(disk(3.0, -2.0, 5.0), ACCURATE)
     third = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
     assert len(engine._cache) == 1
     assert third.bodies == first.bodies and third.slip.tolist() == first.slip.tolist()
+    assert len(get_engine("mujoco")._cache) == 1  # type: ignore[attr-defined]  # shared by instances
+    MujocoEngine.clear_cache()
     fresh = MujocoEngine().replay(disk(3.0, -2.0, 5.0), ACCURATE)
     assert fresh.bodies == second.bodies
+    assert fresh.build_s > 10 * third.build_s  # compiled again vs reset of the cached model
     engine.replay(disk(1.0, -1.0, 0.0, mu=0.5), ACCURATE)
     assert len(engine._cache) == 2  # another material: another model
 
@@ -668,3 +672,19 @@ def test_registry_accurate_is_the_convex_one_step_model(name: str) -> None:
     key = ("accurate", "sliding-convex-collider") if pair else ("accurate", "sliding")
     assert worst / scale < TOLERANCES[key]["convex"]
     assert any("floating while sliding" in n for n in rep.notes)
+
+
+def test_gravity_impulse_is_not_counted_as_contact() -> None:
+    """Sphere at 1 m/s onto the ground under g = 9.81, accurate preset (one step in
+    contact). In that step the constraint sets v' = e*|v| from v = -C0, so the
+    body's momentum changes by m*(1 + e)*C0 and the contact also cancels gravity
+    over the step: I_N = m*((1 + e)*C0 + g*dt)."""
+    base = disk(0.0, -1.0, 0.0)
+    scene = Scene("g", base.bodies, 0.5, 0.3, gravity=9.81)
+    rep = ENGINE.replay(scene, ACCURATE)
+    contact_steps = len(rep.slip) - 1
+    assert contact_steps == 1
+    assert rep.impulse_normal == pytest.approx(1.0 * (1.5 * 1.0 + 9.81 * ACCURATE.dt), abs=1e-6)
+    # the post-impact state is read when the contact lets go: v' = e*C0, as in the
+    # instantaneous impact (gravity then acts for the two quiet steps, not reported)
+    assert rep.bodies[0].v == pytest.approx(0.5, abs=1e-6)
