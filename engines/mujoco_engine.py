@@ -31,7 +31,7 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -383,29 +383,45 @@ class _Built:
     build_s: float
 
 
-def _family_key(scene: Scene, settings: Settings) -> tuple[Any, ...]:
-    """What the compiled model depends on: not the pose, velocity or name of the scene."""
-    bodies = tuple(
-        replace(b, position=(0.0, 0.0), angle=0.0, velocity=(0.0, 0.0), omega=0.0)
-        for b in scene.bodies
-    )
-    order = _order(scene)
-    params = tuple(
+_PARAMS_KEYS: dict[int, tuple[Settings, tuple[Any, ...]]] = {}
+"""Hashable form of a Settings' params, by id (the Settings is kept alive with it)."""
+
+
+def _params_key(settings: Settings) -> tuple[Any, ...]:
+    hit = _PARAMS_KEYS.get(id(settings))
+    if hit is not None and hit[0] is settings:
+        return hit[1]
+    key = tuple(
         sorted(
             (k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in settings.params.items()
         )
     )
+    if len(_PARAMS_KEYS) > 256:
+        _PARAMS_KEYS.clear()
+    _PARAMS_KEYS[id(settings)] = (settings, key)
+    return key
+
+
+def _family_key(scene: Scene, settings: Settings) -> tuple[Any, ...]:
+    """What the compiled model depends on: not the pose, velocity or name of the scene."""
+    b0, b1 = scene.bodies
     return (
-        bodies,
-        order,
+        b0.shape,
+        b0.mass,
+        b0.k,
+        b1.shape,
+        b1.mass,
+        b1.k,
         scene.e,
         scene.mu,
         scene.gravity,
         settings.dt,
         settings.iterations,
-        params,
+        _params_key(settings),
     )
 
+
+_VERSION = str(mujoco.__version__)
 
 _MODELS: OrderedDict[tuple[Any, ...], _Built] = OrderedDict()
 """Compiled models by scene family, shared by all MujocoEngine instances of a process."""
@@ -435,7 +451,7 @@ class MujocoEngine:
     @property
     def version(self) -> str:
         """The MuJoCo version string."""
-        return str(mujoco.__version__)
+        return _VERSION
 
     def presets(self) -> Mapping[str, Settings]:
         """``default``: MuJoCo out of the box (timestep 0.002 s, 100 Newton
@@ -596,7 +612,7 @@ class MujocoEngine:
         wall = time.perf_counter() - t0
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
-        if not (np.all(np.isfinite(qvel[: step + 1])) and np.all(np.isfinite(qpos[: step + 1]))):
+        if not (np.isfinite(qvel[step]).all() and np.isfinite(qpos[step]).all()):  # NaN persists
             raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
         if not contact_steps or normal is None:
             raise EngineError(f"no contact within {max_steps} steps")
