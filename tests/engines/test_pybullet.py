@@ -11,6 +11,7 @@ the approach speed C0 (dimensionless).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import pybullet
 import pytest
@@ -48,7 +49,7 @@ not solver, error): measured 0.018 (box-stick) to 0.167 (rod-spin)."""
 
 
 @pytest.fixture(scope="module")
-def engine() -> PybulletEngine:
+def engine() -> Iterator[PybulletEngine]:
     eng = get_engine("pybullet")
     assert isinstance(eng, PybulletEngine)
     yield eng
@@ -101,7 +102,7 @@ def contact_bodies(scene: Scene) -> tuple[ib.Body, ib.Body]:
         px = x - shape.width / 2 * math.cos(b.angle) + shape.height / 2 * math.sin(b.angle)
     else:  # pragma: no cover
         raise TypeError(shape)
-    py = 0.0 if isinstance(scene.bodies[1].shape, Ground) else 0.0
+    py = 0.0  # every contact point of these scenes lies on y = 0
     body1 = ib.Body(b.mass, k, x - px, y - py, u, v, w)
     other = scene.bodies[1]
     if isinstance(other.shape, Ground):
