@@ -47,3 +47,38 @@ def test_bad_input_exits_2_with_the_field_named(tmp_path: Path, capsys: pytest.C
     assert main(["solve", str(path)]) == 2
     assert "not valid JSON" in capsys.readouterr().err
     assert main(["solve", str(tmp_path / "missing.json")]) == 2
+
+
+def test_compare_json_from_the_console_command_is_pure_json() -> None:
+    """The console command routes C libraries' stdout (PyBullet's build banner,
+    written at exit) to stderr, so ``--json`` output parses whole; the object
+    has the contract's shape."""
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", "import sys; from impactbench.cli import main; sys.exit(main())",
+         "compare", "rod-40deg-reversal", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    result = json.loads(done.stdout)
+    assert set(result) >= {"scene", "truth", "engines"}
+    assert set(result["engines"]) == {"pymunk", "pybullet", "mujoco"}
+    for entry in result["engines"].values():
+        if "error" not in entry:
+            assert len(entry["bodies"]) == 2
+            assert entry["bodies"][1] == {"u": 0.0, "v": 0.0, "omega": 0.0}  # the ground, at rest
+            assert entry["steps"] >= 1 and entry["wall_s"] > 0
+
+
+def test_compare_table_names_each_engine(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", "disk-oblique-slide", "--engines", "pymunk", "--preset", "accurate"]) == 0
+    text = capsys.readouterr().out
+    assert "pymunk" in text and "Routh-Poisson sliding" in text
+
+
+def test_compare_unknown_scenario_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", "rod-drop-41deg", "--engines", "pymunk"]) == 2
+    assert "close names" in capsys.readouterr().err

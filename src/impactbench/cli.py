@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import replace
 from collections.abc import Sequence
@@ -117,8 +118,21 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _keep_stdout_for_python() -> None:
+    """Point the process's C-level stdout at stderr and keep the real stdout for
+    Python's own output: engines print banners from C (PyBullet writes its build
+    time when the process exits), which must not corrupt ``--json`` output."""
+    sys.stdout.flush()
+    real = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = open(real, "w", buffering=1, encoding="utf-8", closefd=True)  # noqa: SIM115
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status. Given no ``argv`` (the
+    console command), C libraries' writes to stdout are sent to stderr."""
+    if argv is None:
+        _keep_stdout_for_python()
     args = _parser().parse_args(argv)
     try:
         status: int = args.run(args)

@@ -6,6 +6,7 @@ engine's model or its numerics."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,8 @@ def compare(
     from impactbench.engines import EngineError, Settings, get_engine
 
     truth = analytic(scene)
-    model = analytic(scene, law="newton-lcp")
+    # The engines know one friction coefficient: their own model sticks at mu.
+    model = analytic(replace(scene, mu_static=None), law="newton-lcp")
     result: dict[str, Any] = {
         "scene": scene_to_dict(scene),
         "truth": {**truth.outcome.to_dict(), "bodies": [_state(b) for b in truth.bodies]},
