@@ -1,0 +1,525 @@
+"""The impulse diagram of one impact, drawn as in the seed's Figs. 3 and 4.
+
+Axes: ``I_F`` (friction impulse, horizontal) and ``I_N`` (normal impulse on
+body 1, vertical), both N*s, as in ``seeds/routh-impulse-diagram.txt``. The
+figure shows
+
+- the no-sliding line ``S = 0`` (eq. 14; ``S = S0 - a*I_F - c*I_N``, eq. 11),
+  drawn as ``I_F = (S0 - c*I_N)/a``, so ``c == 0`` gives the vertical line
+  ``I_F = S0/a`` and nothing divides by ``c``;
+- the line of maximum compression ``C = 0`` (eq. 15; eq. 12);
+- the regions of forward (``/``) and backward (``\\``) sliding on either side
+  of the no-sliding line, as in Fig. 3 (forward is the sense of ``S0``; when
+  ``S0 == 0`` the sides are named by the sign of ``S``);
+- the path of the representative point (``Outcome.path``) with its vertices
+  labelled as in Fig. 4: ``0`` the start, ``1`` where sliding stops on the
+  no-sliding line, ``2`` the end of the impact (a two-vertex path is ``0-2``);
+- the point of maximum compression and the end point, a legend and a caption
+  line with the regime, the Fig. 4 type, the law, ``e``, ``mu`` and the
+  impulses.
+
+Only :class:`matplotlib.figure.Figure` with an Agg canvas is used, never
+pyplot or global rcParams, so drawing is safe in a server. Artists that tests
+and callers may look up carry the ``GID_*`` ids below (they become element
+ids in the SVG).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib import patheffects
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from .routh import Outcome
+
+__all__ = [
+    "GID_BACKWARD",
+    "GID_COMPRESSION",
+    "GID_COMPRESSION_LABEL",
+    "GID_COMPRESSION_POINT",
+    "GID_END_POINT",
+    "GID_FORWARD",
+    "GID_NO_SLIDING",
+    "GID_NO_SLIDING_LABEL",
+    "GID_PATH",
+    "GID_VERTEX_LABEL",
+    "figure",
+    "format_number",
+    "save",
+    "to_png",
+    "to_svg",
+    "vertex_labels",
+]
+
+GID_PATH = "impulse-path"
+"""The path of the representative point (a Line2D with exactly ``Outcome.path``)."""
+GID_NO_SLIDING = "no-sliding-line"
+"""The line S = 0 (eq. 14), clipped to the view."""
+GID_COMPRESSION = "compression-line"
+"""The line C = 0 (eq. 15), clipped to the view."""
+GID_NO_SLIDING_LABEL = "no-sliding-line-label"
+"""Prefix of the ``S`` labels at the ends of the no-sliding line (suffix ``-0``, ``-1``)."""
+GID_COMPRESSION_LABEL = "compression-line-label"
+"""Prefix of the ``C`` labels at the ends of the compression line (suffix ``-0``, ``-1``)."""
+GID_FORWARD = "region-forward"
+"""Hatched region of forward sliding (S > 0 when S0 == 0)."""
+GID_BACKWARD = "region-backward"
+"""Hatched region of backward sliding (S < 0 when S0 == 0)."""
+GID_COMPRESSION_POINT = "compression-point"
+"""Marker at ``Outcome.compression``."""
+GID_END_POINT = "end-point"
+"""Marker at the end of the impact, (I_F, I_N)."""
+GID_VERTEX_LABEL = "vertex-label"
+"""Prefix of the vertex labels; the suffix is the label text (``vertex-label-1``)."""
+
+_MARGIN = 0.08
+"""Empty border around the drawn content, as a fraction of the view's span."""
+_LABEL_REACH = 0.035
+"""How far a vertex label sits from its vertex, in axes fractions (about 11 pt)."""
+_CLEARANCE = 0.06
+"""Least distance, in axes fractions, between a line's end label and other marks."""
+_ARROW_SPOTS = (0.5, 0.35, 0.65, 0.25, 0.75)
+"""Where along a path segment its arrow head may go, in order of preference."""
+_MIN_SHARE = 0.3
+"""Below this share of the axes, the path is drawn with unequal axis scales."""
+
+_DESCRIPTIONS = {
+    "a": "sliding in the forward direction throughout",
+    "b": "sliding stops, then friction prevents forward sliding",
+    "c": "sliding stops, then friction prevents backward sliding",
+    "d": "sliding stops and reverses",
+}
+_DESCRIPTIONS_FROM_REST = {
+    "a": "sliding from the first instant",
+    "b": "no sliding: friction holds the contact throughout",
+}
+_DESCRIPTIONS_LCP = {
+    "sliding": "one impulse, sliding in the forward direction",
+    "sticking": "one impulse, the contact sticks",
+    "reversal": "one impulse, sliding reverses",
+}
+
+_INK = "#222222"
+_S_COLOR = "#8c2d04"
+_C_COLOR = "#08519c"
+_FORWARD_COLOR = "#4a7ebb"
+_BACKWARD_COLOR = "#d9822b"
+_END_COLOR = "#cb181d"
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def format_number(x: float) -> str:
+    """A short, readable form of ``x``: 4 significant digits, ``1.5\u00d710\u207b\u2079`` style powers."""
+    if x == 0.0:
+        return "0"
+    if not math.isfinite(x):
+        return str(x)
+    text = f"{x:.4g}"
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        power = "10" + str(int(exponent)).translate(_SUPERSCRIPT)
+        text = power if mantissa in ("1", "-1") else f"{mantissa}\u00d7{power}"
+        if mantissa == "-1":
+            text = "-" + text
+    return text.replace("-", "\u2212")
+
+
+def vertex_labels(n: int) -> list[str]:
+    """Labels of the ``n`` vertices of a path, as in Fig. 4: 0, (1,) 2."""
+    if n == 2:
+        return ["0", "2"]
+    if n == 3:
+        return ["0", "1", "2"]
+    return [str(i) for i in range(n)]
+
+
+@dataclass(frozen=True, slots=True)
+class _View:
+    """Axis limits (N*s) and the axes' box aspect (height / width)."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    box_aspect: float
+    equal_scale: bool
+
+
+def _no_sliding_F(o: Outcome, N: npt.NDArray[np.float64] | float) -> Any:
+    """I_F on the no-sliding line at normal impulse N (eq. 11 with S = 0); a > 0 always."""
+    return (o.S0 - o.c * N) / o.a
+
+
+def _content_box(o: Outcome) -> tuple[float, float, float, float]:
+    """The box that must be seen: the path, the origin, max compression and the S = 0 line."""
+    pts = np.vstack([o.path, [[0.0, 0.0]], [list(o.compression)]])
+    x0, y0 = pts.min(axis=0)
+    x1, y1 = pts.max(axis=0)
+    # The no-sliding line across the path's band of I_N: if it misses the box, bring it
+    # in up to the middle of the band (so a good length of it shows, not just a corner),
+    # reaching at most one box size past its nearest end.
+    ends = _no_sliding_F(o, np.array([y0, y1]))
+    lo, hi = float(ends.min()), float(ends.max())
+    reach = 0.5 * (hi - lo)
+    size = max(x1 - x0, y1 - y0)
+    if hi < x0:
+        x0 = hi - min(reach, size)
+    elif lo > x1:
+        x1 = lo + min(reach, size)
+    return float(x0), float(x1), float(y0), float(y1)
+
+
+def _grow(lo: float, hi: float, span: float) -> tuple[float, float]:
+    """Widen [lo, hi] about its centre to ``span`` if it is narrower."""
+    if hi - lo >= span:
+        return lo, hi
+    mid = 0.5 * (lo + hi)
+    return mid - 0.5 * span, mid + 0.5 * span
+
+
+def _view(o: Outcome) -> _View:
+    """Limits that fit path, lines and margin; equal scales unless the path would be lost."""
+    x0, x1, y0, y1 = _content_box(o)
+    w, h = x1 - x0, y1 - y0
+    scale = max(w, h)  # > 0: I_N grows from 0 since C0 > 0
+    # Equal scales, the seed's geometry: the path's slope against the I_N axis is mu.
+    aspect = min(max(h / w if w > 0 else math.inf, 0.55), 1.3)
+    ex0, ex1 = _grow(x0, x1, h / aspect)
+    ey0, ey1 = _grow(y0, y1, (x1 - x0) * aspect)
+    ex0, ex1 = _grow(ex0, ex1, (ey1 - ey0) / aspect)
+    pts = np.vstack([o.path, [list(o.compression)]])
+    pw = float(np.ptp(pts[:, 0]))
+    ph = float(np.ptp(np.append(pts[:, 1], 0.0)))
+    share = max(pw / (ex1 - ex0), ph / (ey1 - ey0))
+    equal = share >= _MIN_SHARE
+    if not equal:  # e.g. a no-sliding line far from a short path
+        aspect = 0.75
+        ex0, ex1 = _grow(x0, x1, 0.05 * scale)
+        ey0, ey1 = _grow(y0, y1, 0.05 * scale)
+    mx, my = _MARGIN * (ex1 - ex0), _MARGIN * (ey1 - ey0)
+    return _View(ex0 - mx, ex1 + mx, ey0 - my, ey1 + my, aspect, equal)
+
+
+def _clip_line(
+    n: tuple[float, float], d: float, v: _View
+) -> npt.NDArray[np.float64] | None:
+    """The part of the line ``n[0]*I_F + n[1]*I_N = d`` inside the view, (2, 2) or None.
+
+    The line is solved for the coordinate with the larger coefficient, so
+    there is no division by zero (and none by a small number) and each end
+    point satisfies the equation to rounding.
+    """
+    nx, ny = n
+    if abs(nx) >= abs(ny):  # steep: I_F = (d - ny*I_N)/nx over a range of I_N
+        lo, hi = v.y0, v.y1
+        if ny == 0.0:
+            if not v.x0 <= d / nx <= v.x1:
+                return None
+        else:
+            t0, t1 = sorted(((d - nx * v.x0) / ny, (d - nx * v.x1) / ny))
+            lo, hi = max(lo, t0), min(hi, t1)
+        if hi <= lo:
+            return None
+        N = np.array([lo, hi])
+        return np.column_stack([(d - ny * N) / nx, N])
+    lo, hi = v.x0, v.x1  # flat: I_N = (d - nx*I_F)/ny over a range of I_F
+    if nx != 0.0:
+        t0, t1 = sorted(((d - ny * v.y0) / nx, (d - ny * v.y1) / nx))
+        lo, hi = max(lo, t0), min(hi, t1)
+    elif not v.y0 <= d / ny <= v.y1:
+        return None
+    if hi <= lo:
+        return None
+    F = np.array([lo, hi])
+    return np.column_stack([F, (d - nx * F) / ny])
+
+
+def _half_view(
+    n: tuple[float, float], d: float, v: _View, side: int, chord: npt.NDArray[np.float64] | None
+) -> npt.NDArray[np.float64] | None:
+    """The convex polygon of the view where ``side*(d - n.p) > 0``, or None if empty."""
+    corners = np.array([[v.x0, v.y0], [v.x1, v.y0], [v.x1, v.y1], [v.x0, v.y1]])
+    inside = side * (d - corners @ np.array(n)) > 0
+    if not inside.any():
+        return None
+    pts = corners[inside]
+    if chord is not None:
+        pts = np.vstack([pts, chord])
+    centre = pts.mean(axis=0)
+    order = np.argsort(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))
+    return pts[order]
+
+
+def _title(o: Outcome) -> str:
+    """The default title: the kind of diagram in words."""
+    if o.law == "newton-lcp":
+        words = _DESCRIPTIONS_LCP.get(o.regime, o.regime)
+    elif o.S0 == 0.0:
+        words = _DESCRIPTIONS_FROM_REST.get(o.diagram, _DESCRIPTIONS.get(o.diagram, ""))
+    else:
+        words = _DESCRIPTIONS.get(o.diagram, "")
+    return f"Impulse diagram, Fig. 4{o.diagram}: {words}"
+
+
+def _caption(o: Outcome) -> str:
+    """One line: regime, diagram type, law, e, mu, impulses, S0, C0."""
+    mu = f"\u03bc = {format_number(o.mu)}"
+    if o.mu_static != o.mu:
+        mu += f" (static {format_number(o.mu_static)})"
+    parts = [
+        f"{o.regime}",
+        f"type {o.diagram}",
+        f"law {o.law}",
+        f"e = {format_number(o.e)}",
+        mu,
+        f"I_N = {format_number(o.I_N)} N\u00b7s",
+        f"I_F = {format_number(o.I_F)} N\u00b7s",
+        f"S0 = {format_number(o.S0)} m/s",
+        f"C0 = {format_number(o.C0)} m/s",
+    ]
+    return "   \u00b7   ".join(parts[:3]) + "   |   " + ",  ".join(parts[3:])
+
+
+def _unit(dx: float, dy: float) -> npt.NDArray[np.float64]:
+    """Unit vector along (dx, dy), or zeros for a zero vector."""
+    r = math.hypot(dx, dy)
+    return np.array([dx / r, dy / r]) if r > 0 else np.zeros(2)
+
+
+def _fraction(p: npt.NDArray[np.float64], v: _View) -> npt.NDArray[np.float64]:
+    """Point ``p`` (N*s) in axes fractions of the view."""
+    return np.array([(p[0] - v.x0) / (v.x1 - v.x0), (p[1] - v.y0) / (v.y1 - v.y0)])
+
+
+def _free_spot(
+    end: npt.NDArray[np.float64],
+    other: npt.NDArray[np.float64],
+    v: _View,
+    busy: list[npt.NDArray[np.float64]],
+) -> npt.NDArray[np.float64]:
+    """A point near ``end`` of the segment to ``other``, clear of the ``busy`` spots."""
+    length = float(np.hypot(*(_fraction(other, v) - _fraction(end, v))))
+    first = None
+    for reach in (0.04, 0.09, 0.14, 0.2, 0.27, 0.35):
+        t = min(reach / length, 0.5) if length > 0 else 0.0
+        at = end + t * (other - end)
+        first = at if first is None else first
+        if all(float(np.hypot(*(_fraction(at, v) - b))) >= _CLEARANCE for b in busy):
+            return at
+    return first  # type: ignore[return-value]
+
+
+def _label_offsets(path: npt.NDArray[np.float64], v: _View) -> list[npt.NDArray[np.float64]]:
+    """Unit directions (in axes fractions) that point each vertex label away from the path."""
+    sx, sy = v.x1 - v.x0, v.y1 - v.y0
+    q = np.column_stack([path[:, 0] / sx, path[:, 1] / sy])
+    out = []
+    n = len(q)
+    for i in range(n):
+        u_in = _unit(*(q[i] - q[i - 1])) if i > 0 else np.zeros(2)
+        u_out = _unit(*(q[i + 1] - q[i])) if i < n - 1 else np.zeros(2)
+        away = u_in - u_out
+        if np.hypot(*away) < 1e-6:  # straight through, or a lone point: go sideways
+            along = u_in if i > 0 else u_out
+            away = np.array([along[1], -along[0]]) if np.hypot(*along) > 0 else np.array([-1, -1])
+        out.append(_unit(*away))
+    return out
+
+
+def figure(
+    outcome: Outcome,
+    *,
+    title: str | None = None,
+    size: tuple[float, float] = (9.0, 7.0),
+    dpi: float = 100.0,
+) -> Figure:
+    """The impulse diagram of ``outcome`` (Figs. 3-4 of the seed) as a Figure.
+
+    ``size`` is (width, height) in inches and ``dpi`` the resolution of the
+    PNG form, so a PNG is ``size * dpi`` pixels. ``title`` replaces the
+    default title, which names the Fig. 4 type in words. The figure has an
+    Agg canvas attached and never touches pyplot.
+    """
+    if not isinstance(outcome, Outcome):
+        raise TypeError(f"outcome must be an impactbench.Outcome, got {type(outcome).__name__}")
+    if title is not None and not isinstance(title, str):
+        raise TypeError(f"title must be a string or None, got {type(title).__name__}")
+    width, height = (float(s) for s in size)
+    if not (math.isfinite(width) and math.isfinite(height) and width > 0 and height > 0):
+        raise ValueError(f"size must be two positive finite inches (width, height), got {size!r}")
+    if not (math.isfinite(dpi) and dpi > 0):
+        raise ValueError(f"dpi must be positive and finite, got {dpi!r}")
+
+    o = outcome
+    v = _view(o)
+    fig = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_box_aspect(v.box_aspect)
+    ax.set_xlim(v.x0, v.x1)
+    ax.set_ylim(v.y0, v.y1)
+    ax.set_autoscale_on(False)
+
+    # Regions of forward and backward sliding (Fig. 3): S > 0 left of S = 0 since a > 0.
+    n_s, d_s = (o.a, o.c), o.S0
+    s_line = _clip_line(n_s, d_s, v)
+    forward = 1 if o.S0 >= 0.0 else -1
+    if o.S0 != 0.0:
+        names = {1: "forward sliding", -1: "backward sliding"}
+        sign_text = {1: "S > 0", -1: "S < 0"}
+        f_label = f"{names[1]} ({sign_text[forward]})"
+        b_label = f"{names[-1]} ({sign_text[-forward]})"
+    else:
+        f_label = "sliding toward +x (S > 0)"
+        b_label = "sliding toward \u2212x (S < 0)"
+    for side, gid, color, hatch, label in (
+        (forward, GID_FORWARD, _FORWARD_COLOR, "//", f_label),
+        (-forward, GID_BACKWARD, _BACKWARD_COLOR, "\\\\", b_label),
+    ):
+        poly = _half_view(n_s, d_s, v, side, s_line)
+        patch = Polygon(
+            poly if poly is not None else np.zeros((3, 2)),
+            closed=True,
+            facecolor=(*_rgb(color), 0.07),
+            edgecolor="none",
+            hatch=hatch,
+            label=label,
+            zorder=0,
+            gid=gid,
+            visible=poly is not None,
+        )
+        patch.set_hatchcolor((*_rgb(color), 0.45))
+        patch.set_hatch_linewidth(0.8)
+        ax.add_patch(patch)
+
+    ax.axhline(0.0, color="#999999", linewidth=0.8, zorder=1)
+    ax.axvline(0.0, color="#999999", linewidth=0.8, zorder=1)
+
+    # The two lines, clipped to the view, with the seed's S...S and C...C end labels.
+    path = np.asarray(o.path, dtype=np.float64)
+    aways = _label_offsets(path, v)
+    busy = [_fraction(p, v) for p in path]
+    busy += [_fraction(p, v) + _LABEL_REACH * a for p, a in zip(path, aways)]
+    busy.append(_fraction(np.array(o.compression), v))
+    c_line = _clip_line((o.c, o.b), o.C0, v)
+    for pts, gid, color, style, letter, label in (
+        (s_line, GID_NO_SLIDING, _S_COLOR, "-", "S", "no-sliding line S = 0 (eq. 14)"),
+        (c_line, GID_COMPRESSION, _C_COLOR, "--", "C", "max compression C = 0 (eq. 15)"),
+    ):
+        if pts is None:  # cannot happen for views built by _view; kept for safety
+            continue
+        ax.plot(pts[:, 0], pts[:, 1], style, color=color, linewidth=1.6, label=label,
+                gid=gid, zorder=3)
+        label_gid = GID_NO_SLIDING_LABEL if letter == "S" else GID_COMPRESSION_LABEL
+        for k, (end, other) in enumerate(((pts[0], pts[1]), (pts[1], pts[0]))):
+            at = _free_spot(end, other, v, busy)
+            busy.append(_fraction(at, v))
+            ax.annotate(
+                letter, xy=(float(at[0]), float(at[1])), color=color, fontsize=12,
+                fontweight="bold", ha="center", va="center", zorder=6,
+                gid=f"{label_gid}-{k}",
+                bbox={"boxstyle": "round,pad=0.15", "facecolor": "white",
+                      "edgecolor": "none", "alpha": 0.85},
+            )
+
+    # The path of the representative point, with its direction and vertex labels.
+    ax.plot(path[:, 0], path[:, 1], "-o", color=_INK, linewidth=2.2, markersize=4.5,
+            label="path of the representative point", gid=GID_PATH, zorder=5)
+    marks = [_fraction(np.array(o.compression), v)] + [_fraction(p, v) for p in path]
+    for p, q in zip(path[:-1], path[1:]):
+        length = float(np.hypot(*(_fraction(q, v) - _fraction(p, v))))
+        if length < 0.08:  # too short to carry an arrow head
+            continue
+        t = next((t for t in _ARROW_SPOTS if all(
+            float(np.hypot(*(_fraction(p + t * (q - p), v) - m))) >= _CLEARANCE for m in marks
+        )), _ARROW_SPOTS[0])
+        half = min(0.03 / length, 0.2)
+        ax.annotate("", xy=tuple(p + (t + half) * (q - p)), xytext=tuple(p + (t - half) * (q - p)),
+                    arrowprops={"arrowstyle": "-|>", "color": _INK, "linewidth": 0,
+                                "mutation_scale": 16, "shrinkA": 0, "shrinkB": 0},
+                    zorder=5)
+    halo = [patheffects.withStroke(linewidth=3, foreground="white")]
+    for text, p, away in zip(vertex_labels(len(path)), path, aways):
+        ax.annotate(text, xy=(float(p[0]), float(p[1])), xytext=tuple(11.0 * away),
+                    textcoords="offset points", ha="center", va="center", fontsize=12,
+                    fontweight="bold", color=_INK, path_effects=halo, zorder=7,
+                    gid=f"{GID_VERTEX_LABEL}-{text}")
+
+    Fc, Nc = o.compression
+    ax.plot([Fc], [Nc], "D", color=_C_COLOR, markersize=7, markeredgecolor="white",
+            label=f"max compression ({format_number(Fc)}, {format_number(Nc)})",
+            gid=GID_COMPRESSION_POINT, zorder=6)
+    ax.plot([o.I_F], [o.I_N], "*", color=_END_COLOR, markersize=14, markeredgecolor="white",
+            label=f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
+            gid=GID_END_POINT, zorder=6)
+
+    ax.set_xlabel("$I_F$, friction impulse (N\u00b7s)")
+    ax.set_ylabel("$I_N$, normal impulse on body 1 (N\u00b7s)")
+    ax.ticklabel_format(style="sci", scilimits=(-3, 4), useMathText=True)
+    ax.grid(True, color="#dddddd", linewidth=0.6, zorder=0)
+    ax.set_axisbelow(True)
+    if v.box_aspect >= 0.9:  # a tall view: legend to the right
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  fontsize=9, framealpha=1.0)
+    else:  # a wide view: legend below, so the axes can use the width
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), borderaxespad=0.0,
+                  fontsize=9, framealpha=1.0, ncols=2)
+    if not v.equal_scale:
+        ax.text(1.0, 1.01, "I_F and I_N axes drawn to different scales",
+                transform=ax.transAxes, fontsize=8, color="#666666", va="bottom", ha="right")
+    fig.suptitle(_title(o) if title is None else title, fontsize=12)
+    fig.supxlabel(_caption(o), fontsize=9, color="#333333")
+    return fig
+
+
+def _rgb(color: str) -> tuple[float, float, float]:
+    """An ``#rrggbb`` colour as three floats in [0, 1]."""
+    return tuple(int(color[i : i + 2], 16) / 255.0 for i in (1, 3, 5))  # type: ignore[return-value]
+
+
+def _render(outcome: Outcome, fmt: str, **kw: Any) -> bytes:
+    """The figure as ``fmt`` ("svg" or "png") bytes, without dates so output is reproducible."""
+    fig = figure(outcome, **kw)
+    buf = io.BytesIO()
+    metadata: dict[str, Any] = {"Date": None} if fmt == "svg" else {"Software": None}
+    fig.savefig(buf, format=fmt, dpi=fig.dpi, metadata=metadata)
+    return buf.getvalue()
+
+
+def to_svg(outcome: Outcome, **kw: Any) -> str:
+    """The impulse diagram as an SVG document; ``kw`` as for :func:`figure`."""
+    return _render(outcome, "svg", **kw).decode("utf-8")
+
+
+def to_png(outcome: Outcome, **kw: Any) -> bytes:
+    """The impulse diagram as PNG bytes, ``size * dpi`` pixels; ``kw`` as for :func:`figure`."""
+    return _render(outcome, "png", **kw)
+
+
+def save(outcome: Outcome, path: str | os.PathLike[str], **kw: Any) -> Path:
+    """Write the impulse diagram to ``path`` as SVG or PNG, chosen by its suffix.
+
+    Returns the path written. Raises ``ValueError`` naming the suffix for any
+    other suffix (checked before drawing).
+    """
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in (".svg", ".png"):
+        raise ValueError(
+            f"path suffix must be .svg or .png, got {target.suffix or '(none)'!r} in {str(target)!r}"
+        )
+    data = _render(outcome, suffix[1:], **kw)
+    target.write_bytes(data)
+    return target
