@@ -273,8 +273,8 @@ def _title(o: Outcome) -> str:
     return f"Impulse diagram, Fig. 4{o.diagram}: {words}"
 
 
-def _caption(o: Outcome) -> str:
-    """One line: regime, diagram type, law, e, mu, impulses, S0, C0."""
+def _caption(o: Outcome) -> list[str]:
+    """The caption's parts: regime, diagram type, law, e, mu, impulses, S0, C0."""
     mu = f"\u03bc = {format_number(o.mu)}"
     if o.mu_static != o.mu:
         mu += f" (static {format_number(o.mu_static)})"
@@ -289,7 +289,7 @@ def _caption(o: Outcome) -> str:
         f"S0 = {format_number(o.S0)} m/s",
         f"C0 = {format_number(o.C0)} m/s",
     ]
-    return "   \u00b7   ".join(parts[:3]) + "   |   " + ",  ".join(parts[3:])
+    return parts
 
 
 def _unit(dx: float, dy: float) -> npt.NDArray[np.float64]:
@@ -347,8 +347,9 @@ def figure(
 ) -> Figure:
     """The impulse diagram of ``outcome`` (Figs. 3-4 of the seed) as a Figure.
 
-    ``size`` is (width, height) in inches and ``dpi`` the resolution of the
-    PNG form, so a PNG is ``size * dpi`` pixels. ``title`` replaces the
+    ``size`` is (width, height) in inches, at least (4, 3), and ``dpi`` the
+    resolution of the PNG form, so a PNG is ``size * dpi`` pixels. Figures
+    narrower than 6.5 in or lower than 5 in get short labels. ``title`` replaces the
     default title, which names the Fig. 4 type in words. The figure has an
     Agg canvas attached and never touches pyplot.
     """
@@ -357,13 +358,18 @@ def figure(
     if title is not None and not isinstance(title, str):
         raise TypeError(f"title must be a string or None, got {type(title).__name__}")
     width, height = (float(s) for s in size)
-    if not (math.isfinite(width) and math.isfinite(height) and width > 0 and height > 0):
-        raise ValueError(f"size must be two positive finite inches (width, height), got {size!r}")
+    if not (math.isfinite(width) and math.isfinite(height)) or width < 4.0 or height < 3.0:
+        raise ValueError(
+            f"size must be (width, height) in inches, at least (4, 3) and finite; got {size!r}"
+        )
     if not (math.isfinite(dpi) and dpi > 0):
         raise ValueError(f"dpi must be positive and finite, got {dpi!r}")
 
     o = outcome
     v = _view(o)
+    # Font scale for the figure size; small figures get short labels and a side legend.
+    fs = min(max(min(width / 9.0, height / 7.0), 0.8), 1.5)
+    compact = width < 6.5 or height < 5.0
     fig = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -381,6 +387,8 @@ def figure(
         sign_text = {1: "S > 0", -1: "S < 0"}
         f_label = f"{names[1]} ({sign_text[forward]})"
         b_label = f"{names[-1]} ({sign_text[-forward]})"
+    elif compact:
+        f_label, b_label = "S > 0", "S < 0"
     else:
         f_label = "sliding toward +x (S > 0)"
         b_label = "sliding toward \u2212x (S < 0)"
@@ -415,8 +423,10 @@ def figure(
     busy.append(_fraction(np.array(o.compression), v))
     c_line = _clip_line((o.c, o.b), o.C0, v)
     for pts, gid, color, style, letter, label in (
-        (s_line, GID_NO_SLIDING, _S_COLOR, "-", "S", "no-sliding line S = 0 (eq. 14)"),
-        (c_line, GID_COMPRESSION, _C_COLOR, "--", "C", "max compression C = 0 (eq. 15)"),
+        (s_line, GID_NO_SLIDING, _S_COLOR, "-", "S",
+         "no sliding S = 0" if compact else "no-sliding line S = 0 (eq. 14)"),
+        (c_line, GID_COMPRESSION, _C_COLOR, "--", "C",
+         "max compression C = 0" if compact else "max compression C = 0 (eq. 15)"),
     ):
         if pts is None:  # cannot happen for views built by _view; kept for safety
             continue
@@ -427,7 +437,7 @@ def figure(
             at = _free_spot(end, other, v, busy)
             busy.append(_fraction(at, v))
             ax.annotate(
-                letter, xy=(float(at[0]), float(at[1])), color=color, fontsize=12,
+                letter, xy=(float(at[0]), float(at[1])), color=color, fontsize=12 * fs,
                 fontweight="bold", ha="center", va="center", zorder=6,
                 gid=f"{label_gid}-{k}",
                 bbox={"boxstyle": "round,pad=0.15", "facecolor": "white",
@@ -436,7 +446,8 @@ def figure(
 
     # The path of the representative point, with its direction and vertex labels.
     ax.plot(path[:, 0], path[:, 1], "-o", color=_INK, linewidth=2.2, markersize=4.5,
-            label="path of the representative point", gid=GID_PATH, zorder=5)
+            label="path" if compact else "path of the representative point",
+            gid=GID_PATH, zorder=5)
     marks = [_fraction(np.array(o.compression), v)] + [_fraction(p, v) for p in path]
     for p, q in zip(path[:-1], path[1:]):
         length = float(np.hypot(*(_fraction(q, v) - _fraction(p, v))))
@@ -453,35 +464,67 @@ def figure(
     halo = [patheffects.withStroke(linewidth=3, foreground="white")]
     for text, p, away in zip(vertex_labels(len(path)), path, aways):
         ax.annotate(text, xy=(float(p[0]), float(p[1])), xytext=tuple(11.0 * away),
-                    textcoords="offset points", ha="center", va="center", fontsize=12,
+                    textcoords="offset points", ha="center", va="center", fontsize=12 * fs,
                     fontweight="bold", color=_INK, path_effects=halo, zorder=7,
                     gid=f"{GID_VERTEX_LABEL}-{text}")
 
     Fc, Nc = o.compression
     ax.plot([Fc], [Nc], "D", color=_C_COLOR, markersize=7, markeredgecolor="white",
-            label=f"max compression ({format_number(Fc)}, {format_number(Nc)})",
+            label="max compression" if compact
+            else f"max compression ({format_number(Fc)}, {format_number(Nc)})",
             gid=GID_COMPRESSION_POINT, zorder=6)
     ax.plot([o.I_F], [o.I_N], "*", color=_END_COLOR, markersize=14, markeredgecolor="white",
-            label=f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
+            label="end of impact" if compact
+            else f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
             gid=GID_END_POINT, zorder=6)
 
-    ax.set_xlabel("$I_F$, friction impulse (N\u00b7s)")
-    ax.set_ylabel("$I_N$, normal impulse on body 1 (N\u00b7s)")
+    if compact:
+        ax.set_xlabel("$I_F$ (N\u00b7s)", fontsize=10 * fs)
+        ax.set_ylabel("$I_N$ (N\u00b7s)", fontsize=10 * fs)
+    else:
+        ax.set_xlabel("$I_F$, friction impulse (N\u00b7s)", fontsize=10 * fs)
+        ax.set_ylabel("$I_N$, normal impulse on body 1 (N\u00b7s)", fontsize=10 * fs)
+    ax.tick_params(labelsize=9 * fs)
     ax.ticklabel_format(style="sci", scilimits=(-3, 4), useMathText=True)
+    ax.xaxis.get_offset_text().set_fontsize(9 * fs)
+    ax.yaxis.get_offset_text().set_fontsize(9 * fs)
     ax.grid(True, color="#dddddd", linewidth=0.6, zorder=0)
     ax.set_axisbelow(True)
-    if v.box_aspect >= 0.9:  # a tall view: legend to the right
-        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
-                  fontsize=9, framealpha=1.0)
-    else:  # a wide view: legend below, so the axes can use the width
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), borderaxespad=0.0,
-                  fontsize=9, framealpha=1.0, ncols=2)
+    legend_size = (8.5 if compact else 9) * fs
+    tall_figure = height > 1.2 * width
+    if not tall_figure and (compact or v.box_aspect >= 0.9):  # legend to the right
+        ax.legend(loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0,
+                  fontsize=legend_size, framealpha=1.0)
+    else:  # a wide view or a tall figure: legend below, so the axes can use the width
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1 - 0.05 * compact),
+                  borderaxespad=0.0, fontsize=legend_size, framealpha=1.0, ncols=2)
     if not v.equal_scale:
-        ax.text(1.0, 1.01, "I_F and I_N axes drawn to different scales",
-                transform=ax.transAxes, fontsize=8, color="#666666", va="bottom", ha="right")
-    fig.suptitle(_title(o) if title is None else title, fontsize=12)
-    fig.supxlabel(_caption(o), fontsize=9, color="#333333")
+        ax.text(1.0, 1.01, "axes to different scales" if compact
+                else "I_F and I_N axes drawn to different scales",
+                transform=ax.transAxes, fontsize=8 * fs, color="#666666", va="bottom", ha="right")
+    title_size = (10.5 if compact else 12) * fs
+    caption_size = (8 if compact else 9) * fs
+    fig.suptitle(_wrap((_title(o) if title is None else title).split(" "), " ", width,
+                       title_size), fontsize=title_size)
+    fig.supxlabel(_wrap(_caption(o), ",   ", width, caption_size), fontsize=caption_size,
+                  color="#333333")
     return fig
+
+
+def _wrap(parts: list[str], sep: str, width: float, fontsize: float) -> str:
+    """``parts`` joined by ``sep``, broken into lines no wider than the figure.
+
+    ``width`` is the figure's width in inches; text is estimated at 0.55 em a
+    character.
+    """
+    room = max(int(0.94 * width * 72.0 / (0.55 * fontsize)), 1)
+    lines: list[str] = []
+    for part in parts:
+        if lines and len(lines[-1]) + len(sep) + len(part) <= room:
+            lines[-1] += sep + part
+        else:
+            lines.append(part)
+    return "\n".join(line.strip() for line in lines)
 
 
 def _rgb(color: str) -> tuple[float, float, float]:
