@@ -49,8 +49,14 @@ def sphere(u: float, *, mass: float = 1.0, v: float = -2.0) -> ib.Body:
 
 def rod(theta: float, u: float) -> ib.Body:
     """A uniform rod of length 1 touching with one end, at angle theta to the ground."""
-    return ib.Body(mass=1.0, k=1.0 / math.sqrt(12.0), x=0.5 * math.cos(theta),
-                   y=0.5 * math.sin(theta), u=u, v=-2.0)
+    return ib.Body(
+        mass=1.0,
+        k=1.0 / math.sqrt(12.0),
+        x=0.5 * math.cos(theta),
+        y=0.5 * math.sin(theta),
+        u=u,
+        v=-2.0,
+    )
 
 
 CASES: dict[str, tuple[ib.Outcome, str]] = {
@@ -62,18 +68,34 @@ CASES: dict[str, tuple[ib.Outcome, str]] = {
     "b-S0-zero-c-zero": (ib.solve(sphere(0.0), GROUND, e=0.5, mu=0.3), "b"),
     "a-S0-zero": (ib.solve(rod(0.5, 0.0), GROUND, e=0.5, mu=0.3), "a"),
     # |c| > a: a no-sliding line flatter than 45 degrees (x*y > k**2 + y**2).
-    "d-flat-line": (ib.solve(ib.Body(mass=1.0, k=0.1, x=1.0, y=0.2, u=0.5, v=-2.0),
-                             GROUND, e=0.5, mu=0.3), "d"),
+    "d-flat-line": (
+        ib.solve(ib.Body(mass=1.0, k=0.1, x=1.0, y=0.2, u=0.5, v=-2.0), GROUND, e=0.5, mu=0.3),
+        "d",
+    ),
     "b-tiny": (ib.solve(sphere(1e-3, mass=1e-6, v=-2e-3), GROUND, e=0.5, mu=0.3), "b"),
-    "c-huge": (ib.solve(ib.Body(mass=1e4, k=math.sqrt(0.4) * R, x=0.03, y=R, u=300.0,
-                                v=-200.0), GROUND, e=0.5, mu=0.3), "c"),
+    "c-huge": (
+        ib.solve(
+            ib.Body(mass=1e4, k=math.sqrt(0.4) * R, x=0.03, y=R, u=300.0, v=-200.0),
+            GROUND,
+            e=0.5,
+            mu=0.3,
+        ),
+        "c",
+    ),
     # A slanted no-sliding line that misses the path's box (c > 0, S0 < 0).
     "a-slanted-line-aside": (ib.solve(rod(0.5, -3.0), GROUND, e=0.5, mu=0.1), "a"),
     "a-far-line": (ib.solve(sphere(100.0), GROUND, e=0.5, mu=0.3), "a"),
-    "c-two-bodies-stronge": (ib.solve(
-        ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0),
-        ib.Body(mass=3.0, k=0.2, x=-0.2, y=0.3, u=-0.5, v=0.5, omega=1.0),
-        e=0.8, mu=0.2, mu_static=0.3, law="stronge"), "c"),
+    "c-two-bodies-stronge": (
+        ib.solve(
+            ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0),
+            ib.Body(mass=3.0, k=0.2, x=-0.2, y=0.3, u=-0.5, v=0.5, omega=1.0),
+            e=0.8,
+            mu=0.2,
+            mu_static=0.3,
+            law="stronge",
+        ),
+        "c",
+    ),
 }
 
 
@@ -129,9 +151,12 @@ def test_lines_satisfy_eqs_11_and_12_and_are_clipped_to_the_view(name: str) -> N
         assert np.all((y0 - 1e-12 * span_y <= N) & (N <= y1 + 1e-12 * span_y)), gid
         length = math.hypot((F[1] - F[0]) / span_x, (N[1] - N[0]) / span_y)
         assert length > 0.35, (gid, length)
-        on_frame = np.isclose(F, x0, rtol=0, atol=1e-9 * span_x) | np.isclose(
-            F, x1, rtol=0, atol=1e-9 * span_x) | np.isclose(N, y0, rtol=0, atol=1e-9 * span_y) | (
-            np.isclose(N, y1, rtol=0, atol=1e-9 * span_y))
+        on_frame = (
+            np.isclose(F, x0, rtol=0, atol=1e-9 * span_x)
+            | np.isclose(F, x1, rtol=0, atol=1e-9 * span_x)
+            | np.isclose(N, y0, rtol=0, atol=1e-9 * span_y)
+            | (np.isclose(N, y1, rtol=0, atol=1e-9 * span_y))
+        )
         assert on_frame.all(), gid
 
 
@@ -169,7 +194,9 @@ def test_regions_lie_on_the_right_side_of_the_no_sliding_line() -> None:
             xy = patch.get_xy()
             S = o.S0 - o.a * xy[:, 0] - o.c * xy[:, 1]
             # Vertices on the line have S ~ 0; every other vertex is on the stated side.
-            tol = 1e-9 * (abs(o.S0) + o.a * np.abs(xy[:, 0]).max() + abs(o.c) * np.abs(xy[:, 1]).max())
+            tol = 1e-9 * (
+                abs(o.S0) + o.a * np.abs(xy[:, 0]).max() + abs(o.c) * np.abs(xy[:, 1]).max()
+            )
             assert np.all(sign * math.copysign(1.0, o.S0) * S >= -tol), (name, gid)
             assert np.any(sign * math.copysign(1.0, o.S0) * S > tol), (name, gid)
         texts = legend_texts(fig)
@@ -209,11 +236,20 @@ def test_svg_is_xml_with_vertex_and_line_labels() -> None:
     assert root.tag == "{http://www.w3.org/2000/svg}svg"
     ids = {el.get("id") for el in root.iter() if el.get("id")}
     for wanted in (
-        "vertex-label-0", "vertex-label-1", "vertex-label-2",
-        dg.GID_PATH, dg.GID_NO_SLIDING, dg.GID_COMPRESSION,
-        f"{dg.GID_NO_SLIDING_LABEL}-0", f"{dg.GID_NO_SLIDING_LABEL}-1",
-        f"{dg.GID_COMPRESSION_LABEL}-0", f"{dg.GID_COMPRESSION_LABEL}-1",
-        dg.GID_FORWARD, dg.GID_BACKWARD, dg.GID_COMPRESSION_POINT, dg.GID_END_POINT,
+        "vertex-label-0",
+        "vertex-label-1",
+        "vertex-label-2",
+        dg.GID_PATH,
+        dg.GID_NO_SLIDING,
+        dg.GID_COMPRESSION,
+        f"{dg.GID_NO_SLIDING_LABEL}-0",
+        f"{dg.GID_NO_SLIDING_LABEL}-1",
+        f"{dg.GID_COMPRESSION_LABEL}-0",
+        f"{dg.GID_COMPRESSION_LABEL}-1",
+        dg.GID_FORWARD,
+        dg.GID_BACKWARD,
+        dg.GID_COMPRESSION_POINT,
+        dg.GID_END_POINT,
     ):
         assert wanted in ids, wanted
     # Matplotlib draws glyphs as paths and keeps each string as a comment.
@@ -225,12 +261,18 @@ def test_svg_is_xml_with_vertex_and_line_labels() -> None:
 
 def test_vertex_labels_follow_fig_4() -> None:
     """0, 1, 2 as in Fig. 4; a one-segment path is 0-2 (Fig. 4a's '0-2 path')."""
-    for name, expected in (("d-rod", ["0", "1", "2"]), ("a-sphere", ["0", "2"]),
-                           ("d-lcp", ["0", "2"])):
+    for name, expected in (
+        ("d-rod", ["0", "1", "2"]),
+        ("a-sphere", ["0", "2"]),
+        ("d-lcp", ["0", "2"]),
+    ):
         o, _ = CASES[name]
         fig = dg.figure(o)
-        labels = [t for t in fig.findobj(Text)
-                  if (t.get_gid() or "").startswith(dg.GID_VERTEX_LABEL + "-")]
+        labels = [
+            t
+            for t in fig.findobj(Text)
+            if (t.get_gid() or "").startswith(dg.GID_VERTEX_LABEL + "-")
+        ]
         assert [t.get_text() for t in labels] == expected, name
         # Each label is anchored at its vertex.
         for t, vertex in zip(labels, o.path):
@@ -247,9 +289,16 @@ def test_caption_names_regime_type_law_coefficients_and_impulses() -> None:
     fig = dg.figure(o, title="Two free bodies")
     assert fig.get_suptitle() == "Two free bodies"
     caption = fig.get_supxlabel()
-    for part in ("sticking", "type c", "law stronge", "e = 0.8", "\u03bc = 0.2", "static 0.3",
-                 f"I_N = {dg.format_number(o.I_N)} N\u00b7s",
-                 f"I_F = {dg.format_number(o.I_F)} N\u00b7s"):
+    for part in (
+        "sticking",
+        "type c",
+        "law stronge",
+        "e = 0.8",
+        "\u03bc = 0.2",
+        "static 0.3",
+        f"I_N = {dg.format_number(o.I_N)} N\u00b7s",
+        f"I_F = {dg.format_number(o.I_F)} N\u00b7s",
+    ):
         assert part in caption, part
     assert "Fig. 4c" in dg.figure(o).get_suptitle()
 
@@ -318,6 +367,7 @@ def test_figure_is_agg_and_never_imports_pyplot() -> None:
         "dg.to_png(o, size=(4.0, 3.0), dpi=30)\n"
         "print('matplotlib.pyplot' in sys.modules)\n"
     )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True
+    )
     assert done.stdout.strip() == "False"

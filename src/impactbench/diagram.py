@@ -27,6 +27,7 @@ ids in the SVG).
 from __future__ import annotations
 
 import io
+import itertools
 import math
 import os
 from dataclasses import dataclass
@@ -117,7 +118,9 @@ _BACKWARD_COLOR = "#d9822b"
 _END_COLOR = "#cb181d"
 
 
-_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+_SUPERSCRIPT = str.maketrans(
+    "-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
+)
 
 
 def format_number(x: float) -> str:
@@ -212,9 +215,7 @@ def _view(o: Outcome) -> _View:
     return _View(ex0 - mx, ex1 + mx, ey0 - my, ey1 + my, aspect, equal)
 
 
-def _clip_line(
-    n: tuple[float, float], d: float, v: _View
-) -> npt.NDArray[np.float64] | None:
+def _clip_line(n: tuple[float, float], d: float, v: _View) -> npt.NDArray[np.float64] | None:
     """The part of the line ``n[0]*I_F + n[1]*I_N = d`` inside the view, (2, 2) or None.
 
     The line is solved for the coordinate with the larger coefficient, so
@@ -423,60 +424,137 @@ def figure(
     busy.append(_fraction(np.array(o.compression), v))
     c_line = _clip_line((o.c, o.b), o.C0, v)
     for pts, gid, color, style, letter, label in (
-        (s_line, GID_NO_SLIDING, _S_COLOR, "-", "S",
-         "no sliding S = 0" if compact else "no-sliding line S = 0 (eq. 14)"),
-        (c_line, GID_COMPRESSION, _C_COLOR, "--", "C",
-         "max compression C = 0" if compact else "max compression C = 0 (eq. 15)"),
+        (
+            s_line,
+            GID_NO_SLIDING,
+            _S_COLOR,
+            "-",
+            "S",
+            "no sliding S = 0" if compact else "no-sliding line S = 0 (eq. 14)",
+        ),
+        (
+            c_line,
+            GID_COMPRESSION,
+            _C_COLOR,
+            "--",
+            "C",
+            "max compression C = 0" if compact else "max compression C = 0 (eq. 15)",
+        ),
     ):
         if pts is None:  # cannot happen for views built by _view; kept for safety
             continue
-        ax.plot(pts[:, 0], pts[:, 1], style, color=color, linewidth=1.6, label=label,
-                gid=gid, zorder=3)
+        ax.plot(
+            pts[:, 0], pts[:, 1], style, color=color, linewidth=1.6, label=label, gid=gid, zorder=3
+        )
         label_gid = GID_NO_SLIDING_LABEL if letter == "S" else GID_COMPRESSION_LABEL
         for k, (end, other) in enumerate(((pts[0], pts[1]), (pts[1], pts[0]))):
             at = _free_spot(end, other, v, busy)
             busy.append(_fraction(at, v))
             ax.annotate(
-                letter, xy=(float(at[0]), float(at[1])), color=color, fontsize=12 * fs,
-                fontweight="bold", ha="center", va="center", zorder=6,
+                letter,
+                xy=(float(at[0]), float(at[1])),
+                color=color,
+                fontsize=12 * fs,
+                fontweight="bold",
+                ha="center",
+                va="center",
+                zorder=6,
                 gid=f"{label_gid}-{k}",
-                bbox={"boxstyle": "round,pad=0.15", "facecolor": "white",
-                      "edgecolor": "none", "alpha": 0.85},
+                bbox={
+                    "boxstyle": "round,pad=0.15",
+                    "facecolor": "white",
+                    "edgecolor": "none",
+                    "alpha": 0.85,
+                },
             )
 
     # The path of the representative point, with its direction and vertex labels.
-    ax.plot(path[:, 0], path[:, 1], "-o", color=_INK, linewidth=2.2, markersize=4.5,
-            label="path" if compact else "path of the representative point",
-            gid=GID_PATH, zorder=5)
+    ax.plot(
+        path[:, 0],
+        path[:, 1],
+        "-o",
+        color=_INK,
+        linewidth=2.2,
+        markersize=4.5,
+        label="path" if compact else "path of the representative point",
+        gid=GID_PATH,
+        zorder=5,
+    )
     marks = [_fraction(np.array(o.compression), v)] + [_fraction(p, v) for p in path]
-    for p, q in zip(path[:-1], path[1:]):
+    for p, q in itertools.pairwise(path):
         length = float(np.hypot(*(_fraction(q, v) - _fraction(p, v))))
         if length < 0.08:  # too short to carry an arrow head
             continue
-        t = next((t for t in _ARROW_SPOTS if all(
-            float(np.hypot(*(_fraction(p + t * (q - p), v) - m))) >= _CLEARANCE for m in marks
-        )), _ARROW_SPOTS[0])
+        t = next(
+            (
+                t
+                for t in _ARROW_SPOTS
+                if all(
+                    float(np.hypot(*(_fraction(p + t * (q - p), v) - m))) >= _CLEARANCE
+                    for m in marks
+                )
+            ),
+            _ARROW_SPOTS[0],
+        )
         half = min(0.03 / length, 0.2)
-        ax.annotate("", xy=tuple(p + (t + half) * (q - p)), xytext=tuple(p + (t - half) * (q - p)),
-                    arrowprops={"arrowstyle": "-|>", "color": _INK, "linewidth": 0,
-                                "mutation_scale": 16, "shrinkA": 0, "shrinkB": 0},
-                    zorder=5)
+        ax.annotate(
+            "",
+            xy=tuple(p + (t + half) * (q - p)),
+            xytext=tuple(p + (t - half) * (q - p)),
+            arrowprops={
+                "arrowstyle": "-|>",
+                "color": _INK,
+                "linewidth": 0,
+                "mutation_scale": 16,
+                "shrinkA": 0,
+                "shrinkB": 0,
+            },
+            zorder=5,
+        )
     halo = [patheffects.withStroke(linewidth=3, foreground="white")]
     for text, p, away in zip(vertex_labels(len(path)), path, aways):
-        ax.annotate(text, xy=(float(p[0]), float(p[1])), xytext=tuple(11.0 * away),
-                    textcoords="offset points", ha="center", va="center", fontsize=12 * fs,
-                    fontweight="bold", color=_INK, path_effects=halo, zorder=7,
-                    gid=f"{GID_VERTEX_LABEL}-{text}")
+        ax.annotate(
+            text,
+            xy=(float(p[0]), float(p[1])),
+            xytext=tuple(11.0 * away),
+            textcoords="offset points",
+            ha="center",
+            va="center",
+            fontsize=12 * fs,
+            fontweight="bold",
+            color=_INK,
+            path_effects=halo,
+            zorder=7,
+            gid=f"{GID_VERTEX_LABEL}-{text}",
+        )
 
     Fc, Nc = o.compression
-    ax.plot([Fc], [Nc], "D", color=_C_COLOR, markersize=7, markeredgecolor="white",
-            label="max compression" if compact
-            else f"max compression ({format_number(Fc)}, {format_number(Nc)})",
-            gid=GID_COMPRESSION_POINT, zorder=6)
-    ax.plot([o.I_F], [o.I_N], "*", color=_END_COLOR, markersize=14, markeredgecolor="white",
-            label="end of impact" if compact
-            else f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
-            gid=GID_END_POINT, zorder=6)
+    ax.plot(
+        [Fc],
+        [Nc],
+        "D",
+        color=_C_COLOR,
+        markersize=7,
+        markeredgecolor="white",
+        label="max compression"
+        if compact
+        else f"max compression ({format_number(Fc)}, {format_number(Nc)})",
+        gid=GID_COMPRESSION_POINT,
+        zorder=6,
+    )
+    ax.plot(
+        [o.I_F],
+        [o.I_N],
+        "*",
+        color=_END_COLOR,
+        markersize=14,
+        markeredgecolor="white",
+        label="end of impact"
+        if compact
+        else f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
+        gid=GID_END_POINT,
+        zorder=6,
+    )
 
     if compact:
         ax.set_xlabel("$I_F$ (N\u00b7s)", fontsize=10 * fs)
@@ -493,21 +571,42 @@ def figure(
     legend_size = (8.5 if compact else 9) * fs
     tall_figure = height > 1.2 * width
     if not tall_figure and (compact or v.box_aspect >= 0.9):  # legend to the right
-        ax.legend(loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0,
-                  fontsize=legend_size, framealpha=1.0)
+        ax.legend(
+            loc="upper left",
+            bbox_to_anchor=(1.03, 1.0),
+            borderaxespad=0.0,
+            fontsize=legend_size,
+            framealpha=1.0,
+        )
     else:  # a wide view or a tall figure: legend below, so the axes can use the width
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1 - 0.05 * compact),
-                  borderaxespad=0.0, fontsize=legend_size, framealpha=1.0, ncols=2)
+        ax.legend(
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.1 - 0.05 * compact),
+            borderaxespad=0.0,
+            fontsize=legend_size,
+            framealpha=1.0,
+            ncols=2,
+        )
     if not v.equal_scale:
-        ax.text(1.0, 1.01, "axes to different scales" if compact
-                else "I_F and I_N axes drawn to different scales",
-                transform=ax.transAxes, fontsize=8 * fs, color="#666666", va="bottom", ha="right")
+        ax.text(
+            1.0,
+            1.01,
+            "axes to different scales" if compact else "I_F and I_N axes drawn to different scales",
+            transform=ax.transAxes,
+            fontsize=8 * fs,
+            color="#666666",
+            va="bottom",
+            ha="right",
+        )
     title_size = (10.5 if compact else 12) * fs
     caption_size = (8 if compact else 9) * fs
-    fig.suptitle(_wrap((_title(o) if title is None else title).split(" "), " ", width,
-                       title_size), fontsize=title_size)
-    fig.supxlabel(_wrap(_caption(o), ",   ", width, caption_size), fontsize=caption_size,
-                  color="#333333")
+    fig.suptitle(
+        _wrap((_title(o) if title is None else title).split(" "), " ", width, title_size),
+        fontsize=title_size,
+    )
+    fig.supxlabel(
+        _wrap(_caption(o), ",   ", width, caption_size), fontsize=caption_size, color="#333333"
+    )
     return fig
 
 
