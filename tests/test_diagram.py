@@ -20,6 +20,7 @@ The cases come from the solver. Their Fig. 4 types follow from the seed's
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 import subprocess
@@ -99,6 +100,12 @@ CASES: dict[str, tuple[ib.Outcome, str]] = {
 }
 
 
+@functools.cache
+def drawn(name: str) -> Figure:
+    """The default figure of a case, built once (tests only read it)."""
+    return dg.figure(CASES[name][0])
+
+
 def by_gid(fig: Figure, gid: str) -> list:
     """Every artist of the figure with this gid."""
     return fig.findobj(lambda artist: artist.get_gid() == gid)
@@ -111,7 +118,8 @@ def line(fig: Figure, gid: str) -> np.ndarray:
 
 
 def legend_texts(fig: Figure) -> list[str]:
-    return [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    (legend,) = fig.legends
+    return [t.get_text() for t in legend.get_texts()]
 
 
 def test_cases_have_the_intended_types() -> None:
@@ -125,7 +133,7 @@ def test_cases_have_the_intended_types() -> None:
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_plotted_path_is_the_outcome_path(name: str) -> None:
     outcome, _ = CASES[name]
-    fig = dg.figure(outcome)
+    fig = drawn(name)
     np.testing.assert_array_equal(line(fig, dg.GID_PATH), outcome.path)
     np.testing.assert_array_equal(line(fig, dg.GID_END_POINT), [[outcome.I_F, outcome.I_N]])
     np.testing.assert_array_equal(line(fig, dg.GID_COMPRESSION_POINT), [list(outcome.compression)])
@@ -135,7 +143,7 @@ def test_plotted_path_is_the_outcome_path(name: str) -> None:
 def test_lines_satisfy_eqs_11_and_12_and_are_clipped_to_the_view(name: str) -> None:
     """S = S0 - a I_F - c I_N = 0 (eq. 11) and C = C0 - c I_F - b I_N = 0 (eq. 12)."""
     o, _ = CASES[name]
-    fig = dg.figure(o)
+    fig = drawn(name)
     ax = fig.axes[0]
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     for gid, d, p, q in ((dg.GID_NO_SLIDING, o.S0, o.a, o.c), (dg.GID_COMPRESSION, o.C0, o.c, o.b)):
@@ -163,7 +171,7 @@ def test_lines_satisfy_eqs_11_and_12_and_are_clipped_to_the_view(name: str) -> N
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_view_holds_the_path_with_a_margin(name: str) -> None:
     o, _ = CASES[name]
-    ax = dg.figure(o).axes[0]
+    ax = drawn(name).axes[0]
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     pts = np.vstack([o.path, [list(o.compression)]])
     assert x0 < pts[:, 0].min() and pts[:, 0].max() < x1
@@ -178,7 +186,7 @@ def test_c_zero_no_sliding_line_is_vertical_at_S0_over_a() -> None:
     """c == 0: eq. (14) degenerates to I_F = S0/a (no division by c)."""
     o, _ = CASES["b-sphere"]
     assert o.c == 0.0
-    pts = line(dg.figure(o), dg.GID_NO_SLIDING)
+    pts = line(drawn("b-sphere"), dg.GID_NO_SLIDING)
     assert np.all(pts[:, 0] == o.S0 / o.a)
     assert pts[0, 1] != pts[1, 1]
 
@@ -187,7 +195,7 @@ def test_regions_lie_on_the_right_side_of_the_no_sliding_line() -> None:
     """Forward (hatch /) is where S has the sign of S0, backward (hatch \\) the other side."""
     for name in ("a-sphere", "d-rod", "a-far-line", "d-flat-line"):
         o, _ = CASES[name]
-        fig = dg.figure(o)
+        fig = drawn(name)
         for gid, hatch, sign in ((dg.GID_FORWARD, "//", 1.0), (dg.GID_BACKWARD, "\\\\", -1.0)):
             (patch,) = [a for a in by_gid(fig, gid) if isinstance(a, Polygon)]
             assert patch.get_hatch() == hatch
@@ -206,7 +214,7 @@ def test_regions_lie_on_the_right_side_of_the_no_sliding_line() -> None:
 
 def test_S0_zero_names_the_sides_by_the_sign_of_S() -> None:
     o, _ = CASES["a-S0-zero"]
-    fig = dg.figure(o)
+    fig = drawn("a-S0-zero")
     texts = legend_texts(fig)
     assert any("S > 0" in t for t in texts) and any("S < 0" in t for t in texts)
     assert not any("forward" in t or "backward" in t for t in texts)
@@ -267,7 +275,7 @@ def test_vertex_labels_follow_fig_4() -> None:
         ("d-lcp", ["0", "2"]),
     ):
         o, _ = CASES[name]
-        fig = dg.figure(o)
+        fig = drawn(name)
         labels = [
             t
             for t in fig.findobj(Text)
@@ -281,7 +289,7 @@ def test_vertex_labels_follow_fig_4() -> None:
 
 def test_newton_lcp_path_is_one_straight_segment() -> None:
     o, _ = CASES["d-lcp"]
-    np.testing.assert_array_equal(line(dg.figure(o), dg.GID_PATH), [[0.0, 0.0], [o.I_F, o.I_N]])
+    np.testing.assert_array_equal(line(drawn("d-lcp"), dg.GID_PATH), [[0.0, 0.0], [o.I_F, o.I_N]])
 
 
 def test_caption_names_regime_type_law_coefficients_and_impulses() -> None:

@@ -40,6 +40,7 @@ from matplotlib import patheffects
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
+from matplotlib.text import Text
 
 from .routh import Outcome
 
@@ -91,6 +92,8 @@ _CLEARANCE = 0.06
 """Least distance, in axes fractions, between a line's end label and other marks."""
 _ARROW_SPOTS = (0.5, 0.35, 0.65, 0.25, 0.75)
 """Where along a path segment its arrow head may go, in order of preference."""
+_PAD = 0.08
+"""Padding between the figure's edge, title, axes, legend and caption, inches."""
 _MIN_SHARE = 0.3
 """Below this share of the axes, the path is drawn with unequal axis scales."""
 
@@ -371,10 +374,9 @@ def figure(
     # Font scale for the figure size; small figures get short labels and a side legend.
     fs = min(max(min(width / 9.0, height / 7.0), 0.8), 1.5)
     compact = width < 6.5 or height < 5.0
-    fig = Figure(figsize=(width, height), dpi=dpi, layout="constrained")
+    fig = Figure(figsize=(width, height), dpi=dpi)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    ax.set_box_aspect(v.box_aspect)
     ax.set_xlim(v.x0, v.x1)
     ax.set_ylim(v.y0, v.y1)
     ax.set_autoscale_on(False)
@@ -568,25 +570,6 @@ def figure(
     ax.yaxis.get_offset_text().set_fontsize(9 * fs)
     ax.grid(True, color="#dddddd", linewidth=0.6, zorder=0)
     ax.set_axisbelow(True)
-    legend_size = (8.5 if compact else 9) * fs
-    tall_figure = height > 1.2 * width
-    if not tall_figure and (compact or v.box_aspect >= 0.9):  # legend to the right
-        ax.legend(
-            loc="upper left",
-            bbox_to_anchor=(1.03, 1.0),
-            borderaxespad=0.0,
-            fontsize=legend_size,
-            framealpha=1.0,
-        )
-    else:  # a wide view or a tall figure: legend below, so the axes can use the width
-        ax.legend(
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.1 - 0.05 * compact),
-            borderaxespad=0.0,
-            fontsize=legend_size,
-            framealpha=1.0,
-            ncols=2,
-        )
     if not v.equal_scale:
         ax.text(
             1.0,
@@ -600,23 +583,131 @@ def figure(
         )
     title_size = (10.5 if compact else 12) * fs
     caption_size = (8 if compact else 9) * fs
-    fig.suptitle(
+    heading = fig.suptitle(
         _wrap((_title(o) if title is None else title).split(" "), " ", width, title_size),
         fontsize=title_size,
+        y=1.0 - _PAD / height,
+        va="top",
     )
-    fig.supxlabel(
-        _wrap(_caption(o), ",   ", width, caption_size), fontsize=caption_size, color="#333333"
+    caption = fig.supxlabel(
+        _wrap(_caption(o), ",  ", width, caption_size),
+        fontsize=caption_size,
+        color="#333333",
+        y=_PAD / height,
+        va="bottom",
+    )
+    _arrange(
+        fig,
+        ax,
+        v.box_aspect,
+        heading,
+        caption,
+        (8.5 if compact else 9) * fs,
+        prefer_below=height > 1.2 * width or (not compact and v.box_aspect < 0.9),
     )
     return fig
+
+
+def _arrange(
+    fig: Figure,
+    ax: Any,
+    aspect: float,
+    heading: Text,
+    caption: Text,
+    legend_size: float,
+    *,
+    prefer_below: bool,
+) -> None:
+    """Place the axes (box of height/width ``aspect``) and the legend by measuring the texts.
+
+    A manual layout: matplotlib's layout engines do not keep a fixed-aspect
+    axes and a legend outside it within a small figure. The legend goes to
+    the right unless ``prefer_below`` or it would leave the axes too narrow.
+    """
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    W, H = fig.bbox.width, fig.bbox.height
+    pad = _PAD * fig.dpi
+    top = H - pad - heading.get_window_extent(renderer).height - pad
+    bottom = pad + caption.get_window_extent(renderer).height + pad
+    handles, labels = ax.get_legend_handles_labels()
+
+    def decorations(box: tuple[float, float, float, float]) -> tuple[float, ...]:
+        """Room taken by tick labels, axis labels and notes around an axes at ``box`` (px)."""
+        _set_box(ax, box, W, H)
+        tight = ax.get_tightbbox(renderer)
+        frame = ax.get_window_extent(renderer)
+        return (
+            max(frame.x0 - tight.x0, 0.0),
+            max(frame.y0 - tight.y0, 0.0),
+            max(tight.x1 - frame.x1, 0.0),
+            max(tight.y1 - frame.y1, 0.0),
+        )
+
+    def place(below: bool) -> tuple[Any, tuple[float, float, float, float]]:
+        legend = fig.legend(
+            handles,
+            labels,
+            fontsize=legend_size,
+            framealpha=1.0,
+            ncols=2 if below else 1,
+            loc="upper left",
+            borderaxespad=0.0,
+        )
+        size = legend.get_window_extent(renderer)
+        area = [
+            pad,
+            bottom + (size.height + pad if below else 0.0),
+            W - pad - (0.0 if below else size.width + pad),
+            top,
+        ]
+        box = _fit_box(area, (0.0, 0.0, 0.0, 0.0), aspect)
+        for _ in range(2):  # measure, fit, measure again: tick labels follow the size
+            dl, db, dr, dt = decorations(box)
+            box = _fit_box(area, (dl, db, dr, dt), aspect)
+        _set_box(ax, box, W, H)
+        return legend, (box[0] - dl, box[1] - db, box[2] + dr, box[3] + dt)
+
+    below = prefer_below
+    legend, outer = place(below)
+    if not below and outer[2] - outer[0] < 0.45 * W:  # a legend at the side would squeeze
+        legend.remove()
+        below = True
+        legend, outer = place(below)
+    if below:
+        legend.set_loc("upper center")
+        legend.set_bbox_to_anchor((0.5 * (outer[0] + outer[2]) / W, (outer[1] - pad) / H))
+    else:
+        legend.set_bbox_to_anchor(((outer[2] + pad) / W, outer[3] / H))
+
+
+def _set_box(ax: Any, box: tuple[float, float, float, float], W: float, H: float) -> None:
+    """Put the axes frame at ``box`` = (x0, y0, x1, y1) pixels of a W x H figure."""
+    ax.set_position((box[0] / W, box[1] / H, (box[2] - box[0]) / W, (box[3] - box[1]) / H))
+
+
+def _fit_box(
+    area: list[float], deco: tuple[float, float, float, float], aspect: float
+) -> tuple[float, float, float, float]:
+    """The largest box of height/width ``aspect`` centred in ``area`` less ``deco`` (px)."""
+    dl, db, dr, dt = deco
+    x0, y0, x1, y1 = area[0] + dl, area[1] + db, area[2] - dr, area[3] - dt
+    w, h = max(x1 - x0, 1.0), max(y1 - y0, 1.0)
+    if h > w * aspect:
+        y0 += 0.5 * (h - w * aspect)
+        h = w * aspect
+    else:
+        x0 += 0.5 * (w - h / aspect)
+        w = h / aspect
+    return x0, y0, x0 + w, y0 + h
 
 
 def _wrap(parts: list[str], sep: str, width: float, fontsize: float) -> str:
     """``parts`` joined by ``sep``, broken into lines no wider than the figure.
 
-    ``width`` is the figure's width in inches; text is estimated at 0.55 em a
+    ``width`` is the figure's width in inches; text is estimated at 0.52 em a
     character.
     """
-    room = max(int(0.94 * width * 72.0 / (0.55 * fontsize)), 1)
+    room = max(int(0.94 * width * 72.0 / (0.52 * fontsize)), 1)
     lines: list[str] = []
     for part in parts:
         if lines and len(lines[-1]) + len(sep) + len(part) <= room:
