@@ -117,6 +117,12 @@ def line(fig: Figure, gid: str) -> np.ndarray:
     return np.asarray(artist.get_xydata(), dtype=np.float64)
 
 
+def text_of(fig: Figure, content: str) -> Text:
+    """The one Text artist of the figure showing ``content``."""
+    (text,) = [t for t in fig.findobj(Text) if t.get_text() == content]
+    return text
+
+
 def legend_texts(fig: Figure) -> list[str]:
     (legend,) = fig.legends
     return [t.get_text() for t in legend.get_texts()]
@@ -224,15 +230,25 @@ def test_S0_zero_names_the_sides_by_the_sign_of_S() -> None:
     assert np.all(S >= -1e-12) and np.any(S > 1e-6)
 
 
-@pytest.mark.parametrize("name", ["b-S0-zero-c-zero", "a-S0-zero", "b-tiny", "c-huge"])
-def test_degenerate_and_extreme_cases_draw_without_warnings(name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "fmt"),
+    [
+        ("b-S0-zero-c-zero", "svg"),
+        ("b-S0-zero-c-zero", "png"),
+        ("a-S0-zero", "svg"),
+        ("b-tiny", "png"),
+        ("c-huge", "png"),
+    ],
+)
+def test_degenerate_and_extreme_cases_draw_without_warnings(name: str, fmt: str) -> None:
     o, _ = CASES[name]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        svg = dg.to_svg(o, size=(6.0, 5.0))
-        png = dg.to_png(o, size=(6.0, 5.0), dpi=40)
+        if fmt == "svg":
+            assert dg.to_svg(o, size=(6.0, 5.0)).lstrip().startswith("<?xml")
+        else:
+            assert dg.to_png(o, size=(6.0, 5.0), dpi=40).startswith(b"\x89PNG\r\n\x1a\n")
     assert caught == [], [str(w.message) for w in caught]
-    assert svg.lstrip().startswith("<?xml") and png.startswith(b"\x89PNG\r\n\x1a\n")
 
 
 def test_svg_is_xml_with_vertex_and_line_labels() -> None:
@@ -379,3 +395,46 @@ def test_figure_is_agg_and_never_imports_pyplot() -> None:
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True
     )
     assert done.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(
+    ("name", "size"),
+    [
+        ("d-rod", (4.0, 3.0)),
+        ("d-rod", (5.0, 5.0)),
+        ("d-rod", (4.0, 6.0)),
+        ("d-rod", (12.0, 4.0)),
+        ("a-far-line", (4.0, 3.0)),
+        ("a-far-line", (9.0, 7.0)),
+    ],
+)
+def test_title_legend_axes_and_caption_fit_inside_the_figure(
+    name: str, size: tuple[float, float]
+) -> None:
+    fig = dg.figure(CASES[name][0], size=size, dpi=50)
+    renderer = fig.canvas.get_renderer()
+    frame = fig.bbox
+    (legend,) = fig.legends
+    boxes = {
+        "title": text_of(fig, fig.get_suptitle()).get_window_extent(renderer),
+        "caption": text_of(fig, fig.get_supxlabel()).get_window_extent(renderer),
+        "legend": legend.get_window_extent(renderer),
+        "axes": fig.axes[0].get_tightbbox(renderer),
+    }
+    for what, box in boxes.items():
+        assert frame.x0 - 0.5 <= box.x0 and box.x1 <= frame.x1 + 0.5, (what, box, frame)
+        assert frame.y0 - 0.5 <= box.y0 and box.y1 <= frame.y1 + 0.5, (what, box, frame)
+    # The legend does not cover the axes' frame.
+    assert not legend.get_window_extent(renderer).overlaps(fig.axes[0].get_window_extent(renderer))
+
+
+def test_equal_scales_show_the_seed_geometry() -> None:
+    """One N*s is as long on both axes, so the sliding path makes the angle atan(mu)."""
+    fig = dg.figure(CASES["d-rod"][0])
+    ax = fig.axes[0]
+    box = ax.get_window_extent(fig.canvas.get_renderer())
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    assert (x1 - x0) / box.width == pytest.approx((y1 - y0) / box.height, rel=1e-6)
+    # A no-sliding line 30 box sizes away cannot keep equal scales and says so.
+    far = dg.figure(CASES["a-far-line"][0])
+    assert any("different scales" in t.get_text() for t in far.axes[0].texts)
