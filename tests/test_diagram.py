@@ -374,6 +374,8 @@ def test_bad_arguments() -> None:
         dg.figure(o, size=(3.5, 3.0))  # below the smallest legible figure, 4 x 3 in
     with pytest.raises(ValueError, match="dpi"):
         dg.figure(o, dpi=-1.0)
+    with pytest.raises(ValueError, match="size"):
+        dg.figure(o, size=(5.0, 4.0, 1.0))  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="outcome"):
         dg.figure(o.to_dict())  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="title"):

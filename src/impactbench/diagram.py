@@ -16,7 +16,13 @@ figure shows
   no-sliding line, ``2`` the end of the impact (a two-vertex path is ``0-2``);
 - the point of maximum compression and the end point, a legend and a caption
   line with the regime, the Fig. 4 type, the law, ``e``, ``mu`` and the
-  impulses.
+  impulses (wrapped onto a second line in narrow figures).
+
+The view holds the path, the point of maximum compression and a good stretch
+of both lines, with a margin. Both axes share one scale, so a sliding path
+makes the angle ``atan(mu)`` with the ``I_N`` axis as in the seed, unless that
+would shrink the path below 30 % of the frame (a no-sliding line far away);
+the figure then says that its axes have different scales.
 
 Only :class:`matplotlib.figure.Figure` with an Agg canvas is used, never
 pyplot or global rcParams, so drawing is safe in a server. Artists that tests
@@ -353,20 +359,23 @@ def figure(
 
     ``size`` is (width, height) in inches, at least (4, 3), and ``dpi`` the
     resolution of the PNG form, so a PNG is ``size * dpi`` pixels. Figures
-    narrower than 6.5 in or lower than 5 in get short labels. ``title`` replaces the
-    default title, which names the Fig. 4 type in words. The figure has an
-    Agg canvas attached and never touches pyplot.
+    narrower than 6.5 in or lower than 5 in get short labels. ``title``
+    replaces the default title, which names the Fig. 4 type in words. The
+    figure has an Agg canvas attached and never touches pyplot.
     """
     if not isinstance(outcome, Outcome):
         raise TypeError(f"outcome must be an impactbench.Outcome, got {type(outcome).__name__}")
     if title is not None and not isinstance(title, str):
         raise TypeError(f"title must be a string or None, got {type(title).__name__}")
-    width, height = (float(s) for s in size)
+    try:
+        width, height = (float(s) for s in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height) in inches, got {size!r}") from None
     if not (math.isfinite(width) and math.isfinite(height)) or width < 4.0 or height < 3.0:
         raise ValueError(
             f"size must be (width, height) in inches, at least (4, 3) and finite; got {size!r}"
         )
-    if not (math.isfinite(dpi) and dpi > 0):
+    if not isinstance(dpi, (int, float)) or not (math.isfinite(dpi) and dpi > 0):
         raise ValueError(f"dpi must be positive and finite, got {dpi!r}")
 
     o = outcome
