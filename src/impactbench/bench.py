@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .examples import FIG4, fig4
-from .routh import LAWS
+from .routh import LAWS, REGIMES
 
 __all__ = ["engine_rows", "run", "solver_table"]
 
@@ -64,16 +64,21 @@ def _format(rows: list[dict[str, Any]]) -> str:
 def engine_rows(*, quick: bool, progress: bool = True) -> list[dict[str, Any]]:
     """One row per scenario, engine and preset: errors, regime, steps and time.
 
-    ``quick`` takes the first two scenarios of each regime instead of all.
+    ``quick`` takes one scenario per family and regime instead of all.
     """
     from .compare import compare
-    from .registry import scenarios
+    from .registry import default_registry
 
-    scenes = list(scenarios())
+    registry = default_registry()
+    scenes = list(registry.scenarios())
     if quick:
-        picked: list[Any] = []
-        for regime in ("sliding", "sticking", "reversal"):
-            picked += [s for s in scenes if regime in s.tags and s not in picked][:2]
+        seen: set[tuple[str, str]] = set()
+        picked = []
+        for scene in scenes:
+            key = (registry.family(scene.name), next((t for t in scene.tags if t in REGIMES), ""))
+            if key not in seen:
+                seen.add(key)
+                picked.append(scene)
         scenes = picked
     rows: list[dict[str, Any]] = []
     for i, scene in enumerate(scenes, 1):
@@ -139,7 +144,7 @@ def run(*, out: Path, quick: bool = False) -> int:
     print(_format(rows))
     print(f"wrote {out / 'solver.json'} and {len(FIG4)} diagrams (fig4a.svg .. fig4d.svg) to {out}/\n")
 
-    print("Engine replays of the registered scenarios" + (" (quick: two per regime)" if quick else ""))
+    print("Engine replays of the registered scenarios" + (" (quick: one per family and regime)" if quick else ""))
     replays = engine_rows(quick=quick)
     (out / "engines.json").write_text(json.dumps(replays, indent=2))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
