@@ -310,8 +310,12 @@ def _solve_row(
         u2p = u2 + I_F * im2
         v2p = v2 + -I_N * im2
         w2p = w2 + (I_N * x2 - I_F * y2) * im2 / (k2 * k2)
-    scale = 0.5 * (S0 * S0 / a + C0 * C0 / b)
-    gain = -loss > _ENERGY_GAIN_TOLERANCE * scale
+    # solve(): gain = -loss > tol * scale with scale >= 0; the scale (two
+    # divisions) is only needed when energy was gained at all.
+    gain = False
+    if loss < 0:
+        scale = 0.5 * (S0 * S0 / a + C0 * C0 / b)
+        gain = -loss > _ENERGY_GAIN_TOLERANCE * scale
     if not (
         math.isfinite(I_N) and math.isfinite(I_F) and math.isfinite(u1p) and math.isfinite(v1p)
         and math.isfinite(w1p) and math.isfinite(u2p) and math.isfinite(v2p)
@@ -391,31 +395,26 @@ def _loop_parallel(
         )  # fmt: skip
 
 
-# Globals the kernels resolve when numba compiles them (set by _kernels()).
+# Globals the kernels resolve when numba compiles them (set by _kernel()).
 prange = range
 _row: Any = _solve_row
 _into: Any = _row_into
 
-PARALLEL_MIN_ROWS = 50_000
-"""Calls with at least this many rows run on all numba threads (``numba.get_num_threads()``)."""
+PARALLEL_MIN_ROWS = 20_000
+"""Calls with at least this many rows run on numba's threads (``numba.set_num_threads`` caps them).
+
+Measured on 2 cores: 1.9x over one thread at 1e4 rows when the second core
+is free; below ~1e3 rows thread start-up eats the gain.
+"""
+PARALLEL_CHUNK_ROWS = 8192
+"""Rows per work item of the parallel kernel (``numba.parallel_chunksize``)."""
 
 
-@functools.cache
-def _kernels() -> tuple[Any, Any]:
-    """Compile (or load from numba's on-disk cache) the serial and parallel kernels, once.
-
-    numba is imported here, not at module import, so that ``import impactbench``
-    stays light.
-    """
-    global prange, _row, _into
-    import numba
+def _signature() -> Any:
     from numba import types
 
-    prange = numba.prange
-    _row = numba.njit(cache=True, fastmath=False, error_model="numpy", inline="always")(_solve_row)
-    _into = numba.njit(cache=True, fastmath=False, error_model="numpy", inline="always")(_row_into)
     vec = types.Array(types.float64, 1, "A", readonly=True)
-    sig = types.void(
+    return types.void(
         *([vec] * 17),
         types.int64,
         types.Array(types.int8, 1, "C"),
@@ -425,9 +424,26 @@ def _kernels() -> tuple[Any, Any]:
         types.Array(types.float64, 2, "C"),
         types.Array(types.float64, 2, "C"),
     )
-    serial = numba.njit(sig, cache=True, fastmath=False, error_model="numpy")(_loop_serial)
-    parallel = numba.njit(sig, cache=True, fastmath=False, error_model="numpy", parallel=True)(_loop_parallel)
-    return serial, parallel
+
+
+@functools.cache
+def _kernel(parallel: bool) -> Any:
+    """The serial or parallel row loop, compiled (or loaded from numba's on-disk cache) once.
+
+    numba is imported here, not at module import, so that ``import impactbench``
+    stays light; the parallel kernel is only built for calls that need it.
+    """
+    global prange, _row, _into
+    import numba
+
+    options = dict(cache=True, fastmath=False, error_model="numpy")
+    if _into is _row_into:
+        prange = numba.prange
+        _row = numba.njit(inline="always", **options)(_solve_row)
+        _into = numba.njit(inline="always", **options)(_row_into)
+    if parallel:
+        return numba.njit(_signature(), parallel=True, **options)(_loop_parallel)
+    return numba.njit(_signature(), **options)(_loop_serial)
 
 
 def _rows(
@@ -512,9 +528,16 @@ def solve_batch(
     gain = np.empty(n, dtype=np.bool_)
     out = np.empty((len(_OUTPUTS), n), dtype=np.float64)
     extra = np.empty((len(_DETAILS), n if details else 0), dtype=np.float64)
-    serial, parallel = _kernels()
-    kernel = parallel if n >= PARALLEL_MIN_ROWS else serial
-    kernel(*flat, _LAW_CODES[law], reason, regime, diagram, gain, out, extra)
+    args = (*flat, _LAW_CODES[law], reason, regime, diagram, gain, out, extra)
+    if n >= PARALLEL_MIN_ROWS:
+        import numba
+
+        # Chunks handed out as threads free up, not one fixed half per thread:
+        # a thread slowed down by another process then costs little.
+        with numba.parallel_chunksize(PARALLEL_CHUNK_ROWS):
+            _kernel(True)(*args)
+    else:
+        _kernel(False)(*args)
     result: dict[str, npt.NDArray[Any]] = {
         name: out[j].reshape(shape) for j, name in enumerate(_OUTPUTS)
     }
