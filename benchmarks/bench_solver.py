@@ -30,15 +30,15 @@ KEYS = ("m1", "k1", "x1", "y1", "u1", "v1", "w1", "m2", "k2", "x2", "y2", "u2", 
 # A mix of single impacts, two of each regime; one free body pair per regime.
 # (label, body 1, body 2, e, mu); the regime is checked against solve() at start.
 CASES: list[tuple[str, dict[str, float], dict[str, float], float, float]] = [
-    ("sliding", dict(mass=2.0, k=0.177, x=0.0, y=0.25, u=20.0, v=-3.0), {}, 0.5, 0.4),
-    ("sliding", dict(mass=1.0, k=0.3, x=0.2, y=0.4, u=3.0, v=-1.0, omega=1.0),
-     dict(mass=3.0, k=0.5, x=-0.1, y=0.3, u=-1.0, v=0.5), 0.7, 0.2),
-    ("sticking", dict(mass=2.0, k=0.177, x=0.0, y=0.25, u=0.5, v=-3.0), {}, 0.5, 0.4),
-    ("sticking", dict(mass=1.0, k=0.3, x=0.1, y=0.4, u=0.3, v=-2.0),
-     dict(mass=2.0, k=0.4, x=0.0, y=0.3, v=0.5), 0.3, 0.8),
-    ("reversal", dict(mass=1.0, k=0.289, x=0.45, y=0.1, u=0.2, v=-2.0), {}, 0.8, 0.1),
-    ("reversal", dict(mass=1.0, k=0.289, x=0.45, y=0.1, u=0.2, v=-2.0),
-     dict(mass=5.0, k=0.3, x=-0.05, y=0.2, v=0.2), 0.9, 0.05),
+    ("sliding", {"mass": 2.0, "k": 0.177, "x": 0.0, "y": 0.25, "u": 20.0, "v": -3.0}, {}, 0.5, 0.4),
+    ("sliding", {"mass": 1.0, "k": 0.3, "x": 0.2, "y": 0.4, "u": 3.0, "v": -1.0, "omega": 1.0},
+     {"mass": 3.0, "k": 0.5, "x": -0.1, "y": 0.3, "u": -1.0, "v": 0.5}, 0.7, 0.2),
+    ("sticking", {"mass": 2.0, "k": 0.177, "x": 0.0, "y": 0.25, "u": 0.5, "v": -3.0}, {}, 0.5, 0.4),
+    ("sticking", {"mass": 1.0, "k": 0.3, "x": 0.1, "y": 0.4, "u": 0.3, "v": -2.0},
+     {"mass": 2.0, "k": 0.4, "x": 0.0, "y": 0.3, "v": 0.5}, 0.3, 0.8),
+    ("reversal", {"mass": 1.0, "k": 0.289, "x": 0.45, "y": 0.1, "u": 0.2, "v": -2.0}, {}, 0.8, 0.1),
+    ("reversal", {"mass": 1.0, "k": 0.289, "x": 0.45, "y": 0.1, "u": 0.2, "v": -2.0},
+     {"mass": 5.0, "k": 0.3, "x": -0.05, "y": 0.2, "v": 0.2}, 0.9, 0.05),
 ]  # fmt: skip
 
 
@@ -206,7 +206,9 @@ def batch_inputs(n: int, seed: int = 1) -> dict[str, np.ndarray]:
     return kw
 
 
-def max_scaled_error(kw: dict[str, np.ndarray], ref: dict[str, np.ndarray], got: dict[str, Any]) -> float:
+def max_scaled_error(
+    kw: dict[str, np.ndarray], ref: dict[str, np.ndarray], got: dict[str, Any]
+) -> float:
     """Largest |got - ref| over all outputs, each divided by max(|ref|, the row's scale)."""
     J = np.maximum(np.abs(ref["I_N"]), np.abs(ref["I_F"]))
     S0 = kw["u1"] + kw["w1"] * kw["y1"] - kw["u2"] + kw["w2"] * kw["y2"]
@@ -277,7 +279,9 @@ def first_call() -> list[tuple[str, str, str]]:
     t0 = time.perf_counter()
     solve_batch(m1=1.0, k1=1.0, v1=-1.0, m2=INF, k2=1.0, e=0.5, mu=0.3)
     t = time.perf_counter() - t0
-    return [("batch", "first call: numba import + compile/cache load (excluded)", f"{t * 1e3:.0f} ms")]
+    return [
+        ("batch", "first call: numba import + compile/cache load (excluded)", f"{t * 1e3:.0f} ms")
+    ]
 
 
 def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
@@ -317,8 +321,11 @@ def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
     achieved = rate * BYTES_PER_IMPACT
     threads = numba.get_num_threads()
     rows = [
-        ("batch", f"rows per call; regime mix sliding/sticking/reversal",
-         f"{n:.0e}; {mix[0]:.2f}/{mix[1]:.2f}/{mix[2]:.2f}"),
+        (
+            "batch",
+            "rows per call; regime mix sliding/sticking/reversal",
+            f"{n:.0e}; {mix[0]:.2f}/{mix[1]:.2f}/{mix[2]:.2f}",
+        ),
         ("batch", f"solve_batch poisson ({threads} threads), throughput", f"{rate:.3g} impacts/s"),
         ("batch", "solve_batch poisson, 1 thread, throughput", f"{n / t_serial:.3g} impacts/s"),
         ("batch", "  parallel speed-up over 1 thread", f"{t_serial / t_batch:.2f}x"),

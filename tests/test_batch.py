@@ -238,11 +238,11 @@ def test_disk_on_ground_closed_form() -> None:
 
 
 def _good_row() -> dict[str, float]:
-    return dict(
-        m1=1.5, k1=0.2, x1=0.1, y1=0.3, u1=0.8, v1=-2.0, w1=0.5,
-        m2=3.0, k2=0.4, x2=-0.2, y2=0.1, u2=0.0, v2=0.1, w2=-0.3,
-        e=0.6, mu=0.3, mu_static=0.4,
-    )  # fmt: skip
+    return {
+        "m1": 1.5, "k1": 0.2, "x1": 0.1, "y1": 0.3, "u1": 0.8, "v1": -2.0, "w1": 0.5,
+        "m2": 3.0, "k2": 0.4, "x2": -0.2, "y2": 0.1, "u2": 0.0, "v2": 0.1, "w2": -0.3,
+        "e": 0.6, "mu": 0.3, "mu_static": 0.4,
+    }  # fmt: skip
 
 
 BAD_ROWS = [
@@ -315,6 +315,10 @@ def test_unknown_law_raises(law: Any) -> None:
 def test_non_numeric_and_unbroadcastable_inputs_raise() -> None:
     with pytest.raises(ValueError, match="mu"):
         solve_batch(**{**_good_row(), "mu": "rough"})
+    with pytest.raises(ValueError, match="k2"):
+        solve_batch(**{**_good_row(), "k2": np.array([1.0 + 2.0j])})
+    with pytest.raises(ValueError, match="e"):
+        solve_batch(**{**_good_row(), "e": [0.5, None]})
     with pytest.raises(ValueError, match="broadcast"):
         solve_batch(**{**_good_row(), "m1": np.ones(3), "e": np.full(4, 0.5)})
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from typing import Any
 
 import numpy as np
@@ -426,6 +427,9 @@ def _signature() -> Any:
     )
 
 
+_COMPILE_LOCK = threading.Lock()
+
+
 @functools.cache
 def _kernel(parallel: bool) -> Any:
     """The serial or parallel row loop, compiled (or loaded from numba's on-disk cache) once.
@@ -436,14 +440,20 @@ def _kernel(parallel: bool) -> Any:
     global prange, _row, _into
     import numba
 
-    options = dict(cache=True, fastmath=False, error_model="numpy")
-    if _into is _row_into:
-        prange = numba.prange
-        _row = numba.njit(inline="always", **options)(_solve_row)
-        _into = numba.njit(inline="always", **options)(_row_into)
-    if parallel:
-        return numba.njit(_signature(), parallel=True, **options)(_loop_parallel)
-    return numba.njit(_signature(), **options)(_loop_serial)
+    def jit(fn: Any, sig: Any = None, *, parallel: bool = False, inline: Any = "never") -> Any:
+        options: Any = {"cache": True, "fastmath": False, "error_model": "numpy"}
+        if sig is None:
+            return numba.njit(inline=inline, **options)(fn)
+        return numba.njit(sig, parallel=parallel, **options)(fn)
+
+    with _COMPILE_LOCK:
+        if _into is _row_into:
+            prange = numba.prange
+            _row = jit(_solve_row, inline="always")
+            _into = jit(_row_into, inline="always")
+        if parallel:
+            return jit(_loop_parallel, _signature(), parallel=True)
+        return jit(_loop_serial, _signature())
 
 
 def _rows(
@@ -453,9 +463,12 @@ def _rows(
     arrays = {}
     for name, value in values.items():
         try:
-            arrays[name] = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"{name} must be real numbers: {err}") from None
+            raw = np.asarray(value)
+        except (TypeError, ValueError) as err:  # ragged lists
+            raise ValueError(f"{name} must be an array of real numbers: {err}") from None
+        if raw.dtype.kind not in "biuf":
+            raise ValueError(f"{name} must be real numbers, got dtype {raw.dtype}")
+        arrays[name] = raw.astype(np.float64, copy=False)
     try:
         shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
     except ValueError:
