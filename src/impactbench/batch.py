@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .routh import _ENERGY_GAIN_TOLERANCE, LAWS
+from .routh import _ENERGY_GAIN_TOLERANCE, LAWS, REVERSAL, SLIDING, STICKING
 
 __all__ = ["DIAGRAMS", "REASONS", "solve_batch"]
 
@@ -64,7 +64,7 @@ INVALID_DIAGRAM = 255
 
 _LAW_CODES = {name: code for code, name in enumerate(LAWS)}
 _POISSON, _NEWTON, _STRONGE, _NEWTON_LCP = (_LAW_CODES[n] for n in LAWS)
-_SLIDING, _STICKING, _REVERSAL = 0, 1, 2
+_SLIDING, _STICKING, _REVERSAL = SLIDING, STICKING, REVERSAL  # indices into REGIMES
 _INPUTS = (
     "m1", "k1", "x1", "y1", "u1", "v1", "w1",
     "m2", "k2", "x2", "y2", "u2", "v2", "w2",
@@ -134,13 +134,13 @@ def _solve_row(
     det = base * base + base * (rot_x + rot_y) + p1 * p2 * cross * cross
 
     zero = S0 - S0
-    if law == 3:  # newton-lcp: routh._newton_lcp
+    if law == _NEWTON_LCP:  # newton-lcp: routh._newton_lcp
         target_N = (1.0 + e) * C0
         F = (b * S0 - c * target_N) / det
         N = (a * target_N - c * S0) / det
         s = 1.0 if S0 > 0 else (-1.0 if S0 < 0 else 0.0)
         if N >= 0 and abs(F) <= mus * N:
-            regime = 1
+            regime = _STICKING
             S_end = zero
             diagram = 2 if s != 0 and s * F < 0 else 1
         else:
@@ -157,8 +157,8 @@ def _solve_row(
                 if not (N > 0 and sigma_sign * S_end >= 0):
                     return (10, -1, 255, False) + _NANS
             F = sigma * N
-            regime = 2 if S0 != 0 and sigma_sign * S0 < 0 else 0
-            diagram = 3 if regime == 2 else 0
+            regime = _REVERSAL if S0 != 0 and sigma_sign * S0 < 0 else _SLIDING
+            diagram = 3 if regime == _REVERSAL else 0
         C_end = -e * C0
         loss = (S0 + S_end) * F / 2 + (C0 + C_end) * N / 2
         I_c = N / (1.0 + e)
@@ -176,7 +176,7 @@ def _solve_row(
             sg0 = s * mu
             dS0 = -(a * sg0 + c)
             dC0 = -(b + c * sg0)
-            kind0 = 0
+            kind0 = _SLIDING
             stop_rate = a * mu + s * c
             if stop_rate > 0:
                 has1 = True
@@ -184,18 +184,18 @@ def _solve_row(
         else:
             s = 0.0
             if abs(c) <= mus * a:  # _after_stop: sticking
-                sg0, dS0, dC0, kind0 = -c / a, c - c, -det / a, 1
+                sg0, dS0, dC0, kind0 = -c / a, c - c, -det / a, _STICKING
             else:  # _after_stop: sliding the way c pushes
                 sg0 = -mu if c > 0 else mu
-                dS0, dC0, kind0 = -(a * sg0 + c), -(b + c * sg0), 2
+                dS0, dC0, kind0 = -(a * sg0 + c), -(b + c * sg0), _REVERSAL
         sg1 = dS1 = dC1 = zero
-        kind1 = 0
+        kind1 = _SLIDING
         if has1:
             if abs(c) <= mus * a:
-                sg1, dS1, dC1, kind1 = -c / a, c - c, -det / a, 1
+                sg1, dS1, dC1, kind1 = -c / a, c - c, -det / a, _STICKING
             else:
                 sg1 = -mu if c > 0 else mu
-                dS1, dC1, kind1 = -(a * sg1 + c), -(b + c * sg1), 2
+                dS1, dC1, kind1 = -(a * sg1 + c), -(b + c * sg1), _REVERSAL
         # values at the start of phase 1 (S = 0 on the no-sliding line, eq. 14)
         dI = I1 - zero
         F1 = zero + sg0 * dI
@@ -223,9 +223,9 @@ def _solve_row(
             work_c += (C1 + zero) * (I_c - I1) / 2
 
         # end of the impact, by the restitution law
-        if law == 0:
+        if law == _POISSON:
             I_end = (1.0 + e) * I_c
-        elif law == 1:  # _walk_newton
+        elif law == _NEWTON:  # _walk_newton
             target = e * C0
             I_from, C_from = I_c, I_c - I_c
             beta = -dC0 if kc == 0 else -dC1
@@ -269,12 +269,12 @@ def _solve_row(
             kind = kind1
         I_N = I_end
         if s == 0:
-            regime = 1 if kind == 1 else 0
+            regime = _STICKING if kind == _STICKING else _SLIDING
         else:
-            regime = kind if k_end > 0 else 0
-        if regime == 0:  # _diagram
+            regime = kind if k_end > 0 else _SLIDING
+        if regime == _SLIDING:  # routh._diagram; codes index DIAGRAMS ("a".."d")
             diagram = 0
-        elif regime == 2:
+        elif regime == _REVERSAL:
             diagram = 3
         else:
             last_sigma = sg1 if has1 else sg0
