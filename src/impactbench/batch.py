@@ -79,6 +79,8 @@ _DETAILS = (
 )  # fmt: skip
 
 _NANS = (math.nan,) * 20
+_SMALL_ROWS = 4096
+"""Up to this many rows a broadcast scalar input is copied out, beyond it viewed with stride 0."""
 
 
 def _solve_row(
@@ -469,8 +471,9 @@ def _rows(
         if raw.dtype.kind not in "biuf":
             raise ValueError(f"{name} must be real numbers, got dtype {raw.dtype}")
         arrays[name] = raw.astype(np.float64, copy=False)
+    distinct = {a.shape for a in arrays.values()}
     try:
-        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+        shape = distinct.pop() if len(distinct) == 1 else np.broadcast_shapes(*distinct)
     except ValueError:
         shapes = ", ".join(f"{k} {a.shape}" for k, a in arrays.items() if a.shape)
         raise ValueError(f"inputs could not be broadcast together: {shapes}") from None
@@ -479,6 +482,8 @@ def _rows(
     for a in arrays.values():
         if a.shape == shape:
             flat.append(a.reshape(-1))  # a view when contiguous
+        elif a.size == 1 and n <= _SMALL_ROWS:
+            flat.append(np.full(n, a.reshape(())))  # cheaper than broadcast_to when small
         elif a.size == 1:
             flat.append(np.broadcast_to(a.reshape(-1), (n,)))  # stride 0, no copy
         else:
