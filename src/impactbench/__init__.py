@@ -6,6 +6,7 @@ frame and symbols are the seed's, described in :mod:`impactbench.body` and
 solver and the engine adapters (:mod:`impactbench.engines`) consume.
 """
 
+from .batch import solve_batch
 from .body import Body
 from .impact import Impact
 from .routh import LAWS, REGIMES, Outcome, impact_constants, solve
@@ -28,5 +29,6 @@ __all__ = [
     "load_scene",
     "scene_from_dict",
     "solve",
+    "solve_batch",
 ]
 __version__ = "0.1.0"

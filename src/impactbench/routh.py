@@ -173,8 +173,8 @@ def impulse_path(
 ) -> tuple[list[tuple[Any, Any]], int, str, Any, Any, tuple[Any, Any], Any, Any, Any]:
     """The impulse diagram of one impact, from the seed's constants alone.
 
-    Written with ``+ - * /`` and comparisons only (``** 0.5`` for the Stronge
-    law), so that it runs unchanged on :class:`fractions.Fraction` for exact
+    Written with ``+ - * /`` and comparisons only (``math.sqrt`` for the
+    Stronge law), so that it runs unchanged on :class:`fractions.Fraction` for exact
     cross-checks. ``C0 > 0`` and valid coefficients are the caller's duty.
 
     The path has at most two straight phases: phase 1 from I_N = 0, and phase
@@ -238,10 +238,10 @@ def impulse_path(
             work -= -dC1 * span * span / 2
             # -C1*d + beta*d**2/2 = work with C1 <= 0, solved without cancellation.
             beta = -dC2
-            I_end = I1 + 2 * work / (-C1 + (C1 * C1 + 2 * beta * work) ** 0.5)
+            I_end = I1 + 2 * work / (-C1 + math.sqrt(C1 * C1 + 2 * beta * work))
         else:
             beta = -(dC1 if in_phase1 else dC2)
-            I_end = I_c + (2 * work / beta) ** 0.5
+            I_end = I_c + math.sqrt(2 * work / beta)
     else:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
 
