@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= results
 
-.PHONY: install test bench bench-speed clean
+.PHONY: install test lint bench bench-speed clean
 
 install: $(STAMP)
 
@@ -23,6 +23,15 @@ bench: $(STAMP)
 
 bench-speed: $(STAMP)
 	$(BIN)/python benchmarks/bench_solver.py
+	$(BIN)/python benchmarks/bench_pymunk.py
+	$(BIN)/python benchmarks/bench_pybullet.py
+	$(BIN)/python benchmarks/bench_mujoco.py
+
+lint: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,lint]'
+	$(BIN)/ruff check src engines service tests benchmarks
+	$(BIN)/ruff format --check src engines service tests benchmarks
+	$(BIN)/mypy
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info src/*.egg-info

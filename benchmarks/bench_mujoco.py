@@ -79,9 +79,7 @@ def main() -> None:
         for preset in ("default", "accurate"):
             settings = engine.presets()[preset]
             builds, reuses, replays, loops, bares = [], [], [], [], []
-            for _ in range(
-                args.repeats
-            ):  # build: MJCF text + compile, as on a family's first replay
+            for _ in range(args.repeats):  # build: MJCF text + compile, as on a family's first replay
                 t0 = time.perf_counter()
                 model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
                 builds.append(time.perf_counter() - t0)
@@ -109,9 +107,7 @@ def main() -> None:
                 f"{bare / steps * 1e6:8.2f} {replay * 1e3:10.3f} {loop * 1e3:8.3f} {bare * 1e3:8.3f} "
                 f"{(replay - bare) / bare:9.1%} {(loop - bare) / bare:9.1%}"
             )
-    print(
-        "build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;"
-    )
+    print("build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;")
     print("step: bare mj_step; replay: whole replay() call; loop: its stepping loop with readout.")
 
 

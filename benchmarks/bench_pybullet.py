@@ -33,7 +33,9 @@ def scenes() -> dict[str, Scene]:
         "sphere-ground": Scene(
             "sphere", (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.1), 0.0, (0.5, -2.0), 0.0), ground), 0.5, 0.3
         ),
-        "rod-ground": Scene("rod", (SceneBody(Rod(1.0, 0.02), 1.0, (0.0, yc), 0.7, (0.3, -2.0), 0.0), ground), 0.5, 0.8),
+        "rod-ground": Scene(
+            "rod", (SceneBody(Rod(1.0, 0.02), 1.0, (0.0, yc), 0.7, (0.3, -2.0), 0.0), ground), 0.5, 0.8
+        ),
         "box-ground": Scene("box", (SceneBody(Box(0.4, 0.2), 1.0, (0.0, py), 0.3, (1.0, -2.0), 0.0), ground), 0.5, 0.1),
         "two-cylinders": Scene(
             "two",

@@ -30,9 +30,7 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody
 
 def scenes() -> list[Scene]:
     th = math.radians(40.0)
-    rod = SceneBody(
-        Rod(1.0, 0.02), 1.0, (0.5 * math.cos(th), 0.01 + 0.5 * math.sin(th)), th, (1.0, -2.0), 0.0
-    )
+    rod = SceneBody(Rod(1.0, 0.02), 1.0, (0.5 * math.cos(th), 0.01 + 0.5 * math.sin(th)), th, (1.0, -2.0), 0.0)
     tb = math.radians(30.0)
     corner = (-0.2 * math.cos(tb) + 0.1 * math.sin(tb), -0.2 * math.sin(tb) - 0.1 * math.cos(tb))
     box = SceneBody(Box(0.4, 0.2), 1.0, (-corner[0], -corner[1]), tb, (0.3, -1.5), 0.0)
@@ -52,8 +50,7 @@ def bare(scene: Scene, engine: PymunkEngine, preset: str, steps: int) -> float:
     if params["lead_in"] == "exact":
         world.place(
             scene,
-            _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt)
-            - settings.dt,
+            _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt) - settings.dt,
         )
     else:
         world.place(scene, 0.0)

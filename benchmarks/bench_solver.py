@@ -206,9 +206,7 @@ def batch_inputs(n: int, seed: int = 1) -> dict[str, np.ndarray]:
     return kw
 
 
-def max_scaled_error(
-    kw: dict[str, np.ndarray], ref: dict[str, np.ndarray], got: dict[str, Any]
-) -> float:
+def max_scaled_error(kw: dict[str, np.ndarray], ref: dict[str, np.ndarray], got: dict[str, Any]) -> float:
     """Largest |got - ref| over all outputs, each divided by max(|ref|, the row's scale)."""
     J = np.maximum(np.abs(ref["I_N"]), np.abs(ref["I_F"]))
     S0 = kw["u1"] + kw["w1"] * kw["y1"] - kw["u2"] + kw["w2"] * kw["y2"]
@@ -238,9 +236,7 @@ def scalar_section(repeat: int, passes: int) -> list[tuple[str, str, str]]:
         out = ib.solve(b1, b2, e=e, mu=mu)
         if out.regime != label:
             raise RuntimeError(f"benchmark case {label!r} solves as {out.regime!r}")
-        args = tuple(
-            float(v) for b in (b1, b2) for v in (b.mass, b.k, b.x, b.y, b.u, b.v, b.omega)
-        ) + (e, mu, mu)
+        args = tuple(float(v) for b in (b1, b2) for v in (b.mass, b.k, b.x, b.y, b.u, b.v, b.omega)) + (e, mu, mu)
         bare = bare_poisson(*args)
         want = (out.I_N, out.I_F, out.body1.u, out.body1.v, out.body1.omega,
                 out.body2.u, out.body2.v, out.body2.omega, out.S_end, out.C_end, out.energy_loss)  # fmt: skip
@@ -279,9 +275,7 @@ def first_call() -> list[tuple[str, str, str]]:
     t0 = time.perf_counter()
     solve_batch(m1=1.0, k1=1.0, v1=-1.0, m2=INF, k2=1.0, e=0.5, mu=0.3)
     t = time.perf_counter() - t0
-    return [
-        ("batch", "first call: numba import + compile/cache load (excluded)", f"{t * 1e3:.0f} ms")
-    ]
+    return [("batch", "first call: numba import + compile/cache load (excluded)", f"{t * 1e3:.0f} ms")]
 
 
 def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
@@ -307,8 +301,7 @@ def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
     finally:
         batch_module.PARALLEL_MIN_ROWS = saved
     per_law = {
-        law: median_seconds(lambda law=law: solve_batch(**kw, law=law), max(3, repeat // 2))
-        for law in ib.LAWS[1:]
+        law: median_seconds(lambda law=law: solve_batch(**kw, law=law), max(3, repeat // 2)) for law in ib.LAWS[1:]
     }
 
     # Bandwidth: copy as many bytes as the batch is assumed to move (read + write).

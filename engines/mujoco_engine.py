@@ -124,9 +124,7 @@ def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in value)
     except TypeError as exc:
-        raise ValueError(
-            f"params[{name!r}] must be a sequence of {n} numbers, got {value!r}"
-        ) from exc
+        raise ValueError(f"params[{name!r}] must be a sequence of {n} numbers, got {value!r}") from exc
     if len(out) != n or not all(math.isfinite(v) for v in out):
         raise ValueError(f"params[{name!r}] must be {n} finite numbers, got {value!r}")
     return out
@@ -144,15 +142,11 @@ def _options(scene: Scene, settings: Settings) -> _Options:
         if p[name] not in table:
             raise ValueError(f"params[{name!r}] must be one of {', '.join(table)}, got {p[name]!r}")
     if p["restitution"] not in _RESTITUTION:
-        raise ValueError(
-            f"params['restitution'] must be one of {', '.join(_RESTITUTION)}, got {p['restitution']!r}"
-        )
+        raise ValueError(f"params['restitution'] must be one of {', '.join(_RESTITUTION)}, got {p['restitution']!r}")
     if not float(p["impratio"]) >= 1.0:
         raise ValueError(f"params['impratio'] must be >= 1, got {p['impratio']!r}")
     if int(p["noslip_iterations"]) < 0:
-        raise ValueError(
-            f"params['noslip_iterations'] must be >= 0, got {p['noslip_iterations']!r}"
-        )
+        raise ValueError(f"params['noslip_iterations'] must be >= 0, got {p['noslip_iterations']!r}")
     if not float(p["margin"]) >= 0.0:
         raise ValueError(f"params['margin'] must be >= 0 m, got {p['margin']!r}")
     if not float(p["tolerance"]) >= 0.0:
@@ -162,16 +156,10 @@ def _options(scene: Scene, settings: Settings) -> _Options:
     if int(p["ccd_iterations"]) < 1:
         raise ValueError(f"params['ccd_iterations'] must be >= 1, got {p['ccd_iterations']!r}")
     if not 0.0 < float(p["invweight_scale"]) <= 1.0:
-        raise ValueError(
-            f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}"
-        )
+        raise ValueError(f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}")
     dt, e = settings.dt, scene.e
     solimp = _floats("solimp", p["solimp"], 5) if p["solimp"] is not None else None
-    srf = (
-        _floats("solreffriction", p["solreffriction"], 2)
-        if p["solreffriction"] is not None
-        else None
-    )
+    srf = _floats("solreffriction", p["solreffriction"], 2) if p["solreffriction"] is not None else None
     given = p["solref"] is not None
     solref = _floats("solref", p["solref"], 2) if given else None
     timeconst = None if p["timeconst"] is None else float(p["timeconst"])
@@ -204,7 +192,7 @@ def _options(scene: Scene, settings: Settings) -> _Options:
         tolerance=float(p["tolerance"]),
         solref=(solref[0], solref[1]),
         solimp=solimp,
-        solreffriction=srf,
+        solreffriction=None if srf is None else (srf[0], srf[1]),
         margin=float(p["margin"]),
         restitution=mode,
         timeconst=timeconst,
@@ -226,24 +214,16 @@ def _geom(shape: Any, name: str) -> str:
             raise ValueError(f"Disk.radius must be positive, got {shape.radius!r}")
         if shape.solid == "sphere":
             return f'<geom name="{name}" type="sphere" size="{shape.radius!r}"/>'
-        return (
-            f'<geom name="{name}" type="cylinder" size="{shape.radius!r} {DEPTH!r}" zaxis="0 1 0"/>'
-        )
+        return f'<geom name="{name}" type="cylinder" size="{shape.radius!r} {DEPTH!r}" zaxis="0 1 0"/>'
     if isinstance(shape, Rod):
         if not (shape.length > 0 and shape.thickness > 0):
             raise ValueError(f"Rod.length and Rod.thickness must be positive, got {shape!r}")
         h = shape.length / 2.0
-        return (
-            f'<geom name="{name}" type="capsule" size="{shape.thickness / 2.0!r}" '
-            f'fromto="{-h!r} 0 0 {h!r} 0 0"/>'
-        )
+        return f'<geom name="{name}" type="capsule" size="{shape.thickness / 2.0!r}" fromto="{-h!r} 0 0 {h!r} 0 0"/>'
     if isinstance(shape, Box):
         if not (shape.width > 0 and shape.height > 0):
             raise ValueError(f"Box.width and Box.height must be positive, got {shape!r}")
-        return (
-            f'<geom name="{name}" type="box" '
-            f'size="{shape.width / 2.0!r} {DEPTH!r} {shape.height / 2.0!r}"/>'
-        )
+        return f'<geom name="{name}" type="box" size="{shape.width / 2.0!r} {DEPTH!r} {shape.height / 2.0!r}"/>'
     raise ValueError(f"shape must be Disk, Rod, Box or Ground, got {type(shape).__name__}")
 
 
@@ -277,14 +257,11 @@ def mjcf(scene: Scene, settings: Settings) -> str:
     for index, body in enumerate(scene.bodies):
         name = f"g{index}"
         if isinstance(body.shape, Ground):
-            parts.append(
-                f'<geom name="{name}" type="plane" size="{GROUND_HALF!r} {GROUND_HALF!r} 1"/>'
-            )
+            parts.append(f'<geom name="{name}" type="plane" size="{GROUND_HALF!r} {GROUND_HALF!r} 1"/>')
             continue
         if not (body.mass > 0 and math.isfinite(body.mass)):
             raise ValueError(
-                f"SceneBody.mass must be positive and finite for a {type(body.shape).__name__}, "
-                f"got {body.mass!r}"
+                f"SceneBody.mass must be positive and finite for a {type(body.shape).__name__}, got {body.mass!r}"
             )
         inertia = body.mass * radius_of_gyration(body) ** 2
         parts += [
@@ -332,9 +309,7 @@ def _bounce(model: mujoco.MjModel, data: mujoco.MjData, dampratio: float) -> flo
     data.qvel[0] = -1.0
     for _ in range(100000):
         mujoco.mj_step(model, data)
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not math.isfinite(
-            data.qvel[0]
-        ):
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0 or not math.isfinite(data.qvel[0]):
             return math.inf  # unstable at this dampratio: counts as too little damping
         released = data.efc_force.size == 0 or data.efc_force[0] <= 0.0
         if released and (data.qvel[0] > 0 or data.qpos[0] > 0.1):
@@ -350,17 +325,13 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
     log(dampratio) against the engine itself, cached per (e, dt, timeconst)."""
     if not 0.0 < e < 1.0:
         raise ValueError(f"e must be in (0, 1) for the compliant mapping, got {e!r}")
-    model = mujoco.MjModel.from_xml_string(
-        _CAL_XML.format(dt=dt, integrator=integrator, tc=timeconst, imp=MAX_IMP)
-    )
+    model = mujoco.MjModel.from_xml_string(_CAL_XML.format(dt=dt, integrator=integrator, tc=timeconst, imp=MAX_IMP))
     model.body_invweight0[1] *= 1e-6
     data = mujoco.MjData(model)
     # e falls as dampratio grows; below dt/timeconst the spring is stiffer than the step resolves
     lo, hi = math.log(max(1e-4, dt / timeconst)), math.log(5.0)
     if not _bounce(model, data, math.exp(hi)) <= e <= _bounce(model, data, math.exp(lo)):
-        raise EngineError(
-            f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}"
-        )
+        raise EngineError(f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}")
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if _bounce(model, data, math.exp(mid)) > e:
@@ -391,11 +362,7 @@ def _params_key(settings: Settings) -> tuple[Any, ...]:
     hit = _PARAMS_KEYS.get(id(settings))
     if hit is not None and hit[0] is settings:
         return hit[1]
-    key = tuple(
-        sorted(
-            (k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in settings.params.items()
-        )
-    )
+    key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in settings.params.items()))
     if len(_PARAMS_KEYS) > 256:
         _PARAMS_KEYS.clear()
     _PARAMS_KEYS[id(settings)] = (settings, key)
@@ -463,9 +430,7 @@ class MujocoEngine:
         the accuracy floor, and the convex collider's tolerance 1e-12. ``compliant``: spring-damper with dampratio
         calibrated to e."""
         return {
-            "default": Settings(
-                dt=0.002, iterations=100, max_steps=5000, params={}, preset="default"
-            ),
+            "default": Settings(dt=0.002, iterations=100, max_steps=5000, params={}, preset="default"),
             "accurate": Settings(
                 dt=1e-4,
                 iterations=100,
@@ -633,11 +598,7 @@ class MujocoEngine:
         for index in range(2):
             if index in built.qadr:
                 a = built.qadr[index]
-                bodies.append(
-                    BodyState(
-                        float(qvel[last, a]), float(qvel[last, a + 1]), float(qvel[last, a + 2])
-                    )
-                )
+                bodies.append(BodyState(float(qvel[last, a]), float(qvel[last, a + 1]), float(qvel[last, a + 2])))
             else:
                 bodies.append(BodyState(0.0, 0.0, 0.0))
         scale = max(abs(history[0]), speed)
@@ -654,9 +615,7 @@ class MujocoEngine:
                 f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s"
             )
         if max_pen > size:
-            notes.append(
-                f"deep penetration: {max_pen:.3g} m, more than the body half-thickness {size:.3g} m"
-            )
+            notes.append(f"deep penetration: {max_pen:.3g} m, more than the body half-thickness {size:.3g} m")
         if max_ncon > 1:
             notes.append(
                 f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
@@ -698,8 +657,7 @@ class MujocoEngine:
             after += sign * ((u - w * rz) * tangent[0] + (v + w * rx) * tangent[1])
             b = scene.bodies[index]
             before += sign * (
-                (b.velocity[0] - b.omega * rz[0]) * tangent[0]
-                + (b.velocity[1] + b.omega * rx[0]) * tangent[1]
+                (b.velocity[0] - b.omega * rz[0]) * tangent[0] + (b.velocity[1] + b.omega * rx[0]) * tangent[1]
             )
         return float(before), after
 
@@ -714,9 +672,7 @@ class MujocoEngine:
         if o.cone == "pyramidal" and o.solreffriction is not None:
             notes.append("pyramidal cone: solreffriction is ignored, friction uses solref")
         if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(
-                f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}"
-            )
+            notes.append(f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}")
         return notes
 
 

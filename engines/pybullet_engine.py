@@ -151,14 +151,10 @@ def set_mass_and_inertia(
     check both read back. Both go in one call: ``changeDynamics`` with
     ``localInertiaDiagonal`` but no ``mass`` leaves a maximal-coordinate
     body with mass 0 (immovable)."""
-    pybullet.changeDynamics(
-        body_id, link, mass=float(mass), localInertiaDiagonal=list(inertia), physicsClientId=client
-    )
+    pybullet.changeDynamics(body_id, link, mass=float(mass), localInertiaDiagonal=list(inertia), physicsClientId=client)
     info = pybullet.getDynamicsInfo(body_id, link, physicsClientId=client)
     if not math.isclose(info[0], mass, rel_tol=1e-12) or not np.allclose(info[2], inertia, rtol=1e-12):
-        raise EngineError(
-            f"PyBullet kept mass {info[0]!r} and inertia {info[2]!r} instead of {mass!r} and {inertia!r}"
-        )
+        raise EngineError(f"PyBullet kept mass {info[0]!r} and inertia {info[2]!r} instead of {mass!r} and {inertia!r}")
 
 
 def _collision_shape(client: int, shape: Disk | Rod | Box, disk_as_sphere: bool = False) -> int:
@@ -230,7 +226,11 @@ def _build_body(client: int, body: SceneBody, disk_as_sphere: bool = False) -> i
     # Every prismatic and revolute joint comes with a velocity motor (target 0)
     # that brakes it; a force limit of 0 switches it off.
     pybullet.setJointMotorControlArray(
-        body_id, [0, 1, 2], pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * 3, forces=[0.0] * 3,
+        body_id,
+        [0, 1, 2],
+        pybullet.VELOCITY_CONTROL,
+        targetVelocities=[0.0] * 3,
+        forces=[0.0] * 3,
         physicsClientId=client,
     )
     return body_id
@@ -264,9 +264,7 @@ class PybulletEngine:
 
     def __init__(self) -> None:
         self._worlds: OrderedDict[tuple[Any, ...], _World] = OrderedDict()
-        self._version = (
-            f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
-        )
+        self._version = f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
 
     def __del__(self) -> None:
         try:
@@ -332,8 +330,7 @@ class PybulletEngine:
         unknown = sorted(set(params) - set(accepted))
         if unknown:
             raise ValueError(
-                f"Settings.params: unknown PyBullet parameter(s) {', '.join(unknown)}; "
-                f"accepted: {', '.join(accepted)}"
+                f"Settings.params: unknown PyBullet parameter(s) {', '.join(unknown)}; accepted: {', '.join(accepted)}"
             )
         for key, value in params.items():
             if key in ADAPTER_PARAMS:
@@ -345,8 +342,7 @@ class PybulletEngine:
     def _world(self, scene: Scene, params: Mapping[str, Any]) -> _World:
         """The cached world for this scene family and these parameters (built on first use)."""
         family = tuple(
-            (b.shape, b.mass, None if isinstance(b.shape, Ground) else radius_of_gyration(b))
-            for b in scene.bodies
+            (b.shape, b.mass, None if isinstance(b.shape, Ground) else radius_of_gyration(b)) for b in scene.bodies
         )
         key = (family, tuple(sorted(params.items())))
         world = self._worlds.get(key)
@@ -403,7 +399,9 @@ class PybulletEngine:
         cid = world.client
         notes: list[str] = []
         if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(f"mu_static {scene.mu_static:g} ignored: Bullet has one friction coefficient (mu {scene.mu:g})")
+            notes.append(
+                f"mu_static {scene.mu_static:g} ignored: Bullet has one friction coefficient (mu {scene.mu:g})"
+            )
 
         applied = world.applied
         step_key = (settings.dt, settings.iterations)
@@ -451,7 +449,10 @@ class PybulletEngine:
             if world.free[index]:
                 x, y, a, u, v, w = states[index]
                 pybullet.resetJointStatesMultiDof(
-                    body_id, [0, 1, 2], targetValues=[[x], [y], [a]], targetVelocities=[[u], [v], [w]],
+                    body_id,
+                    [0, 1, 2],
+                    targetValues=[[x], [y], [a]],
+                    targetVelocities=[[u], [v], [w]],
                     physicsClientId=world.client,
                 )
 
@@ -557,7 +558,9 @@ class PybulletEngine:
             if value > 0:
                 notes.append(f"{key} {value:g} slows the free bodies every step")
         if substeps > 1:
-            notes.append(f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported")
+            notes.append(
+                f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported"
+            )
 
         I_N = 0.0
         I_T = 0.0  # impulse on body 1 along the tangent
@@ -576,8 +579,7 @@ class PybulletEngine:
         while True:
             if steps >= settings.max_steps:
                 raise EngineError(
-                    f"no separation within {settings.max_steps} steps of {dt:g} s "
-                    f"(normal impulse so far {I_N:.6g} N*s)"
+                    f"no separation within {settings.max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)"
                 )
             step(physicsClientId=cid)
             steps += 1

@@ -97,31 +97,19 @@ def material(scene: Scene) -> Material:
 def _check_params(params: Mapping[str, Any]) -> dict[str, Any]:
     unknown = sorted(set(params) - set(PARAMS))
     if unknown:
-        raise ValueError(
-            f"Settings.params: unknown pymunk keys {unknown}; accepted: {', '.join(PARAMS)}"
-        )
+        raise ValueError(f"Settings.params: unknown pymunk keys {unknown}; accepted: {', '.join(PARAMS)}")
     merged = {**PARAMS, **params}
     for name in ("collision_slop", "lead_in_depth", "slip_tolerance"):
-        if not (
-            isinstance(merged[name], (int, float))
-            and merged[name] >= 0
-            and math.isfinite(merged[name])
-        ):
-            raise ValueError(
-                f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}"
-            )
+        if not (isinstance(merged[name], (int, float)) and merged[name] >= 0 and math.isfinite(merged[name])):
+            raise ValueError(f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}")
     for name in ("collision_bias", "damping"):
         if not (isinstance(merged[name], (int, float)) and 0.0 <= merged[name] <= 1.0):
             raise ValueError(f"Settings.params.{name} must be in [0, 1], got {merged[name]!r}")
     for name in ("collision_persistence", "separation_steps"):
         if not (isinstance(merged[name], int) and merged[name] >= 1):
-            raise ValueError(
-                f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}"
-            )
+            raise ValueError(f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}")
     if merged["lead_in"] not in _LEAD_INS:
-        raise ValueError(
-            f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}"
-        )
+        raise ValueError(f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}")
     return merged
 
 
@@ -160,9 +148,7 @@ def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymu
         return pymunk.Poly(body, [(-w, -h), (w, -h), (w, h), (-w, h)], radius=0.0)
     if isinstance(shape, Ground):
         W = ground_half_width
-        return pymunk.Poly(
-            body, [(-W, -_GROUND_DEPTH), (W, -_GROUND_DEPTH), (W, 0.0), (-W, 0.0)], radius=0.0
-        )
+        return pymunk.Poly(body, [(-W, -_GROUND_DEPTH), (W, -_GROUND_DEPTH), (W, 0.0), (-W, 0.0)], radius=0.0)
     raise ValueError(f"scene body shape must be disk, rod, box or ground, got {shape!r}")
 
 
@@ -177,9 +163,7 @@ class _World:
         space.collision_persistence = int(params["collision_persistence"])
         space.damping = float(params["damping"])
         space.gravity = (0.0, -float(scene.gravity))
-        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(
-            _extent(b) for b in scene.bodies
-        )
+        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
         ground_half_width = max(100.0, 100.0 * span)
         mat = material(scene)
         self.bodies: list[pymunk.Body] = []
@@ -190,9 +174,7 @@ class _World:
             else:
                 k = radius_of_gyration(sb)
                 if not (sb.mass > 0 and math.isfinite(sb.mass)):
-                    raise ValueError(
-                        f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}"
-                    )
+                    raise ValueError(f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}")
                 body = pymunk.Body(sb.mass, sb.mass * k * k)
                 space.add(body)
             shape = _make_shape(body, sb.shape, ground_half_width)
@@ -382,12 +364,10 @@ class PymunkEngine:
             if steps >= settings.max_steps:
                 if contact_steps == 0:
                     raise EngineError(
-                        f"no contact within max_steps {settings.max_steps}: "
-                        "the bodies missed or tunnelled"
+                        f"no contact within max_steps {settings.max_steps}: the bodies missed or tunnelled"
                     )
                 raise EngineError(
-                    f"no separation within max_steps {settings.max_steps} "
-                    f"({contact_steps} steps with impulse)"
+                    f"no separation within max_steps {settings.max_steps} ({contact_steps} steps with impulse)"
                 )
             log.clear()
             space.step(dt)
@@ -455,24 +435,18 @@ class PymunkEngine:
             states.append(BodyState(float(vx), float(vy), float(w)))
         thinnest = min(_smallest_half_size(b) for b in scene.bodies)
         if max_depth > thinnest:
-            notes.append(
-                f"overlap {max_depth:.3g} m exceeds half the thinnest body size {thinnest:.3g} m"
-            )
+            notes.append(f"overlap {max_depth:.3g} m exceeds half the thinnest body size {thinnest:.3g} m")
         if kinds[0] != kinds[1]:
             for sb, body in zip(scene.bodies, world.bodies):
                 if not isinstance(sb.shape, Ground) and body.position.y < 0.0:
                     raise EngineError(
-                        "tunnelling: a body's centre ended below the ground "
-                        f"(y = {body.position.y:.3g} m)"
+                        f"tunnelling: a body's centre ended below the ground (y = {body.position.y:.3g} m)"
                     )
         slip_arr = np.asarray(slip, dtype=np.float64)
         scale = max(abs(s) for s in (slip_arr[0], *_approach(scene))) if slip_arr.size else 1.0
         regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
         if params["lead_in"] == "touching" and first_depth is not None and first_depth > 0:
-            notes.append(
-                f"first contact seen {first_depth:.3g} m deep, "
-                "one step of motion past the touching pose"
-            )
+            notes.append(f"first contact seen {first_depth:.3g} m deep, one step of motion past the touching pose")
         if abs(residual) > float(params["slip_tolerance"]) * scale:
             notes.append(
                 f"solver not converged in {settings.iterations} iterations: "
@@ -512,9 +486,7 @@ def _check_scene(scene: Scene) -> list[bool]:
     for i, b in enumerate(scene.bodies):
         for name in ("position", "velocity"):
             if not all(isinstance(q, (int, float)) and math.isfinite(q) for q in getattr(b, name)):
-                raise ValueError(
-                    f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}"
-                )
+                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}")
         for name in ("angle", "omega"):
             q = getattr(b, name)
             if not (isinstance(q, (int, float)) and math.isfinite(q)):

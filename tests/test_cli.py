@@ -56,8 +56,14 @@ def test_compare_json_from_the_console_command_is_pure_json() -> None:
     import subprocess
 
     done = subprocess.run(
-        [sys.executable, "-c", "import sys; from impactbench.cli import main; sys.exit(main())",
-         "compare", "rod-40deg-reversal", "--json"],
+        [
+            sys.executable,
+            "-c",
+            "import sys; from impactbench.cli import main; sys.exit(main())",
+            "compare",
+            "rod-40deg-reversal",
+            "--json",
+        ],
         capture_output=True,
         text=True,
         timeout=120,

@@ -208,9 +208,7 @@ def test_regions_lie_on_the_right_side_of_the_no_sliding_line() -> None:
             xy = patch.get_xy()
             S = o.S0 - o.a * xy[:, 0] - o.c * xy[:, 1]
             # Vertices on the line have S ~ 0; every other vertex is on the stated side.
-            tol = 1e-9 * (
-                abs(o.S0) + o.a * np.abs(xy[:, 0]).max() + abs(o.c) * np.abs(xy[:, 1]).max()
-            )
+            tol = 1e-9 * (abs(o.S0) + o.a * np.abs(xy[:, 0]).max() + abs(o.c) * np.abs(xy[:, 1]).max())
             assert np.all(sign * math.copysign(1.0, o.S0) * S >= -tol), (name, gid)
             assert np.any(sign * math.copysign(1.0, o.S0) * S > tol), (name, gid)
         texts = legend_texts(fig)
@@ -292,11 +290,7 @@ def test_vertex_labels_follow_fig_4() -> None:
     ):
         o, _ = CASES[name]
         fig = drawn(name)
-        labels = [
-            t
-            for t in fig.findobj(Text)
-            if (t.get_gid() or "").startswith(dg.GID_VERTEX_LABEL + "-")
-        ]
+        labels = [t for t in fig.findobj(Text) if (t.get_gid() or "").startswith(dg.GID_VERTEX_LABEL + "-")]
         assert [t.get_text() for t in labels] == expected, name
         # Each label is anchored at its vertex.
         for t, vertex in zip(labels, o.path):
@@ -393,9 +387,7 @@ def test_figure_is_agg_and_never_imports_pyplot() -> None:
         "dg.to_png(o, size=(4.0, 3.0), dpi=30)\n"
         "print('matplotlib.pyplot' in sys.modules)\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True
-    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=True)
     assert done.stdout.strip() == "False"
 
 
@@ -410,9 +402,7 @@ def test_figure_is_agg_and_never_imports_pyplot() -> None:
         ("a-far-line", (9.0, 7.0)),
     ],
 )
-def test_title_legend_axes_and_caption_fit_inside_the_figure(
-    name: str, size: tuple[float, float]
-) -> None:
+def test_title_legend_axes_and_caption_fit_inside_the_figure(name: str, size: tuple[float, float]) -> None:
     fig = dg.figure(CASES[name][0], size=size, dpi=50)
     renderer = fig.canvas.get_renderer()
     frame = fig.bbox

@@ -49,9 +49,7 @@ def write(path: Path, *names: str) -> Path:
 
 
 def test_load_from_files(tmp_path: Path) -> None:
-    reg = load_registry(
-        [write(tmp_path / "a.toml", "one", "two"), write(tmp_path / "b.toml", "three")]
-    )
+    reg = load_registry([write(tmp_path / "a.toml", "one", "two"), write(tmp_path / "b.toml", "three")])
     assert reg.names() == ("one", "two", "three") and len(reg) == 3 and "two" in reg
     assert reg.family("three") == "b.toml"
     assert reg.scenario("two").name == "two"
@@ -60,9 +58,7 @@ def test_load_from_files(tmp_path: Path) -> None:
 
 def test_duplicate_across_files_is_an_error(tmp_path: Path) -> None:
     files = [write(tmp_path / "a.toml", "one"), write(tmp_path / "b.toml", "two", "one")]
-    with pytest.raises(
-        ValueError, match=r"duplicate scenario name 'one': in a\.toml and in b\.toml"
-    ):
+    with pytest.raises(ValueError, match=r"duplicate scenario name 'one': in a\.toml and in b\.toml"):
         load_registry(files)
 
 
@@ -88,9 +84,7 @@ def test_bad_family_files_are_named(tmp_path: Path) -> None:
 
 
 def test_unknown_name_lists_close_names() -> None:
-    with pytest.raises(
-        ValueError, match=r"unknown scenario 'rod-drop-45deg'; close names: .*rod-drop-40deg"
-    ):
+    with pytest.raises(ValueError, match=r"unknown scenario 'rod-drop-45deg'; close names: .*rod-drop-40deg"):
         registry.scenario("rod-drop-45deg")
 
 
@@ -175,9 +169,7 @@ def _rod_drops() -> list[Scene]:
     return [
         s
         for s in registry.scenarios("rod")
-        if s.bodies[0].velocity[0] == 0.0
-        and s.bodies[0].omega == 0.0
-        and isinstance(s.bodies[1].shape, Ground)
+        if s.bodies[0].velocity[0] == 0.0 and s.bodies[0].omega == 0.0 and isinstance(s.bodies[1].shape, Ground)
     ]
 
 

@@ -285,7 +285,7 @@ def impacts(draw: st.DrawFn, *, fixed_ground: bool | None = None) -> tuple[ib.Bo
             v=draw(finite),
             omega=draw(finite),
         )
-    S0, C0 = ib.routh.approach_velocities(b1, b2)
+    _, C0 = ib.routh.approach_velocities(b1, b2)
     assume(C0 > 1e-3)
     e = draw(st.sampled_from([0.0, 1.0]) | st.floats(0.0, 1.0))
     mu = draw(st.sampled_from([0.0]) | st.floats(0.0, 3.0))
@@ -303,6 +303,7 @@ def momenta(b1: ib.Body, b2: ib.Body) -> list[tuple[float, float]]:
     the rounding of the value: a heavy body's momentum cannot be balanced
     more finely than eps times itself.
     """
+
     def finite_mass(b: ib.Body) -> float:
         return 0.0 if b.is_fixed else b.mass
 
@@ -350,7 +351,9 @@ def test_outcome_is_consistent(case: tuple, law: str) -> None:
         if after.is_fixed:
             continue
         spin = abs(before.omega) + (abs(out.I_F * after.y) + abs(out.I_N * after.x)) / (after.mass * after.k**2)
-        terms += abs(after.u) + abs(after.v) + spin * (abs(after.x) + abs(after.y)) + (abs(out.I_F) + out.I_N) / after.mass
+        terms += (
+            abs(after.u) + abs(after.v) + spin * (abs(after.x) + abs(after.y)) + (abs(out.I_F) + out.I_N) / after.mass
+        )
     assert S == pytest.approx(out.S_end, abs=1e-14 * v_scale + 1e-15 * terms)
     assert C == pytest.approx(out.C_end, abs=1e-14 * v_scale + 1e-15 * terms)
     assert out.C_end <= 1e-12 * v_scale  # separating or at rest
@@ -372,9 +375,7 @@ def test_outcome_is_consistent(case: tuple, law: str) -> None:
     if law in ("newton", "newton-lcp"):
         assert out.C_end == pytest.approx(-e * out.C0, abs=1e-12 * v_scale)
     if law == "stronge":
-        assert out.work_restitution == pytest.approx(
-            e * e * out.work_compression, abs=1e-12 * out.work_compression
-        )
+        assert out.work_restitution == pytest.approx(e * e * out.work_compression, abs=1e-12 * out.work_compression)
 
 
 def mirrored(b: ib.Body) -> ib.Body:

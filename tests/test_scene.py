@@ -69,9 +69,7 @@ def free(
     omega: float = 0.0,
     mass: float = 1.0,
 ) -> SceneBody:
-    return SceneBody(
-        shape, mass=mass, position=position, angle=angle, velocity=velocity, omega=omega
-    )
+    return SceneBody(shape, mass=mass, position=position, angle=angle, velocity=velocity, omega=omega)
 
 
 def pair(a: SceneBody, b: SceneBody, *, e: float = 0.5, mu: float = 0.3) -> Scene:
@@ -177,9 +175,7 @@ def test_disk_shape_rules() -> None:
             scene_from_dict(bad)
     bad = copy.deepcopy(good)
     bad["bodies"][0]["shape"]["solid"] = "ball"
-    with pytest.raises(
-        ValueError, match=r"^bodies\[0\]\.shape\.solid must be one of cylinder, sphere"
-    ):
+    with pytest.raises(ValueError, match=r"^bodies\[0\]\.shape\.solid must be one of cylinder, sphere"):
         scene_from_dict(bad)
 
 
@@ -205,9 +201,7 @@ def test_validate_scene_objects() -> None:
         validate_scene(pair(rod, ground_with_mass))
     with pytest.raises(ValueError, match=r"^bodies\[0\]\.shape\.radius must be positive"):
         validate_scene(on_ground(free(Disk(0.0), (0.0, 0.0))))
-    with pytest.raises(
-        ValueError, match=r"^bodies\[0\]\.mass: a free body needs a finite positive mass"
-    ):
+    with pytest.raises(ValueError, match=r"^bodies\[0\]\.mass: a free body needs a finite positive mass"):
         validate_scene(on_ground(free(Disk(0.1), (0.0, 0.1), mass=math.inf)))
     with pytest.raises(ValueError, match=r"^e must be in \[0, 1\]"):
         validate_scene(on_ground(free(Disk(0.1), (0.0, 0.1)), e=2.0))
@@ -367,9 +361,7 @@ def test_disk_disk_closed_form() -> None:
     where = contact(pair(free(Disk(r1), c1, velocity=(0.0, -1.0)), free(Disk(r2), c2)))
     assert where.normal == pytest.approx(n, abs=1e-14)
     assert where.tangent == pytest.approx((n[1], -n[0]), abs=1e-14)
-    assert where.point == pytest.approx(
-        (c2[0] + (r2 + g / 2) * n[0], c2[1] + (r2 + g / 2) * n[1]), abs=1e-14
-    )
+    assert where.point == pytest.approx((c2[0] + (r2 + g / 2) * n[0], c2[1] + (r2 + g / 2) * n[1]), abs=1e-14)
     assert where.gap == pytest.approx(g, rel=1e-6)
     assert where.body1.x == 0.0 and where.body2.x == 0.0
     assert where.body1.y == pytest.approx(r1 + g / 2, rel=1e-12)
@@ -593,18 +585,8 @@ def test_contact_frame_matches_world_velocities(scene: Scene) -> None:
     v1 = _contact_point_velocity(b1, where.point)
     v2 = (0.0, 0.0) if isinstance(b2.shape, Ground) else _contact_point_velocity(b2, where.point)
     rel = (v1[0] - v2[0], v1[1] - v2[1])
-    S0 = (
-        where.body1.u
-        + where.body1.omega * where.body1.y
-        - where.body2.u
-        + where.body2.omega * where.body2.y
-    )
-    C0 = (
-        where.body2.v
-        - where.body2.omega * where.body2.x
-        - where.body1.v
-        + where.body1.omega * where.body1.x
-    )
+    S0 = where.body1.u + where.body1.omega * where.body1.y - where.body2.u + where.body2.omega * where.body2.y
+    C0 = where.body2.v - where.body2.omega * where.body2.x - where.body1.v + where.body1.omega * where.body1.x
     t, n = where.tangent, where.normal
     assert S0 == pytest.approx(rel[0] * t[0] + rel[1] * t[1], abs=1e-12)
     assert C0 == pytest.approx(-(rel[0] * n[0] + rel[1] * n[1]), abs=1e-12)
@@ -673,10 +655,7 @@ def _momenta(scene: Scene, states: tuple[BodyState, ...]) -> tuple[float, float,
         k = radius_of_gyration(body)
         px += body.mass * s.u
         py += body.mass * s.v
-        L += (
-            body.mass * (body.position[0] * s.v - body.position[1] * s.u)
-            + body.mass * k * k * s.omega
-        )
+        L += body.mass * (body.position[0] * s.v - body.position[1] * s.u) + body.mass * k * k * s.omega
     return px, py, L
 
 
@@ -725,7 +704,5 @@ def test_rod_end_on_box_face() -> None:
     where = contact(pair(free(Rod(L, 2 * r), cg, angle=t), free(Box(0.3, H), (0.0, 0.0))))
     assert where.normal == pytest.approx((0.0, 1.0), abs=1e-14)
     assert where.point == pytest.approx((end_x, H / 2), abs=1e-14)
-    assert (where.body1.x, where.body1.y) == pytest.approx(
-        (L / 2 * math.cos(t), L / 2 * math.sin(t) + r), abs=1e-14
-    )
+    assert (where.body1.x, where.body1.y) == pytest.approx((L / 2 * math.cos(t), L / 2 * math.sin(t) + r), abs=1e-14)
     assert (where.body2.x, where.body2.y) == pytest.approx((-end_x, H / 2), abs=1e-14)

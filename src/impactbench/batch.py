@@ -556,9 +556,7 @@ def solve_batch(
             _kernel(True)(*args)
     else:
         _kernel(False)(*args)
-    result: dict[str, npt.NDArray[Any]] = {
-        name: out[j].reshape(shape) for j, name in enumerate(_OUTPUTS)
-    }
+    result: dict[str, npt.NDArray[Any]] = {name: out[j].reshape(shape) for j, name in enumerate(_OUTPUTS)}
     if details:
         result.update({name: extra[j].reshape(shape) for j, name in enumerate(_DETAILS)})
     result["regime"] = regime.reshape(shape)

@@ -30,7 +30,7 @@ def solver_table() -> list[dict[str, Any]]:
         impact = fig4(kind)
         for law in LAWS:
             start = time.perf_counter()
-            out = replace(impact, law=law).solve()
+            out = replace(impact, law=law).solve()  # type: ignore[arg-type]
             rows.append(
                 {
                     "fig4": kind,

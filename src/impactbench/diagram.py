@@ -127,9 +127,7 @@ _BACKWARD_COLOR = "#d9822b"
 _END_COLOR = "#cb181d"
 
 
-_SUPERSCRIPT = str.maketrans(
-    "-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079"
-)
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
 
 
 def format_number(x: float) -> str:
@@ -372,9 +370,7 @@ def figure(
     except (TypeError, ValueError):
         raise ValueError(f"size must be (width, height) in inches, got {size!r}") from None
     if not (math.isfinite(width) and math.isfinite(height)) or width < 4.0 or height < 3.0:
-        raise ValueError(
-            f"size must be (width, height) in inches, at least (4, 3) and finite; got {size!r}"
-        )
+        raise ValueError(f"size must be (width, height) in inches, at least (4, 3) and finite; got {size!r}")
     if not isinstance(dpi, (int, float)) or not (math.isfinite(dpi) and dpi > 0):
         raise ValueError(f"dpi must be positive and finite, got {dpi!r}")
 
@@ -454,9 +450,7 @@ def figure(
     ):
         if pts is None:  # cannot happen for views built by _view; kept for safety
             continue
-        ax.plot(
-            pts[:, 0], pts[:, 1], style, color=color, linewidth=1.6, label=label, gid=gid, zorder=3
-        )
+        ax.plot(pts[:, 0], pts[:, 1], style, color=color, linewidth=1.6, label=label, gid=gid, zorder=3)
         label_gid = GID_NO_SLIDING_LABEL if letter == "S" else GID_COMPRESSION_LABEL
         for k, (end, other) in enumerate(((pts[0], pts[1]), (pts[1], pts[0]))):
             at = _free_spot(end, other, v, busy)
@@ -500,10 +494,7 @@ def figure(
             (
                 t
                 for t in _ARROW_SPOTS
-                if all(
-                    float(np.hypot(*(_fraction(p + t * (q - p), v) - m))) >= _CLEARANCE
-                    for m in marks
-                )
+                if all(float(np.hypot(*(_fraction(p + t * (q - p), v) - m))) >= _CLEARANCE for m in marks)
             ),
             _ARROW_SPOTS[0],
         )
@@ -547,9 +538,7 @@ def figure(
         color=_C_COLOR,
         markersize=7,
         markeredgecolor="white",
-        label="max compression"
-        if compact
-        else f"max compression ({format_number(Fc)}, {format_number(Nc)})",
+        label="max compression" if compact else f"max compression ({format_number(Fc)}, {format_number(Nc)})",
         gid=GID_COMPRESSION_POINT,
         zorder=6,
     )
@@ -560,9 +549,7 @@ def figure(
         color=_END_COLOR,
         markersize=14,
         markeredgecolor="white",
-        label="end of impact"
-        if compact
-        else f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
+        label="end of impact" if compact else f"end of impact ({format_number(o.I_F)}, {format_number(o.I_N)})",
         gid=GID_END_POINT,
         zorder=6,
     )
@@ -759,9 +746,7 @@ def save(outcome: Outcome, path: str | os.PathLike[str], **kw: Any) -> Path:
     target = Path(path)
     suffix = target.suffix.lower()
     if suffix not in (".svg", ".png"):
-        raise ValueError(
-            f"path suffix must be .svg or .png, got {target.suffix or '(none)'!r} in {str(target)!r}"
-        )
+        raise ValueError(f"path suffix must be .svg or .png, got {target.suffix or '(none)'!r} in {str(target)!r}")
     data = _render(outcome, suffix[1:], **kw)
     target.write_bytes(data)
     return target

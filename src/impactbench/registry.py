@@ -36,9 +36,7 @@ class Registry:
         family: dict[str, str] = {}
         for source, scene in entries:
             if scene.name in scenes:
-                raise ValueError(
-                    f"duplicate scenario name {scene.name!r}: in {family[scene.name]} and in {source}"
-                )
+                raise ValueError(f"duplicate scenario name {scene.name!r}: in {family[scene.name]} and in {source}")
             scenes[scene.name] = scene
             family[scene.name] = source
         self._scenes = scenes
@@ -95,9 +93,7 @@ def _family_scenes(text: str, label: str) -> list[Scene]:
         raise ValueError(f"{label}: not valid TOML: {error}") from error
     unknown = [key for key in data if key != "scene"]
     if unknown:
-        raise ValueError(
-            f"{label}: unknown top-level key {unknown[0]!r} (a family holds [[scene]] tables)"
-        )
+        raise ValueError(f"{label}: unknown top-level key {unknown[0]!r} (a family holds [[scene]] tables)")
     tables = data.get("scene")
     if not isinstance(tables, list) or not tables:
         raise ValueError(f"{label}: a family needs at least one [[scene]] table")

@@ -378,9 +378,7 @@ def solve(
         raise ValueError("body1, body2: at most one body may be immovable (infinite mass)")
     S0, C0 = approach_velocities(body1, body2)
     if not C0 > 0.0:
-        raise ValueError(
-            f"C0 = {C0!r} m/s: the bodies are not approaching (eq. 10 needs C0 > 0)"
-        )
+        raise ValueError(f"C0 = {C0!r} m/s: the bodies are not approaching (eq. 10 needs C0 > 0)")
     a, b, c, det = impact_constants(body1, body2)
     (vertices, regime, diagram, S_end, C_end, compression, loss, work_c, work_r) = impulse_path(
         S0, C0, a, b, c, det, float(e), float(mu), mu_s, law

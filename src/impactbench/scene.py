@@ -224,9 +224,7 @@ def _check_shape(shape: Any, path: str) -> None:
     if isinstance(shape, Disk):
         _positive(shape.radius, f"{path}.radius")
         if shape.solid not in _SOLIDS:
-            raise ValueError(
-                f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {shape.solid!r}"
-            )
+            raise ValueError(f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {shape.solid!r}")
     elif isinstance(shape, Rod):
         _positive(shape.length, f"{path}.length")
         _positive(shape.thickness, f"{path}.thickness")
@@ -271,9 +269,7 @@ def validate_scene(scene: Scene) -> Scene:
                     )
             continue
         if not _is_real(body.mass) or not (0.0 < body.mass < math.inf):
-            raise ValueError(
-                f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}"
-            )
+            raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
         _pair(body.position, f"{path}.position")
         _real(body.angle, f"{path}.angle")
         _pair(body.velocity, f"{path}.velocity")
@@ -337,10 +333,7 @@ def _body_from_dict(data: Any, path: str) -> SceneBody:
     if isinstance(shape, Ground):
         for key in _BODY_KEYS[1:]:
             if key in data:
-                raise ValueError(
-                    f"{path}.{key}: the ground is the immovable half-space y <= 0 "
-                    f"and takes no {key}"
-                )
+                raise ValueError(f"{path}.{key}: the ground is the immovable half-space y <= 0 and takes no {key}")
         return SceneBody(shape)
     for key in ("mass", "position", "velocity"):
         if key not in data:
@@ -653,9 +646,7 @@ def _pair_contact(scene: Scene) -> tuple[Vec, Vec, float]:
     gap, point, normal = min(candidates, key=lambda c: c[0])
     names = f"the {_describe(body_a)} (bodies[0]) and the {_describe(body_b)} (bodies[1])"
     if gap < -OVERLAP_TOLERANCE:
-        raise ValueError(
-            f"bodies: {names} overlap by {-gap:.3g} m (more than {OVERLAP_TOLERANCE:g} m)"
-        )
+        raise ValueError(f"bodies: {names} overlap by {-gap:.3g} m (more than {OVERLAP_TOLERANCE:g} m)")
     if gap + r_a + r_b > 0.0 and _proper_crossing(core_a, core_b, 1e-12 * scale * scale):
         # No vertex inside the other core, yet the cores cross: a deep overlap.
         raise ValueError(f"bodies: {names} cross each other (they overlap)")
@@ -667,9 +658,7 @@ def _pair_contact(scene: Scene) -> tuple[Vec, Vec, float]:
                 f"distance within {FLAT_TOLERANCE:g} of their size), not at a single point"
             )
     if normal is None:
-        raise ValueError(
-            f"bodies: {names} touch vertex on vertex; the common normal is not defined"
-        )
+        raise ValueError(f"bodies: {names} touch vertex on vertex; the common normal is not defined")
     return point, normal, gap
 
 
@@ -718,13 +707,9 @@ def contact(scene: Scene) -> Contact:
         point, normal, gap = _pair_contact(scene)
         names = "bodies[0] and bodies[1]"
     if gap > GAP_TOLERANCE:
-        raise ValueError(
-            f"bodies: {names} are {gap:.3g} m apart; they must touch (gap <= {GAP_TOLERANCE:g} m)"
-        )
+        raise ValueError(f"bodies: {names} are {gap:.3g} m apart; they must touch (gap <= {GAP_TOLERANCE:g} m)")
     if gap < -OVERLAP_TOLERANCE:
-        raise ValueError(
-            f"bodies: {names} overlap by {-gap:.3g} m (more than {OVERLAP_TOLERANCE:g} m)"
-        )
+        raise ValueError(f"bodies: {names} overlap by {-gap:.3g} m (more than {OVERLAP_TOLERANCE:g} m)")
     tangent = (normal[1], -normal[0])
     return Contact(
         body1=_contact_body(scene.bodies[index1], point, normal, tangent, upper=True),

@@ -104,9 +104,7 @@ def rod(
 ) -> Scene:
     """A rod whose lower cap touches the ground at x = 0 (cap centre at (0, t/2))."""
     c = (L / 2 * math.cos(theta), L / 2 * math.sin(theta) + t / 2)
-    return Scene(
-        "rod", (SceneBody(Rod(L, t), 1.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu
-    )
+    return Scene("rod", (SceneBody(Rod(L, t), 1.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
 
 
 def box(
@@ -122,15 +120,10 @@ def box(
 ) -> Scene:
     """A box standing on its lowest corner at the origin."""
     corners = [(sx * W / 2, sy * H / 2) for sx in (-1, 1) for sy in (-1, 1)]
-    rot = [
-        (x * math.cos(theta) - y * math.sin(theta), x * math.sin(theta) + y * math.cos(theta))
-        for x, y in corners
-    ]
+    rot = [(x * math.cos(theta) - y * math.sin(theta), x * math.sin(theta) + y * math.cos(theta)) for x, y in corners]
     low = min(rot, key=lambda p: p[1])
     c = (-low[0], -low[1])
-    return Scene(
-        "box", (SceneBody(Box(W, H), 2.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu
-    )
+    return Scene("box", (SceneBody(Box(W, H), 2.0, c, theta, (u, v), w), SceneBody(Ground())), e, mu)
 
 
 def contact_point(body: SceneBody) -> tuple[float, float]:
@@ -141,10 +134,7 @@ def contact_point(body: SceneBody) -> tuple[float, float]:
     if isinstance(shape, Disk):
         return cx, cy - shape.radius
     if isinstance(shape, Rod):
-        ends = [
-            (cx + s * shape.length / 2 * math.cos(th), cy + s * shape.length / 2 * math.sin(th))
-            for s in (-1, 1)
-        ]
+        ends = [(cx + s * shape.length / 2 * math.cos(th), cy + s * shape.length / 2 * math.sin(th)) for s in (-1, 1)]
         x, y = min(ends, key=lambda p: p[1])
         return x, y - shape.thickness / 2
     if isinstance(shape, Box):
@@ -233,9 +223,7 @@ def test_mjcf_has_planar_joints_no_gravity_and_one_pair() -> None:
     # inertia about the hinge axis is m k**2 (explicit diaginertia)
     k = radius_of_gyration(rod(0.7, 0.0, -1.0, 0.0).bodies[0])
     assert model.body_inertia[1, 1] == pytest.approx(1.0 * k * k, rel=1e-12)
-    g = mujoco.MjModel.from_xml_string(
-        mjcf(Scene("g", rod(0.7, 0, -1, 0).bodies, 0.5, 0.3, gravity=9.81), DEFAULT)
-    )
+    g = mujoco.MjModel.from_xml_string(mjcf(Scene("g", rod(0.7, 0, -1, 0).bodies, 0.5, 0.3, gravity=9.81), DEFAULT))
     assert g.opt.gravity[2] == -9.81
 
 
@@ -348,15 +336,11 @@ def test_floating_while_sliding(name: str) -> None:
     ("cone", "solver", "impratio"),
     [
         (c, s, i)
-        for c, s, i in itertools.product(
-            ("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0)
-        )
+        for c, s, i in itertools.product(("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0))
         if not (c == "elliptic" and s == "PGS" and i == 100.0)
     ],
 )
-def test_floating_survives_every_cone_solver_impratio(
-    cone: str, solver: str, impratio: float
-) -> None:
+def test_floating_survives_every_cone_solver_impratio(cone: str, solver: str, impratio: float) -> None:
     """No cone, solver or impratio removes the spurious normal velocity (measured:
     elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s)."""
     scene = SLIDING["sphere-slide"]
@@ -401,9 +385,7 @@ def test_pyramidal_cone_ignores_solreffriction() -> None:
     scene = STICKING["sphere-spin-stick"]
     ell = ENGINE.replay(scene, ACCURATE)
     pyr = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal"))
-    pyr2 = ENGINE.replay(
-        scene, with_params(ACCURATE, cone="pyramidal", solreffriction=(-1e-9, -123.0))
-    )
+    pyr2 = ENGINE.replay(scene, with_params(ACCURATE, cone="pyramidal", solreffriction=(-1e-9, -123.0)))
     assert abs(ell.slip[-1]) < 1e-6
     assert pyr.slip[-1] == pytest.approx(-scene.e * pyr.slip[0], abs=1e-3)
     assert pyr.regime == "reversal"
@@ -442,9 +424,7 @@ def test_zero_distance_contact_acts_one_step_late() -> None:
     scene = rod(0.7, 0.0, -1.0, 1.0, mu=0.8)
     errs = []
     for dt in (5e-4, 2.5e-4):
-        rep = ENGINE.replay(
-            scene, Settings(dt=dt, iterations=100, params={**ACCURATE.params, "margin": 0.0})
-        )
+        rep = ENGINE.replay(scene, Settings(dt=dt, iterations=100, params={**ACCURATE.params, "margin": 0.0}))
         assert any("first contact constraint at step 2" in n for n in rep.notes)
         errs.append(error_vs(scene, rep, "newton-lcp"))
     assert errs[0] > 1e-5
@@ -481,9 +461,7 @@ def test_compliant_calibration_reproduces_e(dt: float) -> None:
     )
     rep = ENGINE.replay(scene, settings)
     assert rep.bodies[0].v == pytest.approx(e, abs=1e-6)
-    assert (
-        len(rep.slip) - 1 >= 2
-    )  # steps in contact: spread over several, unlike the one-step recipe
+    assert len(rep.slip) - 1 >= 2  # steps in contact: spread over several, unlike the one-step recipe
     zeta = calibrated_dampratio(e, dt, tc)
     assert abs(zeta - continuous_dampratio(e)) > 1e-3
     # the continuous-limit damping ratio gives another e at this time step
@@ -590,14 +568,10 @@ def test_contact_force_agrees_with_momentum_for_one_contact() -> None:
     qacc, differs by a measured 1.5e-6 relative; at tolerance 1e-12 by < 1e-9."""
     scene = disk(1.0, -1.0, 0.0)
     rep = ENGINE.replay(scene, DEFAULT)
-    assert contact_force_impulse(scene, DEFAULT, rep.steps) == pytest.approx(
-        rep.impulse_normal, rel=1e-5
-    )
+    assert contact_force_impulse(scene, DEFAULT, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-5)
     tight = with_params(DEFAULT, tolerance=1e-12)
     rep = ENGINE.replay(scene, tight)
-    assert contact_force_impulse(scene, tight, rep.steps) == pytest.approx(
-        rep.impulse_normal, rel=1e-9
-    )
+    assert contact_force_impulse(scene, tight, rep.steps) == pytest.approx(rep.impulse_normal, rel=1e-9)
 
 
 def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:

@@ -61,8 +61,17 @@ def ground_scene(body: SceneBody, e: float, mu: float, name: str = "s") -> Scene
     return Scene(name, (body, SceneBody(Ground())), e, mu)
 
 
-def ball(u: float, v: float, w: float, *, r: float = 0.1, solid: str = "sphere", gap: float = 0.0,
-         e: float = 0.5, mu: float = 0.3) -> Scene:
+def ball(
+    u: float,
+    v: float,
+    w: float,
+    *,
+    r: float = 0.1,
+    solid: str = "sphere",
+    gap: float = 0.0,
+    e: float = 0.5,
+    mu: float = 0.3,
+) -> Scene:
     """A disk resting its lowest point on the ground (plus ``gap``)."""
     return ground_scene(SceneBody(Disk(r, solid), 1.0, (0.0, r + gap), 0.0, (u, v), w), e, mu, "ball")  # type: ignore[arg-type]
 
@@ -108,8 +117,15 @@ def contact_bodies(scene: Scene) -> tuple[ib.Body, ib.Body]:
     if isinstance(other.shape, Ground):
         return body1, ib.Body.fixed()
     k2 = radius_of_gyration(other)
-    body2 = ib.Body(other.mass, k2, other.position[0] - px, py - other.position[1],
-                    other.velocity[0], other.velocity[1], other.omega)
+    body2 = ib.Body(
+        other.mass,
+        k2,
+        other.position[0] - px,
+        py - other.position[1],
+        other.velocity[0],
+        other.velocity[1],
+        other.omega,
+    )
     return body1, body2
 
 
@@ -231,15 +247,24 @@ def _raw_bounce(r_body: float, r_ground: float, f_body: float, f_ground: float) 
     cid = pybullet.connect(pybullet.DIRECT)
     try:
         pybullet.setPhysicsEngineParameter(
-            fixedTimeStep=1e-3, numSolverIterations=100, restitutionVelocityThreshold=0.0, contactSlop=0.0,
-            contactERP=0.0, erp=0.0, frictionERP=0.0, solverResidualThreshold=0.0, physicsClientId=cid)
+            fixedTimeStep=1e-3,
+            numSolverIterations=100,
+            restitutionVelocityThreshold=0.0,
+            contactSlop=0.0,
+            contactERP=0.0,
+            erp=0.0,
+            frictionERP=0.0,
+            solverResidualThreshold=0.0,
+            physicsClientId=cid,
+        )
         plane = _build_body(cid, SceneBody(Ground()))
         sphere = _build_body(cid, SceneBody(Disk(0.1, "sphere"), 1.0))
         pybullet.changeDynamics(plane, -1, restitution=r_ground, lateralFriction=f_ground, physicsClientId=cid)
         pybullet.changeDynamics(sphere, 2, restitution=r_body, lateralFriction=f_body, physicsClientId=cid)
         pybullet.changeDynamics(sphere, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        pybullet.resetJointStatesMultiDof(sphere, [0, 1, 2], [[0.0], [0.1], [0.0]], [[1.0], [-2.0], [0.0]],
-                                          physicsClientId=cid)
+        pybullet.resetJointStatesMultiDof(
+            sphere, [0, 1, 2], [[0.0], [0.1], [0.0]], [[1.0], [-2.0], [0.0]], physicsClientId=cid
+        )
         pybullet.stepSimulation(physicsClientId=cid)
         cp = pybullet.getContactPoints(sphere, plane, physicsClientId=cid)[0]
         v = pybullet.getJointState(sphere, 1, physicsClientId=cid)[1]
@@ -370,8 +395,9 @@ def test_inertia_without_mass_gives_mass_zero() -> None:
     cid = pybullet.connect(pybullet.DIRECT)
     try:
         col = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=0.1, physicsClientId=cid)
-        body = pybullet.createMultiBody(baseMass=2.0, baseCollisionShapeIndex=col, useMaximalCoordinates=True,
-                                        physicsClientId=cid)
+        body = pybullet.createMultiBody(
+            baseMass=2.0, baseCollisionShapeIndex=col, useMaximalCoordinates=True, physicsClientId=cid
+        )
         pybullet.changeDynamics(body, -1, localInertiaDiagonal=[0.1, 0.1, 0.1], physicsClientId=cid)
         assert pybullet.getDynamicsInfo(body, -1, physicsClientId=cid)[0] == 0.0
         set_mass_and_inertia(cid, body, -1, 2.0, (0.1, 0.1, 0.1))
@@ -496,10 +522,19 @@ def test_default_joint_motors_brake_and_are_switched_off() -> None:
         pybullet.stepSimulation(physicsClientId=cid)
         assert pybullet.getJointState(body, 0, physicsClientId=cid)[1] == 1.0
         raw = pybullet.createMultiBody(
-            baseMass=0.0, linkMasses=[1.0], linkCollisionShapeIndices=[-1], linkVisualShapeIndices=[-1],
-            linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]], linkInertialFramePositions=[[0, 0, 0]],
-            linkInertialFrameOrientations=[[0, 0, 0, 1]], linkParentIndices=[0],
-            linkJointTypes=[pybullet.JOINT_PRISMATIC], linkJointAxis=[[1, 0, 0]], physicsClientId=cid)
+            baseMass=0.0,
+            linkMasses=[1.0],
+            linkCollisionShapeIndices=[-1],
+            linkVisualShapeIndices=[-1],
+            linkPositions=[[0, 0, 0]],
+            linkOrientations=[[0, 0, 0, 1]],
+            linkInertialFramePositions=[[0, 0, 0]],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]],
+            linkParentIndices=[0],
+            linkJointTypes=[pybullet.JOINT_PRISMATIC],
+            linkJointAxis=[[1, 0, 0]],
+            physicsClientId=cid,
+        )
         pybullet.changeDynamics(raw, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
         pybullet.resetJointState(raw, 0, 0.0, 1.0, physicsClientId=cid)
         pybullet.stepSimulation(physicsClientId=cid)
@@ -546,8 +581,10 @@ def test_cone_friction_loses_cylinder_pair_friction(engine: PybulletEngine) -> N
     cone = engine.replay(scene, Settings(dt=d.dt, iterations=d.iterations, params={**NO_DAMPING, "contactSlop": 0.0}))
     assert abs(cone.impulse_tangent) < 1e-3 * model.outcome.I_F
     assert any("line of centres" in n for n in cone.notes)
-    pyramid = engine.replay(scene, Settings(dt=d.dt, iterations=d.iterations,
-                                            params={**NO_DAMPING, "contactSlop": 0.0, "enableConeFriction": 0}))
+    pyramid = engine.replay(
+        scene,
+        Settings(dt=d.dt, iterations=d.iterations, params={**NO_DAMPING, "contactSlop": 0.0, "enableConeFriction": 0}),
+    )
     assert pyramid.impulse_tangent == pytest.approx(model.outcome.I_F, rel=5e-3)
     accurate = engine.replay(scene, engine.presets()["accurate"])
     assert accurate.impulse_tangent == pytest.approx(model.outcome.I_F, rel=1e-12)

@@ -108,10 +108,7 @@ def contact_point(scene: Scene) -> tuple[float, float]:
     if isinstance(s, Disk):
         return px, 0.0
     if isinstance(s, Rod):
-        ends = [
-            (px + sg * s.length / 2 * math.cos(th), py + sg * s.length / 2 * math.sin(th))
-            for sg in (-1, 1)
-        ]
+        ends = [(px + sg * s.length / 2 * math.cos(th), py + sg * s.length / 2 * math.sin(th)) for sg in (-1, 1)]
         return min(ends, key=lambda q: q[1])[0], 0.0
     assert isinstance(s, Box)
     corners = []
@@ -139,20 +136,13 @@ def truth(scene: Scene, law: str) -> ib.Outcome:
         v=b.velocity[1],
         omega=b.omega,
     )
-    return ib.solve(
-        body1, ib.Body.fixed(), e=scene.e, mu=scene.mu, mu_static=scene.mu_static, law=law
-    )  # type: ignore[arg-type]
+    return ib.solve(body1, ib.Body.fixed(), e=scene.e, mu=scene.mu, mu_static=scene.mu_static, law=law)  # type: ignore[arg-type]
 
 
 def error(scene: Scene, replay: ib.Outcome | object, out: ib.Outcome) -> float:
     got = replay.bodies[0]  # type: ignore[attr-defined]
     k = radius_of_gyration(scene.bodies[0])
-    return (
-        max(
-            abs(got.u - out.body1.u), abs(got.v - out.body1.v), k * abs(got.omega - out.body1.omega)
-        )
-        / out.C0
-    )
+    return max(abs(got.u - out.body1.u), abs(got.v - out.body1.v), k * abs(got.omega - out.body1.omega)) / out.C0
 
 
 # Single-step impacts, regime by the newton-lcp solution (checked in the test).
@@ -297,10 +287,7 @@ def test_two_free_disks_match_newton_lcp() -> None:
     )
     r = ENGINE.replay(scene, PRESETS["accurate"])
     for got, want, k in ((r.bodies[0], out.body1, k1), (r.bodies[1], out.body2, k2)):
-        assert (
-            max(abs(got.u - want.u), abs(got.v - want.v), k * abs(got.omega - want.omega))
-            < 1e-9 * out.C0
-        )
+        assert max(abs(got.u - want.u), abs(got.v - want.v), k * abs(got.omega - want.omega)) < 1e-9 * out.C0
     assert r.impulse_normal == pytest.approx(out.I_N, rel=1e-9)
     assert r.impulse_tangent == pytest.approx(out.I_F, rel=1e-9)
 
@@ -321,9 +308,7 @@ def test_default_preset_is_pymunks_own_space() -> None:
     assert p.iterations == space.iterations
     assert p.params["collision_slop"] == pytest.approx(space.collision_slop, rel=1e-7)
     assert p.params["collision_bias"] == pytest.approx(space.collision_bias, rel=1e-12)
-    assert p.params["collision_bias"] == pytest.approx(
-        (1 - 0.1) ** 60, rel=1e-5
-    )  # the documented pow(1-0.1, 60)
+    assert p.params["collision_bias"] == pytest.approx((1 - 0.1) ** 60, rel=1e-5)  # the documented pow(1-0.1, 60)
     assert p.params["collision_persistence"] == space.collision_persistence
     assert p.params["damping"] == space.damping == 1.0
     assert math.isinf(space.sleep_time_threshold)  # sleeping is off out of the box
@@ -334,12 +319,8 @@ def test_default_disk_is_exact_despite_deep_first_contact() -> None:
     contact (overlap C0*dt) costs nothing."""
     scene = disk_scene(u=0.5, w=4.0, mu=0.5)
     r = ENGINE.replay(scene, PRESETS["default"])
-    assert (
-        error(scene, r, truth(scene, "newton-lcp")) <= TOLERANCES[("default", "newton-lcp", "disk")]
-    )
-    assert r.max_penetration == pytest.approx(
-        1.0 / 60.0, rel=1e-9
-    )  # C0 * dt, left in place by slop 0.1
+    assert error(scene, r, truth(scene, "newton-lcp")) <= TOLERANCES[("default", "newton-lcp", "disk")]
+    assert r.max_penetration == pytest.approx(1.0 / 60.0, rel=1e-9)  # C0 * dt, left in place by slop 0.1
     assert any("deep" in n for n in r.notes)
 
 
@@ -351,17 +332,12 @@ def test_default_iterations_leave_coupled_sticking_unconverged() -> None:
     err_default = error(scene, ENGINE.replay(scene, PRESETS["default"]), out)
     low, high = DISTORTIONS["iterations=10, coupled sticking (box corner, mu=0.5)"]
     assert low <= err_default <= high
-    assert any(
-        "not converged in 10 iterations" in n
-        for n in ENGINE.replay(scene, PRESETS["default"]).notes
-    )
+    assert any("not converged in 10 iterations" in n for n in ENGINE.replay(scene, PRESETS["default"]).notes)
     more = dataclasses.replace(PRESETS["default"], iterations=1000)
     assert error(scene, ENGINE.replay(scene, more), out) < 1e-9  # same dt, same deep contact
 
 
-@pytest.mark.parametrize(
-    "scene", [rod_scene(u=-1.0, mu=0.3), rod_scene(mu=0.3)], ids=["sliding", "S0=0"]
-)
+@pytest.mark.parametrize("scene", [rod_scene(u=-1.0, mu=0.3), rod_scene(mu=0.3)], ids=["sliding", "S0=0"])
 def test_default_translating_rod_sliding_is_accurate(scene: Scene) -> None:
     """Pure translation keeps a capsule's contact point fixed on the body, and sliding
     needs few iterations: the default preset is right here."""
@@ -412,9 +388,7 @@ def test_damping_is_velocity_kept_per_second() -> None:
     settings = dataclasses.replace(PRESETS["accurate"], dt=1e-2, max_steps=200)
     r = ENGINE.replay(free, settings)
     assert r.bodies[0].u == 1.0  # 50 free steps, then the impact (frictionless: u kept)
-    assert r.bodies[0].v == pytest.approx(
-        0.5 * 1.0, rel=1e-12
-    )  # no gravity: arrives at 1 m/s, leaves at e*1
+    assert r.bodies[0].v == pytest.approx(0.5 * 1.0, rel=1e-12)  # no gravity: arrives at 1 m/s, leaves at e*1
     damped = dataclasses.replace(settings, params=dict(settings.params, damping=0.5))
     r = ENGINE.replay(free, damped)
     assert r.bodies[0].u == pytest.approx(0.5 ** (r.steps * 1e-2), rel=1e-9)
@@ -426,9 +400,7 @@ def test_separation_detection_with_e_zero() -> None:
     scene = disk_scene(u=0.3, e=0.0, mu=0.0)
     r = ENGINE.replay(
         scene,
-        dataclasses.replace(
-            PRESETS["accurate"], params=dict(PRESETS["accurate"].params, separation_steps=5)
-        ),
+        dataclasses.replace(PRESETS["accurate"], params=dict(PRESETS["accurate"].params, separation_steps=5)),
     )
     assert r.steps == 6
     assert r.bodies[0].v == pytest.approx(0.0, abs=1e-15)
@@ -449,9 +421,7 @@ def test_step_budget_raises() -> None:
         ENGINE.replay(disk_scene(), settings)
 
 
-@pytest.mark.parametrize(
-    ("speed", "reason"), [(-80.0, "first contact normal"), (-150.0, "passed below")]
-)
+@pytest.mark.parametrize(("speed", "reason"), [(-80.0, "first contact normal"), (-150.0, "passed below")])
 def test_tunnelling_raises(speed: float, reason: str) -> None:
     """A 1 cm disk moving speed*dt per step: at 0.8 m it is first seen deep in the
     1 m ground box, nearer its bottom face (normal points down); at 1.5 m it is past
@@ -462,9 +432,7 @@ def test_tunnelling_raises(speed: float, reason: str) -> None:
 
 
 def test_unknown_and_bad_params_raise() -> None:
-    with pytest.raises(
-        ValueError, match=r"unknown pymunk keys \['erp'\]; accepted: collision_slop"
-    ):
+    with pytest.raises(ValueError, match=r"unknown pymunk keys \['erp'\]; accepted: collision_slop"):
         ENGINE.replay(disk_scene(), Settings(params={"erp": 0.2}))
     with pytest.raises(ValueError, match="lead_in"):
         ENGINE.replay(disk_scene(), Settings(params={"lead_in": "early"}))
@@ -606,9 +574,7 @@ def test_registry_accurate_against_routh_poisson(scene: Scene) -> None:
         assert err == pytest.approx(gap, rel=1e-6, abs=1e-9)
 
 
-DISKS_ON_GROUND = [
-    s for s in REGISTRY if "disk" in s.tags and "disk-disk" not in s.tags and s.mu_static is None
-]
+DISKS_ON_GROUND = [s for s in REGISTRY if "disk" in s.tags and "disk-disk" not in s.tags and s.mu_static is None]
 
 
 @pytest.mark.parametrize("scene", DISKS_ON_GROUND, ids=[s.name for s in DISKS_ON_GROUND])
