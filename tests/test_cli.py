@@ -88,3 +88,40 @@ def test_compare_table_names_each_engine(capsys: pytest.CaptureFixture[str]) -> 
 def test_compare_unknown_scenario_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "rod-drop-41deg", "--engines", "pymunk"]) == 2
     assert "close names" in capsys.readouterr().err
+
+
+def test_solve_draws_the_diagram(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "impact.json"
+    path.write_text(json.dumps(IMPACT))
+    svg = tmp_path / "out.svg"
+    assert main(["solve", str(path), "--diagram", str(svg)]) == 0
+    capsys.readouterr()
+    text = svg.read_text()
+    assert text.lstrip().startswith("<?xml") and "no-sliding-line" in text
+    assert main(["solve", str(path), "--diagram", str(tmp_path / "out.gif")]) == 2
+    assert ".gif" in capsys.readouterr().err
+
+
+def test_solve_takes_a_scene_and_answers_in_world_velocities(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A disk (k^2 = r^2/2) skidding at 1 m/s onto the ground at 1 m/s, mu = 0.5,
+    e = 0.5: u/|v| = 1 < mu (1+e)(1 + r^2/k^2) = 2.25, so it ends rolling at
+    u' = 2/3 u with v' = e|v| (the closed form of tests/test_routh.py)."""
+    scene = {
+        "name": "disk-skid",
+        "bodies": [
+            {"shape": {"type": "disk", "radius": 0.1}, "mass": 1.0, "position": [0.0, 0.1], "velocity": [1.0, -1.0]},
+            {"shape": {"type": "ground"}},
+        ],
+        "e": 0.5,
+        "mu": 0.5,
+    }
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(scene))
+    assert main(["solve", str(path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scene"] == "disk-skid" and out["truth"]["regime"] == "sticking"
+    assert out["bodies"][0]["u"] == pytest.approx(2.0 / 3.0, rel=1e-14)
+    assert out["bodies"][0]["v"] == pytest.approx(0.5, rel=1e-14)
+    assert out["bodies"][1] == {"u": 0.0, "v": 0.0, "omega": 0.0}

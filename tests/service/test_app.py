@@ -103,3 +103,45 @@ def test_serve_answers_on_loopback() -> None:
     finally:
         server.terminate()
         server.wait(timeout=10)
+
+
+def test_diagram_is_svg(client: TestClient) -> None:
+    response = client.post("/diagram", json=REQUEST)
+    assert response.status_code == 200
+    assert response.headers["content-type"].startswith("image/svg+xml")
+    assert "no-sliding-line" in response.text
+
+
+def test_compare_a_scenario_matches_the_library(client: TestClient) -> None:
+    """Same object as ``compare --json``; pymunk's accurate preset solves its own
+    model (newton-lcp) to rounding (tests/engines/test_registry_replays.py)."""
+    response = client.post("/compare", json={"scenario": "rod-drop-40deg", "engines": ["pymunk"], "preset": "accurate"})
+    assert response.status_code == 200
+    body = response.json()
+    assert body["scene"]["name"] == "rod-drop-40deg"
+    entry = body["engines"]["pymunk"]
+    assert entry["errors"]["model"]["velocity"] < 1e-11
+    assert len(entry["bodies"]) == 2
+
+
+def test_compare_with_settings_and_bad_requests(client: TestClient) -> None:
+    settings = {"pymunk": {"dt": 1e-3, "iterations": 5}}
+    response = client.post("/compare", json={"scenario": "rod-drop-40deg", "engines": ["pymunk"], "settings": settings})
+    assert response.status_code == 200
+    assert response.json()["engines"]["pymunk"]["settings"]["iterations"] == 5
+    assert client.post("/compare", json={}).status_code == 422
+    unknown = client.post("/compare", json={"scenario": "no-such-scene"})
+    assert unknown.status_code == 422 and "unknown scenario" in unknown.json()["detail"]
+    bad_scene = client.post("/compare", json={"scene": {"name": "x", "bodies": [], "e": 0.5, "mu": 0.3}})
+    assert bad_scene.status_code == 422 and "bodies" in bad_scene.json()["detail"]
+    bad_engine = client.post("/compare", json={"scenario": "rod-drop-40deg", "engines": ["ode"]})
+    assert bad_engine.status_code == 422 and "engines" in bad_engine.json()["detail"]
+
+
+def test_scenarios_and_engines_listings(client: TestClient) -> None:
+    names = {s["name"] for s in client.get("/scenarios").json()}
+    assert {"rod-drop-40deg", "hard-grazing-disk"} <= names
+    engines = {e["name"]: e for e in client.get("/engines").json()}
+    assert set(engines) == {"pymunk", "pybullet", "mujoco"}
+    for entry in engines.values():
+        assert {"default", "accurate"} <= set(entry["presets"])
