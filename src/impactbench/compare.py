@@ -111,4 +111,10 @@ def format_table(result: Mapping[str, Any]) -> str:
         )
         for note in entry["notes"]:
             lines.append(f"{'':<10}note: {note}")
+    lines.append("post-impact velocities, world frame (u, v in m/s, omega in rad/s), per body in scene order")
+    rows = [("Routh", truth), ("newton-lcp", result["model"])]
+    rows += [(name, entry) for name, entry in result["engines"].items() if "bodies" in entry]
+    for name, entry in rows:
+        cells = "  ".join(f"({b['u']:+.6f}, {b['v']:+.6f}, {b['omega']:+.6f})" for b in entry["bodies"])
+        lines.append(f"{name:<12}{cells}")
     return "\n".join(lines) + "\n"
