@@ -23,3 +23,7 @@ def test_quick_bench_writes_results_and_diagrams(tmp_path: Path, capsys: pytest.
     assert {r["preset"] for r in engines} == {"default", "accurate"}
     assert {r["regime"] for r in engines} == {"sliding", "sticking", "reversal"}
     assert "vs Routh-Poisson (physics)" in text and "pybullet" in text
+    page = (tmp_path / "index.html").read_text()
+    for name in ("errors-by-regime.svg", "cost-vs-error.svg", "fig4a.svg"):
+        assert name in page and (tmp_path / name).exists()
+    assert page.count("<tr>") >= len(solver) + 1

@@ -149,5 +149,8 @@ def run(*, out: Path, quick: bool = False) -> int:
     (out / "engines.json").write_text(json.dumps(replays, indent=2))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
     print(_summary(replays))
-    print(f"wrote {out / 'engines.json'}")
+    from .report import write_dashboard
+
+    page = write_dashboard(out, solver_rows=rows, engine_rows=replays, title="impactbench: engines against Routh")
+    print(f"wrote {out / 'engines.json'} and the dashboard {page}")
     return 0
