@@ -343,15 +343,77 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
     return math.exp(0.5 * (lo + hi))
 
 
+# Layout of the readout sensors (sensordata columns), see _sensors().
+_FOUND, _DIST, _PX, _PZ, _MINDIST = 0, 1, 2, 4, 5
+"""Columns: contacts found, contact 0's distance (m) and position (world x, z), the smallest distance."""
+_BODY0 = 6
+"""First column of the free bodies' (x, z, u, v, omega) blocks, in scene body order."""
+
+
+def _sensors(scene: Scene) -> str:
+    """MJCF ``<sensor>`` block the replay reads each step in one copy of ``sensordata``.
+
+    Sensors are evaluated inside mj_step before integration, so a step's row holds
+    the contacts found at the start of the step, the pose they were found at and the
+    velocity before the step (MuJoCo documentation, "Sensors": contact sensors
+    report ``found`` as the number of matching contacts, slot 0 the first of them,
+    ``reduce="mindist"`` the closest one).
+    """
+    parts = [
+        "<sensor>",
+        '<contact geom1="g0" geom2="g1" data="found dist pos" num="1"/>',
+        '<contact geom1="g0" geom2="g1" data="dist" num="1" reduce="mindist"/>',
+    ]
+    for index, body in enumerate(scene.bodies):
+        if isinstance(body.shape, Ground):
+            continue
+        parts += [
+            f'<jointpos joint="x{index}"/>',
+            f'<jointpos joint="z{index}"/>',
+            f'<jointvel joint="x{index}"/>',
+            f'<jointvel joint="z{index}"/>',
+            f'<jointvel joint="w{index}"/>',
+        ]
+    parts.append("</sensor>")
+    return "\n".join(parts)
+
+
 @dataclass(slots=True)
 class _Built:
-    """A compiled model with its data and the ids the replay loop needs."""
+    """A compiled model with its data and everything of the family the replay loop needs."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
+    options: _Options
     qadr: dict[int, int]
     """Scene body index -> first qpos/qvel address (x, z, hinge)."""
+    sadr: dict[int, int]
+    """Scene body index -> first sensordata column of its (x, z, u, v, omega) block."""
+    order: tuple[int, int]
+    """Scene indices of body 1 and body 2 of the contact."""
+    gid1: int
+    """Geom id of body 1."""
+    size: float
+    """Smallest half-thickness of the free bodies, m."""
     build_s: float
+
+
+_ROWS: list[Any] = [np.empty(0)]
+"""Flat buffer of per-step sensordata rows, grown on demand, shared under _MODELS_LOCK."""
+
+
+def _rows(steps: int, width: int) -> Any:
+    """A (steps, width) view of the shared row buffer (contents undefined)."""
+    need = steps * width
+    if _ROWS[0].size < need:
+        _ROWS[0] = np.empty(need)
+    return _ROWS[0][:need].reshape(steps, width)
+
+
+@functools.cache
+def _default_settings() -> Settings:
+    """The ``default`` preset, made once (Settings are frozen)."""
+    return MujocoEngine().presets()["default"]
 
 
 _PARAMS_KEYS: dict[int, tuple[Settings, tuple[Any, ...]]] = {}
@@ -465,8 +527,12 @@ class MujocoEngine:
         }
 
     def _build(self, scene: Scene, settings: Settings) -> _Built:
-        key = _family_key(scene, settings)
-        built = self._cache.get(key)
+        try:
+            key = _family_key(scene, settings)
+            built = self._cache.get(key)
+        except TypeError:
+            _options(scene, settings)  # names the bad parameter if there is one
+            raise
         if built is not None:
             self._cache.move_to_end(key)
             t0 = time.perf_counter()
@@ -475,16 +541,25 @@ class MujocoEngine:
             return built
         t0 = time.perf_counter()
         o = _options(scene, settings)
-        model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
+        xml = mjcf(scene, settings)
+        model = mujoco.MjModel.from_xml_string(xml.replace("</mujoco>", _sensors(scene) + "\n</mujoco>"))
         if o.invweight_scale != 1.0:
             model.body_invweight0[1:] *= o.invweight_scale
         data = mujoco.MjData(model)
-        qadr = {}
+        qadr, sadr = {}, {}
+        column = _BODY0
         for index, body in enumerate(scene.bodies):
             if not isinstance(body.shape, Ground):
                 jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"x{index}")
                 qadr[index] = int(model.jnt_qposadr[jid])
-        built = _Built(model, data, qadr, time.perf_counter() - t0)
+                sadr[index] = column
+                column += 5
+        if model.nsensordata != column:  # pragma: no cover - fixed by _sensors()
+            raise EngineError(f"sensor layout: {model.nsensordata} values, expected {column}")
+        order = _order(scene)
+        gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{order[0]}")
+        size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
+        built = _Built(model, data, o, qadr, sadr, order, gid1, size, time.perf_counter() - t0)
         self._cache[key] = built
         if len(self._cache) > _CACHE_SIZE:
             self._cache.popitem(last=False)
@@ -493,114 +568,116 @@ class MujocoEngine:
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
         """Play the scene's impact until the bodies separate.
 
-        The loop only steps and copies the state; impulses are read afterwards
-        as the momentum change of body 1 minus the gravity impulse (exact for
-        any integrator, since contact and gravity are the only forces), and
-        the slip from the post-step velocities at each step's contact point.
+        The loop only steps and copies one row of sensor readings per step
+        (contacts, pose and velocity at the start of the step); impulses are
+        computed afterwards as the momentum change of body 1 minus the gravity
+        impulse (exact for any integrator, since contact and gravity are the
+        only forces), the slip from the post-step velocities at each step's
+        contact point, and the penetration from the recorded distances.
         Raises EngineError on NaN, divergence, tunnelling, no contact or no
         separation within ``settings.max_steps``.
         """
-        settings = settings or self.presets()["default"]
-        o = _options(scene, settings)
+        settings = settings or _default_settings()
         with _MODELS_LOCK:
-            return self._replay(scene, settings, o)
+            return self._replay(scene, settings)
 
-    def _replay(self, scene: Scene, settings: Settings, o: _Options) -> Replay:
+    def _replay(self, scene: Scene, settings: Settings) -> Replay:
         built = self._build(scene, settings)
-        model, data = built.model, built.data
-        for index, body in enumerate(scene.bodies):
-            if index in built.qadr:
-                a = built.qadr[index]
-                data.qpos[a : a + 3] = (body.position[0], body.position[1], body.angle)
-                data.qvel[a : a + 3] = (body.velocity[0], body.velocity[1], body.omega)
-        i1, _ = _order(scene)
+        model, data, o = built.model, built.data, built.options
+        for index, a in built.qadr.items():
+            body = scene.bodies[index]
+            data.qpos[a : a + 3] = (body.position[0], body.position[1], body.angle)
+            data.qvel[a : a + 3] = (body.velocity[0], body.velocity[1], body.omega)
+        i1, i2 = built.order
         a1 = built.qadr[i1]
-        gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{i1}")
-        m1 = scene.bodies[i1].mass
+        c1 = built.sadr[i1]
+        cu, cv = c1 + 2, c1 + 3  # body 1's velocity before the step
         dt = settings.dt
         g_dv = -scene.gravity * dt  # gravity's velocity change per step along z
         speed = max(max(math.hypot(*b.velocity) for b in scene.bodies), abs(g_dv), 1e-12)
         quiet_tol = 1e-12 * speed
         max_steps = settings.max_steps
-        size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
-        qpos = np.empty((max_steps + 1, model.nq))
-        qvel = np.empty((max_steps + 1, model.nv))
-        qpos[0] = data.qpos
-        qvel[0] = data.qvel
+        size = built.size
+        rows = _rows(max_steps + 1, model.nsensordata)
+        sd = data.sensordata
+        qv = data.qvel
         contact_steps: list[int] = []
-        points: list[tuple[float, float]] = []
+        append = contact_steps.append
         normal: tuple[float, float] | None = None
-        max_pen = 0.0
-        max_ncon = 0
-        quiet = 0
+        last = 0
         step = 0
         separated = False
         step_fn = mujoco.mj_step
         t0 = time.perf_counter()
         for step in range(1, max_steps + 1):
             step_fn(model, data)
-            qpos[step] = data.qpos
-            qvel[step] = data.qvel
-            ncon = data.ncon
-            if ncon:
-                dvx = qvel[step, a1] - qvel[step - 1, a1]
-                dvz = qvel[step, a1 + 1] - qvel[step - 1, a1 + 1] - g_dv
-                if abs(dvx) > quiet_tol or abs(dvz) > quiet_tol:
+            rows[step] = sd
+            if sd[_FOUND] and (abs(qv[a1] - sd[cu]) > quiet_tol or abs(qv[a1 + 1] - sd[cv] - g_dv) > quiet_tol):
+                if not last:
+                    # the frame's normal points from con.geom[0] into con.geom[1]
                     con = data.contact[0]
-                    dist = float(con.dist)
-                    if ncon > 1:
-                        dist = min(float(c) for c in data.contact.dist[:ncon])
-                        max_ncon = max(max_ncon, ncon)
-                    pen = -dist
-                    if pen > max_pen:
-                        max_pen = pen
-                        if pen > 2.0 * size:
-                            raise EngineError(
-                                f"tunnelling: penetration {pen:.3g} m exceeds the body "
-                                f"thickness {2.0 * size:.3g} m at step {step}"
-                            )
-                    pos = con.pos
-                    if normal is None:
-                        # the frame's normal points from con.geom[0] into con.geom[1]
-                        frame = con.frame
-                        sign = 1.0 if int(con.geom[1]) == gid1 else -1.0
-                        normal = (sign * float(frame[0]), sign * float(frame[2]))  # into body 1
-                    contact_steps.append(step)
-                    points.append((float(pos[0]), float(pos[2])))
-                    quiet = 0
-                    continue
-            if contact_steps:
-                quiet += 1
-                if quiet >= _SEPARATED_STEPS:
-                    separated = True
-                    break
+                    frame = con.frame
+                    sign = 1.0 if int(con.geom[1]) == built.gid1 else -1.0
+                    normal = (sign * float(frame[0]), sign * float(frame[2]))  # into body 1
+                append(step)
+                last = step
+            elif last and step - last >= _SEPARATED_STEPS:
+                separated = True
+                break
         wall = time.perf_counter() - t0
+        idx = np.array(contact_steps, dtype=np.intp)
+        now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
+        pen = -now[:, _MINDIST]
+        deep = np.flatnonzero(pen > 2.0 * size)
+        if deep.size:
+            raise EngineError(
+                f"tunnelling: penetration {pen[deep[0]]:.3g} m exceeds the body "
+                f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}"
+            )
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
-        if not (np.isfinite(qvel[step]).all() and np.isfinite(qpos[step]).all()):  # NaN persists
+        if not (math.isfinite(float(data.qvel.sum())) and math.isfinite(float(data.qpos.sum()))):  # NaN persists
             raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
         if not contact_steps or normal is None:
             raise EngineError(f"no contact within {max_steps} steps")
         if not separated:
             raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)")
+        after = rows[idx + 1]  # velocities after each contact step (last + 2 <= step)
+        max_pen = float(pen.max())
+        max_ncon = int(now[:, _FOUND].max())
         n = np.array(normal)
         t = np.array([n[1], -n[0]])
-        idx = np.array(contact_steps)
-        dv = qvel[idx, a1 : a1 + 2] - qvel[idx - 1, a1 : a1 + 2]
+        dv = after[:, cu : cv + 1] - now[:, cu : cv + 1]
         dv[:, 1] -= g_dv
-        impulse = m1 * dv.sum(axis=0)  # world (x, z) on body 1
+        impulse = scene.bodies[i1].mass * dv.sum(axis=0)  # world (x, z) on body 1
         i_n = float(impulse @ n)
         i_f = -float(impulse @ t)
-        slip = self._slip_history(scene, built, qpos, qvel, idx, np.array(points), t)
-        history = np.concatenate(([slip[0]], slip[1]))
-        last = contact_steps[-1]  # the state when the contact let go (before gravity acts on)
+        before = 0.0
+        slip = np.zeros(len(contact_steps) + 1)
+        for index, sign in ((i1, 1.0), (i2, -1.0)):
+            c = built.sadr.get(index)
+            if c is None:
+                continue
+            # S (eq. 11 sign): body 1's material point minus body 2's along the tangent, at the
+            # step's contact point, lever arms from the pose the contact was found at
+            rx = now[:, _PX] - now[:, c]
+            rz = now[:, _PZ] - now[:, c + 1]
+            u, v, w = after[:, c + 2], after[:, c + 3], after[:, c + 4]
+            slip[1:] += sign * ((u - w * rz) * t[0] + (v + w * rx) * t[1])
+            b = scene.bodies[index]
+            before += sign * (
+                (b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1]
+            )
+        slip[0] = before
+        history = slip
+        final = after[-1]  # the state when the contact let go (before gravity acts on)
         bodies = []
         for index in range(2):
-            if index in built.qadr:
-                a = built.qadr[index]
-                bodies.append(BodyState(float(qvel[last, a]), float(qvel[last, a + 1]), float(qvel[last, a + 2])))
-            else:
+            c = built.sadr.get(index)
+            if c is None:
                 bodies.append(BodyState(0.0, 0.0, 0.0))
+            else:
+                bodies.append(BodyState(float(final[c + 2]), float(final[c + 3]), float(final[c + 4])))
         scale = max(abs(history[0]), speed)
         regime = regime_from_slip(history, tolerance=1e-4 * scale)
         notes = self._static_notes(scene, o)
@@ -636,30 +713,6 @@ class MujocoEngine:
             build_s=built.build_s,
             notes=tuple(notes),
         )
-
-    @staticmethod
-    def _slip_history(
-        scene: Scene, built: _Built, qpos: Any, qvel: Any, idx: Any, points: Any, tangent: Any
-    ) -> tuple[float, Any]:
-        """S (eq. 11 sign) before the impact and after each contact step: velocity of
-        body 1's material point minus body 2's along the tangent, at the step's
-        contact point, lever arms from the pose the contact was found at."""
-        i1, i2 = _order(scene)
-        before = 0.0
-        after = np.zeros(len(idx))
-        for index, sign in ((i1, 1.0), (i2, -1.0)):
-            if index not in built.qadr:
-                continue
-            a = built.qadr[index]
-            rx = points[:, 0] - qpos[idx - 1, a]
-            rz = points[:, 1] - qpos[idx - 1, a + 1]
-            u, v, w = qvel[idx, a], qvel[idx, a + 1], qvel[idx, a + 2]
-            after += sign * ((u - w * rz) * tangent[0] + (v + w * rx) * tangent[1])
-            b = scene.bodies[index]
-            before += sign * (
-                (b.velocity[0] - b.omega * rz[0]) * tangent[0] + (b.velocity[1] + b.omega * rx[0]) * tangent[1]
-            )
-        return float(before), after
 
     @staticmethod
     def _static_notes(scene: Scene, o: _Options) -> list[str]:
