@@ -344,26 +344,30 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
 
 
 # Layout of the readout sensors (sensordata columns), see _sensors().
-_FOUND, _DIST, _PX, _PZ, _MINDIST = 0, 1, 2, 4, 5
-"""Columns: contacts found, contact 0's distance (m) and position (world x, z), the smallest distance."""
-_BODY0 = 6
-"""First column of the free bodies' (x, z, u, v, omega) blocks, in scene body order."""
+_FOUND, _DIST, _PX, _PZ = 0, 1, 2, 4
+"""Columns: contacts found, contact 0's distance (m) and position (world x, z)."""
+_BODY0 = 5
+"""First column of the free bodies' (x, z, u, v, omega) blocks, in scene body order; the
+smallest distance of all contacts follows them when the pair can make more than one contact."""
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""Everything mj_step reads (time, qpos, qvel, warm start, controls, ...)."""
 
 
-def _sensors(scene: Scene) -> str:
+def _single_contact(scene: Scene) -> bool:
+    """True if the pair makes at most one contact (sphere on plane or sphere on sphere)."""
+    return all(isinstance(b.shape, Ground) or (isinstance(b.shape, Disk) and b.shape.solid == "sphere") for b in scene.bodies)
+
+
+def _sensors(scene: Scene, closest: bool) -> str:
     """MJCF ``<sensor>`` block the replay reads each step in one copy of ``sensordata``.
 
     Sensors are evaluated inside mj_step before integration, so a step's row holds
     the contacts found at the start of the step, the pose they were found at and the
     velocity before the step (MuJoCo documentation, "Sensors": contact sensors
     report ``found`` as the number of matching contacts, slot 0 the first of them,
-    ``reduce="mindist"`` the closest one).
+    ``reduce="mindist"`` the closest one, added if ``closest``).
     """
-    parts = [
-        "<sensor>",
-        '<contact geom1="g0" geom2="g1" data="found dist pos" num="1"/>',
-        '<contact geom1="g0" geom2="g1" data="dist" num="1" reduce="mindist"/>',
-    ]
+    parts = ["<sensor>", '<contact geom1="g0" geom2="g1" data="found dist pos" num="1"/>']
     for index, body in enumerate(scene.bodies):
         if isinstance(body.shape, Ground):
             continue
@@ -374,6 +378,8 @@ def _sensors(scene: Scene) -> str:
             f'<jointvel joint="z{index}"/>',
             f'<jointvel joint="w{index}"/>',
         ]
+    if closest:
+        parts.append('<contact geom1="g0" geom2="g1" data="dist" num="1" reduce="mindist"/>')
     parts.append("</sensor>")
     return "\n".join(parts)
 
@@ -393,6 +399,10 @@ class _Built:
     """Scene indices of body 1 and body 2 of the contact."""
     gid1: int
     """Geom id of body 1."""
+    closest: int
+    """Column of the smallest contact distance (contact 0's if there is only one contact)."""
+    initial: Any
+    """The integration state right after compilation (mjSTATE_INTEGRATION)."""
     size: float
     """Smallest half-thickness of the free bodies, m."""
     build_s: float
@@ -536,13 +546,17 @@ class MujocoEngine:
         if built is not None:
             self._cache.move_to_end(key)
             t0 = time.perf_counter()
-            mujoco.mj_resetData(built.model, built.data)
+            # everything mj_step reads, back to the compiled model's initial state; the
+            # divergence counters too (contacts and sensors are recomputed by every step)
+            mujoco.mj_setState(built.model, built.data, built.initial, _STATE)
+            built.data.warning.number[:] = 0
             built.build_s = time.perf_counter() - t0
             return built
         t0 = time.perf_counter()
         o = _options(scene, settings)
         xml = mjcf(scene, settings)
-        model = mujoco.MjModel.from_xml_string(xml.replace("</mujoco>", _sensors(scene) + "\n</mujoco>"))
+        multi = not _single_contact(scene)
+        model = mujoco.MjModel.from_xml_string(xml.replace("</mujoco>", _sensors(scene, multi) + "\n</mujoco>"))
         if o.invweight_scale != 1.0:
             model.body_invweight0[1:] *= o.invweight_scale
         data = mujoco.MjData(model)
@@ -554,12 +568,15 @@ class MujocoEngine:
                 qadr[index] = int(model.jnt_qposadr[jid])
                 sadr[index] = column
                 column += 5
-        if model.nsensordata != column:  # pragma: no cover - fixed by _sensors()
+        closest = column if multi else _DIST
+        if model.nsensordata != column + multi:  # pragma: no cover - fixed by _sensors()
             raise EngineError(f"sensor layout: {model.nsensordata} values, expected {column}")
         order = _order(scene)
         gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{order[0]}")
         size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
-        built = _Built(model, data, o, qadr, sadr, order, gid1, size, time.perf_counter() - t0)
+        initial = np.empty(mujoco.mj_stateSize(model, _STATE))
+        mujoco.mj_getState(model, data, initial, _STATE)
+        built = _Built(model, data, o, qadr, sadr, order, gid1, closest, initial, size, time.perf_counter() - t0)
         self._cache[key] = built
         if len(self._cache) > _CACHE_SIZE:
             self._cache.popitem(last=False)
@@ -627,7 +644,7 @@ class MujocoEngine:
         wall = time.perf_counter() - t0
         idx = np.array(contact_steps, dtype=np.intp)
         now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
-        pen = -now[:, _MINDIST]
+        pen = -now[:, built.closest]
         deep = np.flatnonzero(pen > 2.0 * size)
         if deep.size:
             raise EngineError(
@@ -636,7 +653,7 @@ class MujocoEngine:
             )
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
-        if not (math.isfinite(float(data.qvel.sum())) and math.isfinite(float(data.qpos.sum()))):  # NaN persists
+        if not math.isfinite(sum(data.qvel.tolist()) + sum(data.qpos.tolist())):  # NaN and Inf persist
             raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
         if not contact_steps or normal is None:
             raise EngineError(f"no contact within {max_steps} steps")
