@@ -1,14 +1,22 @@
-"""Speed of the MuJoCo adapter: build, step, replay, and its overhead over bare stepping.
+"""Speed of the MuJoCo adapter: build, reuse, step, replay, and its overhead over bare stepping.
 
-Run: ``.venv/bin/python benchmarks/bench_mujoco.py [--repeats N]``. Prints
-medians (over N repeats) measured in the same run, and the ratio
+Run: ``.venv/bin/python benchmarks/bench_mujoco.py [--repeats N]``. Prints, per
+scene and settings, medians over N repeats measured in the same run (replays
+and bare loops alternate, so that both see the same machine load):
 
-    overhead = (replay wall time - bare mj_step loop for the same steps) / bare loop
+- ``first``: a whole ``replay()`` with an empty model cache (the first replay
+  of a scene family: MJCF text, compile, replay); ``compile``: its build part;
+- ``reuse``: the build part of a later replay of the family (reset of the
+  cached model's integration state);
+- ``step``: one bare ``mj_step`` of the same physics model without the
+  adapter's readout sensors;
+- ``bare``: a Python loop of ``steps`` bare ``mj_step`` calls from the scene's
+  initial state; ``loop``: the replay's stepping loop with its per-step readout
+  (``Replay.wall_s``); ``replay``: the whole ``replay()`` call on a cached model;
+- ``loop/bare`` (the tracker's target: under 1.2) and ``replay/bare``.
 
-for the whole ``replay()`` call and for its stepping loop alone (``loop``),
-
-where the bare loop steps the same compiled model from the same state for the
-same number of steps with no readout.
+The last rows are long replays (a small time step, so that many steps are in
+contact), where the per-step cost dominates the fixed cost of a replay.
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import time
 
 import mujoco
 
+from impactbench.engines.base import Settings
 from impactbench.engines.mujoco_engine import MujocoEngine, mjcf
 from impactbench.scene import Disk, Ground, Rod, Scene, SceneBody
 
@@ -52,63 +61,70 @@ SCENES = {
 }
 
 
+def cases(engine: MujocoEngine) -> list[tuple[str, str, Settings]]:
+    """(scene, label, settings): both presets per scene, then the long replays."""
+    presets = engine.presets()
+    out = [(name, p, presets[p]) for name in SCENES for p in ("default", "accurate")]
+    d = presets["default"]
+    long_default = Settings(dt=1e-4, iterations=d.iterations, max_steps=20000, params=d.params, preset="custom")
+    out += [(name, "dt=1e-4", long_default) for name in SCENES]
+    return out
+
+
 def bare_loop(model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, steps: int) -> float:
     """Wall time of ``steps`` plain mj_step calls from the scene's initial state, s."""
     mujoco.mj_resetData(model, data)
     b = scene.bodies[0]
     data.qpos[:3] = (*b.position, b.angle)
     data.qvel[:3] = (*b.velocity, b.omega)
+    step = mujoco.mj_step
     t0 = time.perf_counter()
     for _ in range(steps):
-        mujoco.mj_step(model, data)
+        step(model, data)
     return time.perf_counter() - t0
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=50)
+    parser.add_argument("--repeats", type=int, default=100)
     args = parser.parse_args()
     engine = MujocoEngine()
-    print(f"MuJoCo {engine.version}; medians over {args.repeats} repeats")
-    header = (
-        f"{'scene':14s} {'preset':9s} {'steps':>5s} {'build ms':>9s} {'reuse ms':>9s} "
-        f"{'step us':>8s} {'replay ms':>10s} {'loop ms':>8s} {'bare ms':>8s} {'overhead':>9s} {'loop ovh':>9s}"
+    print(f"MuJoCo {engine.version}; medians over {args.repeats} repeats; times in us unless marked")
+    print(
+        f"{'scene':13s} {'settings':9s} {'steps':>5s} {'first':>7s} {'compile':>7s} {'reuse':>6s} "
+        f"{'step':>5s} {'bare':>7s} {'loop':>7s} {'replay':>7s} {'loop/bare':>9s} {'replay/bare':>11s}"
     )
-    print(header)
-    for name, scene in SCENES.items():
-        for preset in ("default", "accurate"):
-            settings = engine.presets()[preset]
-            builds, reuses, replays, loops, bares = [], [], [], [], []
-            for _ in range(args.repeats):  # build: MJCF text + compile, as on a family's first replay
-                t0 = time.perf_counter()
-                model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
-                builds.append(time.perf_counter() - t0)
-            rep = engine.replay(scene, settings)  # compiles once; later replays reuse the model
-            steps = rep.steps
-            for _ in range(args.repeats):
-                t0 = time.perf_counter()
-                rep = engine.replay(scene, settings)
-                replays.append(time.perf_counter() - t0)
-                reuses.append(rep.build_s)
-                loops.append(rep.wall_s)
-            if settings.params.get("invweight_scale", 1.0) != 1.0:
-                model.body_invweight0[1:] *= settings.params["invweight_scale"]
-            data = mujoco.MjData(model)
-            for _ in range(args.repeats):
-                bares.append(bare_loop(model, data, scene, steps))
-            build, reuse = statistics.median(builds), statistics.median(reuses)
-            replay, loop, bare = (
-                statistics.median(replays),
-                statistics.median(loops),
-                statistics.median(bares),
-            )
-            print(
-                f"{name:14s} {preset:9s} {steps:5d} {build * 1e3:9.3f} {reuse * 1e3:9.4f} "
-                f"{bare / steps * 1e6:8.2f} {replay * 1e3:10.3f} {loop * 1e3:8.3f} {bare * 1e3:8.3f} "
-                f"{(replay - bare) / bare:9.1%} {(loop - bare) / bare:9.1%}"
-            )
-    print("build: MJCF generation + compile (first replay of a family); reuse: reset of the cached model;")
-    print("step: bare mj_step; replay: whole replay() call; loop: its stepping loop with readout.")
+    for name, label, settings in cases(engine):
+        scene = SCENES[name]
+        model = mujoco.MjModel.from_xml_string(mjcf(scene, settings))
+        if settings.params.get("invweight_scale", 1.0) != 1.0:
+            model.body_invweight0[1:] *= settings.params["invweight_scale"]
+        data = mujoco.MjData(model)
+        firsts, compiles = [], []
+        for _ in range(max(args.repeats // 10, 3)):  # first replay of the family: compiles
+            MujocoEngine.clear_cache()
+            t0 = time.perf_counter()
+            rep = engine.replay(scene, settings)
+            firsts.append(time.perf_counter() - t0)
+            compiles.append(rep.build_s)
+        steps = rep.steps
+        reuses, replays, loops, bares = [], [], [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            rep = engine.replay(scene, settings)
+            replays.append(time.perf_counter() - t0)
+            reuses.append(rep.build_s)
+            loops.append(rep.wall_s)
+            bares.append(bare_loop(model, data, scene, steps))
+        first, compile_, reuse = (statistics.median(v) for v in (firsts, compiles, reuses))
+        replay, loop, bare = (statistics.median(v) for v in (replays, loops, bares))
+        print(
+            f"{name:13s} {label:9s} {steps:5d} {first * 1e6:7.0f} {compile_ * 1e6:7.0f} {reuse * 1e6:6.1f} "
+            f"{bare / steps * 1e6:5.2f} {bare * 1e6:7.1f} {loop * 1e6:7.1f} {replay * 1e6:7.1f} "
+            f"{loop / bare:9.2f} {replay / bare:11.2f}"
+        )
+    print("target: loop/bare < 1.2 (the harness's per-step readout over bare mj_step for the same steps);")
+    print("replay/bare also counts the fixed cost of a replay (reset, validation, post-processing, Replay record).")
 
 
 if __name__ == "__main__":

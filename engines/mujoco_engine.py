@@ -349,6 +349,12 @@ _FOUND, _DIST, _PX, _PZ = 0, 1, 2, 4
 _BODY0 = 5
 """First column of the free bodies' (x, z, u, v, omega) blocks, in scene body order; the
 smallest distance of all contacts follows them when the pair can make more than one contact."""
+_DIVERGED = (
+    (int(mujoco.mjtWarning.mjWARN_BADQACC), "qacc"),
+    (int(mujoco.mjtWarning.mjWARN_BADQVEL), "qvel"),
+    (int(mujoco.mjtWarning.mjWARN_BADQPOS), "qpos"),
+)
+"""Warnings on which MuJoCo resets the simulation (mj_checkAcc, mj_checkVel, mj_checkPos)."""
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 """Everything mj_step reads (time, qpos, qvel, warm start, controls, ...)."""
 
@@ -642,6 +648,10 @@ class MujocoEngine:
                 separated = True
                 break
         wall = time.perf_counter() - t0
+        warned = data.warning.number
+        for warning, what in _DIVERGED:
+            if warned[warning] > 0:  # MuJoCo reset the data to the model's initial state
+                raise EngineError(f"MuJoCo diverged: bad {what} (NaN, Inf or huge) within {step} steps")
         idx = np.array(contact_steps, dtype=np.intp)
         now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
         pen = -now[:, built.closest]
@@ -651,8 +661,6 @@ class MujocoEngine:
                 f"tunnelling: penetration {pen[deep[0]]:.3g} m exceeds the body "
                 f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}"
             )
-        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            raise EngineError(f"MuJoCo diverged: bad qacc (NaN, Inf or huge) within {step} steps")
         if not math.isfinite(sum(data.qvel.tolist()) + sum(data.qpos.tolist())):  # NaN and Inf persist
             raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
         if not contact_steps or normal is None:

@@ -662,3 +662,89 @@ def test_gravity_impulse_is_not_counted_as_contact() -> None:
     # the post-impact state is read when the contact lets go: v' = e*C0, as in the
     # instantaneous impact (gravity then acts for the two quiet steps, not reported)
     assert rep.bodies[0].v == pytest.approx(0.5, abs=1e-6)
+
+
+def outcome(rep: object) -> tuple[object, ...]:
+    """Everything a replay reports except its wall times."""
+    return (
+        rep.bodies,  # type: ignore[attr-defined]
+        rep.impulse_normal,  # type: ignore[attr-defined]
+        rep.impulse_tangent,  # type: ignore[attr-defined]
+        rep.slip.tolist(),  # type: ignore[attr-defined]
+        rep.regime,  # type: ignore[attr-defined]
+        rep.max_penetration,  # type: ignore[attr-defined]
+        rep.steps,  # type: ignore[attr-defined]
+        rep.notes,  # type: ignore[attr-defined]
+    )
+
+
+REUSE_CASES = {
+    "sphere-accurate": (disk(3.0, -1.0, 0.0), ACCURATE),
+    "sphere-default": (disk(3.0, -1.0, 0.0), DEFAULT),
+    "rod-default": (rod(0.7, 0.0, -1.0, 0.0), DEFAULT),
+    "box-several-contacts": (box(0.02, 1.0, -1.0, 0.0), DEFAULT),
+    "cylinder-compliant": (disk(0.3, -1.0, 8.0, solid="cylinder"), ENGINE.presets()["compliant"]),
+    # few PGS iterations under gravity: the case most exposed to a leaked warm start
+    # (MuJoCo keeps qacc_warmstart only where it beats the smooth acceleration)
+    "rod-pgs-warm-start": (
+        replace(rod(0.7, 0.0, -1.0, 0.0), gravity=9.81),
+        Settings(dt=0.002, iterations=3, max_steps=5000, params={"solver": "PGS"}),
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(REUSE_CASES))
+def test_reused_model_answers_like_a_fresh_one(name: str) -> None:
+    """A cached model replayed after other initial states and another family gives
+    exactly the answer of a freshly compiled one: no warm start, contact, sensor or
+    step count leaks from one replay into the next."""
+    scene, settings = REUSE_CASES[name]
+    MujocoEngine.clear_cache()
+    fresh = ENGINE.replay(scene, settings)
+    moved = replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.5, -1.5), omega=0.5), scene.bodies[1]))
+    ENGINE.replay(moved, settings)
+    ENGINE.replay(disk(1.0, -1.0, 0.0, mu=0.9), settings)
+    again = ENGINE.replay(scene, settings)
+    twice = ENGINE.replay(scene, settings)
+    assert outcome(again) == outcome(fresh)
+    assert outcome(twice) == outcome(fresh)
+    assert again.build_s < fresh.build_s  # the second one did reuse the model
+
+
+def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
+    """A replay stopped mid-contact by its step budget (it leaves a contact
+    acceleration as warm start), and one MuJoCo resets on a huge velocity (it leaves
+    a QVEL warning), leave the cached model answering like a fresh one."""
+    scene, settings = REUSE_CASES["rod-pgs-warm-start"]
+    MujocoEngine.clear_cache()
+    fresh = ENGINE.replay(scene, settings)
+    with pytest.raises(EngineError, match="no separation"):  # same family: max_steps is not compiled in
+        ENGINE.replay(scene, replace(settings, max_steps=fresh.steps - 3))
+    assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
+    with pytest.raises(EngineError, match="diverged: bad qvel"):
+        ENGINE.replay(replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings)
+    assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
+    assert len(ENGINE._cache) == 1
+
+
+def test_penetration_is_the_deepest_of_several_contacts() -> None:
+    """A slightly tilted box lands on a long edge: four contacts per step, the first of
+    which is not the deepest. Reference: the plain model stepped by hand, the deepest
+    ``data.contact.dist`` over the steps whose momentum change shows the contact acted."""
+    scene = box(0.02, 1.0, -1.0, 0.0)
+    rep = ENGINE.replay(scene, DEFAULT)
+    model = mujoco.MjModel.from_xml_string(mjcf(scene, DEFAULT))
+    data = mujoco.MjData(model)
+    b = scene.bodies[0]
+    data.qpos[:] = (*b.position, b.angle)
+    data.qvel[:] = (*b.velocity, b.omega)
+    deepest, first_contact = 0.0, 0.0
+    for _ in range(rep.steps):
+        before = data.qvel.copy()
+        mujoco.mj_step(model, data)
+        if data.ncon and np.abs(data.qvel[:2] - before[:2]).max() > 1e-12 * math.hypot(*b.velocity):
+            deepest = max(deepest, -float(data.contact.dist[: data.ncon].min()))
+            first_contact = max(first_contact, -float(data.contact.dist[0]))
+    assert deepest > 1.2 * first_contact  # the case is the one it claims to be
+    assert rep.max_penetration == pytest.approx(deepest, rel=1e-12)
+    assert any("4 coincident contacts" in n for n in rep.notes)
