@@ -361,7 +361,9 @@ _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 def _single_contact(scene: Scene) -> bool:
     """True if the pair makes at most one contact (sphere on plane or sphere on sphere)."""
-    return all(isinstance(b.shape, Ground) or (isinstance(b.shape, Disk) and b.shape.solid == "sphere") for b in scene.bodies)
+    return all(
+        isinstance(b.shape, Ground) or (isinstance(b.shape, Disk) and b.shape.solid == "sphere") for b in scene.bodies
+    )
 
 
 def _sensors(scene: Scene, closest: bool) -> str:
@@ -690,9 +692,7 @@ class MujocoEngine:
             u, v, w = after[:, c + 2], after[:, c + 3], after[:, c + 4]
             slip[1:] += sign * ((u - w * rz) * t[0] + (v + w * rx) * t[1])
             b = scene.bodies[index]
-            before += sign * (
-                (b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1]
-            )
+            before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
         slip[0] = before
         history = slip
         final = after[-1]  # the state when the contact let go (before gravity acts on)

@@ -722,7 +722,9 @@ def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
         ENGINE.replay(scene, replace(settings, max_steps=fresh.steps - 3))
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
     with pytest.raises(EngineError, match="diverged: bad qvel"):
-        ENGINE.replay(replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings)
+        ENGINE.replay(
+            replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings
+        )
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
     assert len(ENGINE._cache) == 1
 
