@@ -657,8 +657,9 @@ class MujocoEngine:
         idx = np.array(contact_steps, dtype=np.intp)
         now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
         pen = -now[:, built.closest]
-        deep = np.flatnonzero(pen > 2.0 * size)
-        if deep.size:
+        max_pen = float(pen.max()) if contact_steps else 0.0
+        if max_pen > 2.0 * size:
+            deep = np.flatnonzero(pen > 2.0 * size)
             raise EngineError(
                 f"tunnelling: penetration {pen[deep[0]]:.3g} m exceeds the body "
                 f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}"
@@ -670,7 +671,6 @@ class MujocoEngine:
         if not separated:
             raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)")
         after = rows[idx + 1]  # velocities after each contact step (last + 2 <= step)
-        max_pen = float(pen.max())
         max_ncon = int(now[:, _FOUND].max())
         n = np.array(normal)
         t = np.array([n[1], -n[0]])
