@@ -41,7 +41,7 @@ import pybullet
 
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration, validate_scene
 
-from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
+from .base import BodyState, EngineError, Replay, Settings
 
 __all__ = [
     "ADAPTER_PARAMS",
@@ -50,6 +50,7 @@ __all__ = [
     "PYBULLET_DEFAULTS",
     "PybulletEngine",
     "set_mass_and_inertia",
+    "slip_regime",
 ]
 
 ENGINE_PARAMS: tuple[str, ...] = (
@@ -118,6 +119,14 @@ _GAP_TOLERANCE = 1e-12
 """Gaps and overlaps smaller than this, m, are rounding of the scene's pose."""
 _SEARCH_DISTANCE = 1.0
 """Largest initial gap, m, at which the adapter looks for the contact."""
+_LOOKUP_SIZE = 64
+"""Scenes and settings whose checked, derived values are kept per adapter."""
+_JOINTS = (0, 1, 2)
+"""Joint indices of a free body: prismatic x, prismatic z, revolute about -y."""
+_REST: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""State of the ground."""
+_REST_JOINTS = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+"""(position, velocity) per joint of the ground, shaped like ``getJointStates``."""
 
 
 @dataclass(slots=True)
@@ -133,6 +142,70 @@ class _World:
     """Wall time of the build, s."""
     applied: dict[str, Any] = field(default_factory=dict)
     """Last values sent to the engine (time step, gravity, material), to skip repeats."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Prepared:
+    """Checked settings and what follows from them alone."""
+
+    params: Mapping[str, Any]
+    key: tuple[tuple[str, Any], ...]
+    """The parameters, sorted: part of the world cache key."""
+    step_key: tuple[float, int]
+    """(time step s, solver iterations)."""
+    threshold: float
+    """restitutionVelocityThreshold in effect, m/s."""
+    vmax: float
+    """maxJointVelocity in effect, m/s or rad/s."""
+    substeps: int
+    advance: bool
+    slop_note: str | None
+    """The contactSlop note, given when the scene's e > 0."""
+    fixed_notes: tuple[str, ...]
+    """Notes that hold for every replay with these settings (damping, sub-steps)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _SceneInfo:
+    """A validated scene's family key, contact pair and initial states."""
+
+    family: tuple[Any, ...]
+    pair: tuple[int, int]
+    """Scene indices (body 1, body 2) of the contact."""
+    states: tuple[tuple[float, float, float, float, float, float], ...]
+    """(x, y, angle, u, v, omega) per scene body, scene frame."""
+    extents: tuple[float, float]
+    """Largest distance of each contact body's surface from its cg, m."""
+    disks: bool
+    """True when both contact bodies are disks."""
+
+
+def _remember(table: OrderedDict[int, Any], key: int, value: Any) -> None:
+    """Keep ``value`` under ``key``, dropping the oldest entries beyond _LOOKUP_SIZE."""
+    table[key] = value
+    while len(table) > _LOOKUP_SIZE:
+        table.popitem(last=False)
+
+
+def _family(scene: Scene) -> tuple[Any, ...]:
+    """What a built world depends on: each body's shape, mass and radius of gyration."""
+    return tuple(
+        (b.shape, b.mass, None if isinstance(b.shape, Ground) else radius_of_gyration(b)) for b in scene.bodies
+    )
+
+
+def slip_regime(slip: list[float], tolerance: float) -> str:
+    """``regime_from_slip`` for a short list of slips, m/s, without numpy
+    (the same rules: reversal, sticking within ``tolerance``, sliding)."""
+    clear = [s for s in slip if abs(s) > tolerance]
+    if not clear:
+        return "sticking"
+    positive = clear[0] > 0
+    if any((s > 0) != positive for s in clear):
+        return "reversal"
+    if abs(slip[-1]) <= tolerance:
+        return "sticking"
+    return "sliding"
 
 
 def _contact_pair(scene: Scene) -> tuple[int, int]:
@@ -250,6 +323,8 @@ def _extent(body: SceneBody) -> float:
 
 State = tuple[float, float, float, float, float, float]
 """(x, y, angle, u, v, omega) of one body, scene frame."""
+Closest = tuple[float, tuple[float, float], tuple[float, float]]
+"""(gap m, unit normal into body 1, point on body 1), scene frame."""
 
 
 class PybulletEngine:
@@ -264,6 +339,9 @@ class PybulletEngine:
 
     def __init__(self) -> None:
         self._worlds: OrderedDict[tuple[Any, ...], _World] = OrderedDict()
+        self._prepared: OrderedDict[int, tuple[Settings, _Prepared]] = OrderedDict()
+        self._scenes: OrderedDict[int, tuple[Scene, _SceneInfo]] = OrderedDict()
+        self._default = self.presets()["default"]
         self._version = f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
 
     def __del__(self) -> None:
@@ -341,10 +419,13 @@ class PybulletEngine:
 
     def _world(self, scene: Scene, params: Mapping[str, Any]) -> _World:
         """The cached world for this scene family and these parameters (built on first use)."""
-        family = tuple(
-            (b.shape, b.mass, None if isinstance(b.shape, Ground) else radius_of_gyration(b)) for b in scene.bodies
-        )
-        key = (family, tuple(sorted(params.items())))
+        return self._world_by_key(scene, (_family(scene), tuple(sorted(params.items()))), params)
+
+    def _world_for(self, scene: Scene, family: tuple[Any, ...], prep: _Prepared) -> _World:
+        return self._world_by_key(scene, (family, prep.key), prep.params)
+
+    def _world_by_key(self, scene: Scene, key: tuple[Any, ...], params: Mapping[str, Any]) -> _World:
+        """The cached world under ``key`` (family, sorted parameters), built on first use."""
         world = self._worlds.get(key)
         if world is not None:
             self._worlds.move_to_end(key)
@@ -382,20 +463,74 @@ class PybulletEngine:
         return world
 
     # ----------------------------------------------------------------- replay
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact until the bodies separate and return the
-        post-impact state (world frame) and the contact impulses (contact frame)."""
-        if settings is None:
-            settings = self.presets()["default"]
+    def _prepare(self, settings: Settings) -> _Prepared:
+        """Checked parameters and everything derived from the settings alone (cached per Settings object)."""
+        entry = self._prepared.get(id(settings))
+        if entry is not None and entry[0] is settings:
+            return entry[1]
         params = dict(settings.params)
         self._check_params(params)
+        dt = settings.dt
+        slop = float(params.get("contactSlop", PYBULLET_DEFAULTS["contactSlop"]))
+        substeps = int(params.get("numSubSteps", 0))
+        fixed: list[str] = []
+        for key in ("linearDamping", "angularDamping"):
+            value = float(params.get(key, PYBULLET_DEFAULTS[key]))
+            if value > 0:
+                fixed.append(f"{key} {value:g} slows the free bodies every step")
+        if substeps > 1:
+            fixed.append(
+                f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported"
+            )
+        prepared = _Prepared(
+            params=MappingProxyType(params),
+            key=tuple(sorted(params.items())),
+            step_key=(dt, settings.iterations),
+            threshold=float(
+                params.get("restitutionVelocityThreshold", PYBULLET_DEFAULTS["restitutionVelocityThreshold"])
+            ),
+            vmax=float(params.get("maxJointVelocity", PYBULLET_DEFAULTS["maxJointVelocity"])),
+            substeps=substeps,
+            advance=bool(params.get("advanceToContact", False)),
+            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s" if slop > 0 else None,
+            fixed_notes=tuple(fixed),
+        )
+        _remember(self._prepared, id(settings), (settings, prepared))
+        return prepared
+
+    def _scene_info(self, scene: Scene) -> _SceneInfo:
+        """The validated scene's family key, contact pair and initial states (cached per Scene object)."""
+        entry = self._scenes.get(id(scene))
+        if entry is not None and entry[0] is scene:
+            return entry[1]
         validate_scene(scene)
         if scene.mu > MAX_COMBINED_FRICTION:
             raise ValueError(
                 f"scene.mu must be in [0, {MAX_COMBINED_FRICTION:g}] (Bullet clamps friction at 10), got {scene.mu!r}"
             )
         i1, i2 = _contact_pair(scene)
-        world = self._world(scene, params)
+        b1, b2 = scene.bodies[i1], scene.bodies[i2]
+        info = _SceneInfo(
+            family=_family(scene),
+            pair=(i1, i2),
+            states=tuple(
+                (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
+            ),
+            extents=(_extent(b1), _extent(b2)),
+            disks=isinstance(b1.shape, Disk) and isinstance(b2.shape, Disk),
+        )
+        _remember(self._scenes, id(scene), (scene, info))
+        return info
+
+    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
+        """Play the scene's impact until the bodies separate and return the
+        post-impact state (world frame) and the contact impulses (contact frame)."""
+        if settings is None:
+            settings = self._default
+        prep = self._prepare(settings)
+        info = self._scene_info(scene)
+        i1, _ = info.pair
+        world = self._world_for(scene, info.family, prep)
         cid = world.client
         notes: list[str] = []
         if scene.mu_static is not None and scene.mu_static != scene.mu:
@@ -404,12 +539,11 @@ class PybulletEngine:
             )
 
         applied = world.applied
-        step_key = (settings.dt, settings.iterations)
-        if applied.get("step") != step_key:
+        if applied.get("step") != prep.step_key:
             pybullet.setPhysicsEngineParameter(
                 fixedTimeStep=settings.dt, numSolverIterations=settings.iterations, physicsClientId=cid
             )
-            applied["step"] = step_key
+            applied["step"] = prep.step_key
         if applied.get("gravity") != scene.gravity:
             pybullet.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=cid)
             applied["gravity"] = scene.gravity
@@ -435,13 +569,12 @@ class PybulletEngine:
                     pybullet.resetJointState(body_id, 1, _FAR * (index + 1), 0.0, physicsClientId=cid)
             pybullet.performCollisionDetection(physicsClientId=cid)
         applied["used"] = True
-        states: list[State] = [
-            (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
-        ]
+        states = list(info.states)
         self._set_states(world, states)
-        if params.get("advanceToContact", False):
-            states = self._advance(world, scene, states, i1, i2)
-        return self._run(scene, settings, world, i1, i2, notes, params)
+        closest = None
+        if prep.advance:
+            states, closest = self._advance(world, scene, states, *info.pair)
+        return self._run(scene, settings, world, info, prep, states, closest, notes)
 
     @staticmethod
     def _set_states(world: _World, states: list[State]) -> None:
@@ -450,14 +583,14 @@ class PybulletEngine:
                 x, y, a, u, v, w = states[index]
                 pybullet.resetJointStatesMultiDof(
                     body_id,
-                    [0, 1, 2],
+                    _JOINTS,
                     targetValues=[[x], [y], [a]],
                     targetVelocities=[[u], [v], [w]],
                     physicsClientId=world.client,
                 )
 
     @staticmethod
-    def _closest(world: _World, i1: int, i2: int) -> tuple[float, tuple[float, float], tuple[float, float]]:
+    def _closest(world: _World, i1: int, i2: int) -> Closest:
         """(gap m, normal into body 1, point on body 1), scene frame, of the closest points."""
         pts = pybullet.getClosestPoints(
             world.body_ids[i1], world.body_ids[i2], _SEARCH_DISTANCE, physicsClientId=world.client
@@ -471,33 +604,37 @@ class PybulletEngine:
             raise EngineError(f"contact normal {first[7]!r} leaves the x-z plane")
         return float(first[8]), (nx / norm, nz / norm), (first[5][0], first[5][2])
 
-    def _advance(self, world: _World, scene: Scene, states: list[State], i1: int, i2: int) -> list[State]:
-        """Exact free flight (constant velocity, gravity along -y) until the gap closes."""
+    def _advance(
+        self, world: _World, scene: Scene, states: list[State], i1: int, i2: int
+    ) -> tuple[list[State], Closest | None]:
+        """Exact free flight (constant velocity, gravity along -y) until the gap
+        closes; also the closest points of the final pose when already known."""
         g = scene.gravity
         base = list(states)
         t = 0.0
         for _ in range(50):
-            gap, n, p = self._closest(world, i1, i2)
+            found = self._closest(world, i1, i2)
+            gap, n, p = found
             if gap <= _GAP_TOLERANCE:
-                break
+                return states, found
             v1 = _point_velocity(states[i1], p)
             v2 = _point_velocity(states[i2], p)
             closing = -((v1[0] - v2[0]) * n[0] + (v1[1] - v2[1]) * n[1])
             if not closing > 0:
-                break
+                return states, found
             t += gap / closing
             states = [
                 (x + u * t, y + v * t - 0.5 * g * t * t, a + w * t, u, v - g * t, w) if world.free[k] else base[k]
                 for k, (x, y, a, u, v, w) in enumerate(base)
             ]
             self._set_states(world, states)
-        return states
+        return states, None
 
     def _read(self, world: _World, index: int) -> State:
         if not world.free[index]:
             return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         (x, u, *_), (y, v, *_), (a, w, *_) = pybullet.getJointStates(
-            world.body_ids[index], [0, 1, 2], physicsClientId=world.client
+            world.body_ids[index], _JOINTS, physicsClientId=world.client
         )
         return (x, y, a, u, v, w)
 
@@ -506,37 +643,44 @@ class PybulletEngine:
         scene: Scene,
         settings: Settings,
         world: _World,
-        i1: int,
-        i2: int,
+        info: _SceneInfo,
+        prep: _Prepared,
+        states: list[State],
+        closest: Closest | None,
         notes: list[str],
-        params: Mapping[str, Any],
     ) -> Replay:
+        """Step until separation. The loop only steps, keeps the raw contact
+        points and joint states of each step, and sums the normal impulse it
+        needs to decide when the impact is over; slip, friction impulse,
+        penetration and the checks for NaN, clamping and tunnelling are
+        computed from the kept numbers afterwards, step by step in the same
+        order, so errors and notes name the step they first occur in."""
         cid = world.client
+        i1, i2 = info.pair
         id1, id2 = world.body_ids[i1], world.body_ids[i2]
+        free2 = world.free[i2]
         dt = settings.dt
-        threshold = float(params.get("restitutionVelocityThreshold", PYBULLET_DEFAULTS["restitutionVelocityThreshold"]))
-        slop = float(params.get("contactSlop", PYBULLET_DEFAULTS["contactSlop"]))
-        vmax = float(params.get("maxJointVelocity", PYBULLET_DEFAULTS["maxJointVelocity"]))
-        substeps = int(params.get("numSubSteps", 0))
+        threshold, vmax, substeps = prep.threshold, prep.vmax, prep.substeps
+        ext1, ext2 = info.extents
 
-        gap0, (nx, ny), point = self._closest(world, i1, i2)
+        gap0, (nx, ny), point = closest if closest is not None else self._closest(world, i1, i2)
         tx, ty = ny, -nx
-        s1, s2 = self._read(world, i1), self._read(world, i2)
+        # The poses and velocities just set read back exactly (double precision).
+        s1 = states[i1]
+        s2 = states[i2] if free2 else _REST
         # Lever arms of the first contact point from each cg, held through the
         # impact (the rigid model's contact frame): slip and closing speed use them.
-        a1 = (point[0] - s1[0], point[1] - s1[1])
-        a2 = (point[0] - s2[0], point[1] - s2[1])
+        a1x, a1y = point[0] - s1[0], point[1] - s1[1]
+        a2x, a2y = point[0] - s2[0], point[1] - s2[1]
 
-        def relative(s1: State, s2: State) -> tuple[float, float]:
-            rx = (s1[3] - s1[5] * a1[1]) - (s2[3] - s2[5] * a2[1])
-            ry = (s1[4] + s1[5] * a1[0]) - (s2[4] + s2[5] * a2[0])
+        def relative(u1: float, v1: float, w1: float, u2: float, v2: float, w2: float) -> tuple[float, float]:
+            rx = (u1 - w1 * a1y) - (u2 - w2 * a2y)
+            ry = (v1 + w1 * a1x) - (v2 + w2 * a2x)
             return rx * tx + ry * ty, -(rx * nx + ry * ny)  # slip S, closing speed C
 
-        S0, C0 = relative(s1, s2)
-        slip = [S0]
+        S0, C0 = relative(s1[3], s1[4], s1[5], s2[3], s2[4], s2[5])
         scale = max(abs(C0), abs(S0), 1e-12)
-        b1, b2 = scene.bodies[i1], scene.bodies[i2]
-        if isinstance(b1.shape, Disk) and isinstance(b2.shape, Disk):
+        if info.disks:
             cx, cy = s1[0] - s2[0], s1[1] - s2[1]
             tilt = abs(math.atan2(cx * ny - cy * nx, cx * nx + cy * ny))
             if tilt > 1e-9:
@@ -544,102 +688,132 @@ class PybulletEngine:
                     f"contact normal {tilt:.2g} rad off the line of centres "
                     "(GJK/EPA on two cylinders; diskAsSphere avoids it)"
                 )
-        reach = 0.25 * _extent(b1)
         if gap0 > _GAP_TOLERANCE:
             notes.append(f"first contact at a gap of {gap0:.3g} m: the bounce loses up to gap/dt = {gap0 / dt:.3g} m/s")
         elif gap0 < -_GAP_TOLERANCE:
             notes.append(f"bodies start overlapping by {-gap0:.3g} m: the solver pushes them apart")
         if 0.0 < C0 < threshold and scene.e > 0:
             notes.append(f"approach speed {C0:.3g} m/s below restitutionVelocityThreshold {threshold:g}: e forced to 0")
-        if slop > 0 and scene.e > 0:
-            notes.append(f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s")
-        for key in ("linearDamping", "angularDamping"):
-            value = float(params.get(key, PYBULLET_DEFAULTS[key]))
-            if value > 0:
-                notes.append(f"{key} {value:g} slows the free bodies every step")
-        if substeps > 1:
-            notes.append(
-                f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported"
-            )
+        if prep.slop_note is not None and scene.e > 0:
+            notes.append(prep.slop_note)
+        notes.extend(prep.fixed_notes)
 
+        # ---- the stepping loop: engine calls, raw records, the stop decision
         I_N = 0.0
-        I_T = 0.0  # impulse on body 1 along the tangent
-        max_pen = max(0.0, -gap0)
         touched = False
         quiet = 0
         steps = 0
-        # Tunnelling: body 1 moved through body 2 along the first normal.
-        through = -(gap0 + _extent(b1) + _extent(b2))
-        start1, start2 = s1, s2
-        free2 = world.free[i2]
-        clamp = vmax * (1 - 1e-9)
+        max_steps = settings.max_steps
+        quiet_closing = _QUIET_IMPULSE * scale
+        kept_points: list[Any] = []
+        kept_1: list[Any] = []
+        kept_2: list[Any] = []
+        in_contact: list[int] = []
+        keep_points, keep_1, keep_2, keep_contact = (
+            kept_points.append,
+            kept_1.append,
+            kept_2.append,
+            in_contact.append,
+        )
         step = pybullet.stepSimulation
         contact_points = pybullet.getContactPoints
+        joint_states = pybullet.getJointStates
+        joints = _JOINTS
+        j2 = _REST_JOINTS
+        separated = False
         start = time.perf_counter()
-        while True:
-            if steps >= settings.max_steps:
-                raise EngineError(
-                    f"no separation within {settings.max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)"
-                )
+        while steps < max_steps:
             step(physicsClientId=cid)
             steps += 1
+            pts = contact_points(id1, id2, physicsClientId=cid)
+            j1 = joint_states(id1, joints, physicsClientId=cid)
+            if free2:
+                j2 = joint_states(id2, joints, physicsClientId=cid)
+            keep_points(pts)
+            keep_1(j1)
+            keep_2(j2)
             step_N = 0.0
-            for cp in contact_points(id1, id2, physicsClientId=cid):
+            for cp in pts:
                 # contactNormalOnB points from body 2 into body 1 (A); forces act on A.
-                n_w, d1, d2 = cp[7], cp[11], cp[13]
-                fx = cp[9] * n_w[0] + cp[10] * d1[0] + cp[12] * d2[0]
-                fz = cp[9] * n_w[2] + cp[10] * d1[2] + cp[12] * d2[2]
-                step_N += (fx * nx + fz * ny) * dt
+                n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
+                step_N += ((fn * n_w[0] + f1 * d1[0] + f2 * d2[0]) * nx + (fn * n_w[2] + f1 * d1[2] + f2 * d2[2]) * ny) * dt
+            I_N += step_N
+            if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
+                keep_contact(steps - 1)
+                touched = True
+                quiet = 0
+            elif not touched and substeps > 1:
+                if relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[1] <= quiet_closing:
+                    touched = True  # the impact happened in an earlier sub-step
+            elif touched:
+                quiet += 1
+                if (
+                    quiet >= _SEPARATED_STEPS
+                    and relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[1] <= quiet_closing
+                ):
+                    separated = True
+                    break
+        wall = time.perf_counter() - start
+
+        # ---- after the loop: the per-step checks and sums, in step order
+        I_T = 0.0  # impulse on body 1 along the tangent
+        max_pen = max(0.0, -gap0)
+        reach = 0.25 * ext1
+        # Tunnelling: body 1 moved through body 2 along the first normal.
+        through = -(gap0 + ext1 + ext2)
+        clamp = vmax * (1 - 1e-9)
+        x10, y10, x20, y20 = s1[0], s1[1], s2[0], s2[1]
+        px, py = point
+        for k in range(steps):
+            for cp in kept_points[k]:
+                n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
+                fx = fn * n_w[0] + f1 * d1[0] + f2 * d2[0]
+                fz = fn * n_w[2] + f1 * d1[2] + f2 * d2[2]
                 I_T += (fx * tx + fz * ty) * dt
                 if -cp[8] > max_pen:
                     max_pen = -cp[8]
-                if cp[9] > 0.0 and math.hypot(cp[5][0] - point[0], cp[5][2] - point[1]) > reach:
+                if fn > 0.0 and math.hypot(cp[5][0] - px, cp[5][2] - py) > reach:
                     notes.append(
-                        f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {steps} steps: "
+                        f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {k + 1} steps: "
                         "the replay includes a second impact"
                     )
-            s1 = self._read(world, i1)
-            if free2:
-                s2 = self._read(world, i2)
-            fastest = max(abs(s1[3]), abs(s1[4]), abs(s1[5]), abs(s2[3]), abs(s2[4]), abs(s2[5]))
-            if not fastest < clamp:  # also catches NaN
-                if not all(map(math.isfinite, s1 + s2)):
-                    raise EngineError(f"NaN or infinite state after {steps} steps")
+            (x1, u1, *_), (y1, v1, *_), (r1, w1, *_) = kept_1[k]
+            (x2, u2, *_), (y2, v2, *_), (r2, w2, *_) = kept_2[k]
+            if not max(abs(u1), abs(v1), abs(w1), abs(u2), abs(v2), abs(w2)) < clamp:  # also catches NaN
+                if not all(map(math.isfinite, (x1, y1, r1, u1, v1, w1, x2, y2, r2, u2, v2, w2))):
+                    raise EngineError(f"NaN or infinite state after {k + 1} steps")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
-            moved = ((s1[0] - start1[0]) - (s2[0] - start2[0])) * nx + ((s1[1] - start1[1]) - (s2[1] - start2[1])) * ny
+            moved = ((x1 - x10) - (x2 - x20)) * nx + ((y1 - y10) - (y2 - y20)) * ny
             if moved < through:
                 raise EngineError(
-                    f"tunnelling: body {i1} passed through body {i2} after {steps} steps "
+                    f"tunnelling: body {i1} passed through body {i2} after {k + 1} steps "
                     f"(moved {-moved:.3g} m along the normal without a stopping contact)"
                 )
-            I_N += step_N
-            S, C = relative(s1, s2)
-            if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
-                slip.append(S)
-                touched = True
-                quiet = 0
-            elif not touched and substeps > 1 and C <= _QUIET_IMPULSE * scale:
-                touched = True  # the impact happened in an earlier sub-step
-            elif touched:
-                quiet += 1
-                if quiet >= _SEPARATED_STEPS and C <= _QUIET_IMPULSE * scale:
-                    break
-        wall = time.perf_counter() - start
-        if max_pen > 0.5 * _extent(scene.bodies[i1]):
+        if not separated:
+            raise EngineError(
+                f"no separation within {max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)"
+            )
+        if max_pen > 0.5 * ext1:
             raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m")
-        final = {i1: s1, i2: s2}
-        bodies = tuple(BodyState(u=final[k][3], v=final[k][4], omega=final[k][5]) for k in range(2))
-        slip_arr = np.asarray(slip, dtype=np.float64)
+        slip = [S0]
+        for k in in_contact:
+            j1, j2 = kept_1[k], kept_2[k]
+            slip.append(relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[0])
+        last_1, last_2 = kept_1[-1], kept_2[-1]
+        final = {
+            i1: BodyState(u=last_1[0][1], v=last_1[1][1], omega=last_1[2][1]),
+            i2: BodyState(u=last_2[0][1], v=last_2[1][1], omega=last_2[2][1]),
+        }
         report = substeps <= 1
         return Replay(
             engine=self.name,
             version=self._version,
             settings=settings,
-            bodies=bodies,
+            bodies=(final[0], final[1]),
             impulse_normal=I_N if report else None,
             impulse_tangent=-I_T if report else None,
-            slip=slip_arr,
-            regime=regime_from_slip(slip_arr, tolerance=1e-6 * scale),
+            slip=np.array(slip, dtype=np.float64),
+            regime=slip_regime(slip, 1e-6 * scale),
             max_penetration=max_pen,
             steps=steps,
             wall_s=wall,
