@@ -492,7 +492,9 @@ class PybulletEngine:
             vmax=float(params.get("maxJointVelocity", PYBULLET_DEFAULTS["maxJointVelocity"])),
             substeps=substeps,
             advance=bool(params.get("advanceToContact", False)),
-            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s" if slop > 0 else None,
+            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s"
+            if slop > 0
+            else None,
             fixed_notes=tuple(fixed),
         )
         _remember(self._prepared, id(settings), (settings, prepared))
@@ -736,7 +738,9 @@ class PybulletEngine:
             for cp in pts:
                 # contactNormalOnB points from body 2 into body 1 (A); forces act on A.
                 n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
-                step_N += ((fn * n_w[0] + f1 * d1[0] + f2 * d2[0]) * nx + (fn * n_w[2] + f1 * d1[2] + f2 * d2[2]) * ny) * dt
+                step_N += (
+                    (fn * n_w[0] + f1 * d1[0] + f2 * d2[0]) * nx + (fn * n_w[2] + f1 * d1[2] + f2 * d2[2]) * ny
+                ) * dt
             I_N += step_N
             if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
                 keep_contact(steps - 1)
@@ -779,7 +783,14 @@ class PybulletEngine:
                     )
             (x1, u1, *_), (y1, v1, *_), (r1, w1, *_) = kept_1[k]
             (x2, u2, *_), (y2, v2, *_), (r2, w2, *_) = kept_2[k]
-            if not max(abs(u1), abs(v1), abs(w1), abs(u2), abs(v2), abs(w2)) < clamp:  # also catches NaN
+            if not (  # also catches NaN
+                -clamp < u1 < clamp
+                and -clamp < v1 < clamp
+                and -clamp < w1 < clamp
+                and -clamp < u2 < clamp
+                and -clamp < v2 < clamp
+                and -clamp < w2 < clamp
+            ):
                 if not all(map(math.isfinite, (x1, y1, r1, u1, v1, w1, x2, y2, r2, u2, v2, w2))):
                     raise EngineError(f"NaN or infinite state after {k + 1} steps")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
