@@ -1,12 +1,29 @@
 """Speed of the PyBullet adapter: build, step, replay, and the harness's overhead.
 
-For each scene and preset, measured in the same run (medians over --repeat):
-- build: a fresh world for the scene family (connect, shapes, bodies), ms;
+For each scene and preset, measured in the same run (medians over --repeat,
+the replays and the bare stepping interleaved):
+- build: a fresh world for the scene family (connect, shapes, bodies), ms
+  (``Replay.build_s`` of the first replay in a new adapter); first: that whole
+  first replay, ms;
 - bare step: ``stepSimulation`` alone from the scene's initial state, for the
-  same number of steps as the replay, per step, us;
-- replay: one ``replay`` on the cached world (reset, flush, stepping,
-  contact read-out, result), us; loop: the stepping loop alone (Replay.wall_s);
-- overhead: replay / bare stepping - 1, and loop / bare stepping - 1.
+  same number of steps as the replay, per step (us) and in all (us);
+- loop: the adapter's stepping loop with its per-step readout
+  (``Replay.wall_s``), us;
+- replay: one whole ``replay`` call on the cached world with the same Scene
+  object (checks and derived values cached), us;
+- reuse: one whole ``replay`` call on the cached world with an equal, new
+  Scene object (the scene is checked again), us;
+- loop/bare, replay/bare and reuse/bare. The target (the harness adds under
+  20 % to the engine's bare stepping) is replay/bare < 1.2; loop/bare is the
+  per-step part of it.
+
+The ``small-dt`` rows replay a scene that starts 5 cm from contact with
+dt = 1e-4 s and the default parameters (free flight, then the impact; the
+rod rocks on the ground for some thousand steps with contact), where the
+per-step cost dominates the per-replay cost; they use a tenth of --repeat
+(at least 5).
+Every scene starts in contact or without ``advanceToContact``, so bare
+stepping starts from the replay's own initial state.
 
 Run: ``.venv/bin/python benchmarks/bench_pybullet.py [--repeat N]``.
 """
@@ -14,14 +31,19 @@ Run: ``.venv/bin/python benchmarks/bench_pybullet.py [--repeat N]``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
 
 import pybullet
 
+from impactbench.engines.base import Settings
 from impactbench.engines.pybullet_engine import PybulletEngine
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody
+
+SMALL_DT = Settings(dt=1e-4, iterations=50, max_steps=20000, params={}, preset="small-dt")
+"""The default parameters with a 1e-4 s step (for the long replays)."""
 
 
 def scenes() -> dict[str, Scene]:
@@ -49,29 +71,66 @@ def scenes() -> dict[str, Scene]:
     }
 
 
-def bench(name: str, scene: Scene, preset: str, repeat: int) -> dict[str, float]:
-    """Medians for one scene and preset (see the module docstring)."""
-    builds = []
-    for _ in range(max(3, repeat // 20)):
+def long_scenes() -> dict[str, Scene]:
+    """The sphere, the rod and two spheres of ``scenes``, 5 cm from contact."""
+    ground = SceneBody(Ground())
+    yc = 0.06 + 0.5 * math.sin(0.7)
+    return {
+        "sphere-gap": Scene(
+            "sphere-gap",
+            (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.15), 0.0, (0.5, -2.0), 0.0), ground),
+            0.5,
+            0.3,
+        ),
+        "rod-gap": Scene(
+            "rod-gap", (SceneBody(Rod(1.0, 0.02), 1.0, (0.0, yc), 0.7, (0.3, -2.0), 0.0), ground), 0.5, 0.8
+        ),
+        "spheres-gap": Scene(
+            "spheres-gap",
+            (
+                SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.15), 0.0, (0.5, -1.0), 2.0),
+                SceneBody(Disk(0.15, "sphere"), 3.0, (0.0, -0.15), 0.0, (-0.2, 0.5), -1.0),
+            ),
+            0.8,
+            0.3,
+        ),
+    }
+
+
+def _copy(scene: Scene) -> Scene:
+    """An equal Scene that is a new object."""
+    return dataclasses.replace(scene, bodies=tuple(dataclasses.replace(b) for b in scene.bodies))
+
+
+def bench(scene: Scene, settings: Settings, repeat: int) -> dict[str, float]:
+    """Medians for one scene and settings (see the module docstring)."""
+    builds, firsts = [], []
+    for _ in range(max(3, min(repeat // 20, 10))):
         fresh = PybulletEngine()
-        builds.append(fresh.replay(scene, fresh.presets()[preset]).build_s)
+        start = time.perf_counter()
+        replay = fresh.replay(scene, settings)
+        firsts.append(time.perf_counter() - start)
+        builds.append(replay.build_s)
         fresh.close()
 
     engine = PybulletEngine()
-    settings = engine.presets()[preset]
     first = engine.replay(scene, settings)
     steps = first.steps
     world = engine._world(scene, dict(settings.params))
     states = [(b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies]
-    replays, loops, bare = [], [], []
+    copies = [_copy(scene) for _ in range(repeat)]
+    replays, reuses, loops, bare = [], [], [], []
     cid = world.client
     step = pybullet.stepSimulation
-    for _ in range(repeat):
+    for k in range(repeat):
         start = time.perf_counter()
         replay = engine.replay(scene, settings)
         replays.append(time.perf_counter() - start)
         loops.append(replay.wall_s)
-        # Bare stepping from the same state, for the same steps.
+        start = time.perf_counter()
+        engine.replay(copies[k], settings)
+        reuses.append(time.perf_counter() - start)
+        # Bare stepping from the same state, for the same steps, after the same flush.
         for index, body_id in enumerate(world.body_ids):
             if world.free[index]:
                 pybullet.resetJointState(body_id, 1, 1e3 * (index + 1), 0.0, physicsClientId=cid)
@@ -82,16 +141,20 @@ def bench(name: str, scene: Scene, preset: str, repeat: int) -> dict[str, float]
             step(physicsClientId=cid)
         bare.append(time.perf_counter() - start)
     engine.close()
-    b, r, lp = statistics.median(bare), statistics.median(replays), statistics.median(loops)
+    b = statistics.median(bare)
+    r, u, lp = statistics.median(replays), statistics.median(reuses), statistics.median(loops)
     return {
         "steps": steps,
         "build_ms": 1e3 * statistics.median(builds),
+        "first_ms": 1e3 * statistics.median(firsts),
         "step_us": 1e6 * b / steps,
         "bare_us": 1e6 * b,
         "loop_us": 1e6 * lp,
         "replay_us": 1e6 * r,
-        "loop_overhead": lp / b - 1.0,
-        "replay_overhead": r / b - 1.0,
+        "reuse_us": 1e6 * u,
+        "loop_bare": lp / b,
+        "replay_bare": r / b,
+        "reuse_bare": u / b,
     }
 
 
@@ -100,21 +163,24 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=200, help="replays per scene and preset (default 200)")
     args = parser.parse_args()
     engine = PybulletEngine()
-    print(f"pybullet {engine.version}; medians of {args.repeat} runs")
+    presets = engine.presets()
+    print(f"pybullet {engine.version}; medians of {args.repeat} runs; target: replay/bare < 1.2")
     engine.close()
     header = (
-        f"{'scene':15s} {'preset':9s} {'steps':>5s} {'build ms':>9s} {'step us':>8s} {'bare us':>8s} "
-        f"{'loop us':>8s} {'replay us':>9s} {'loop/bare':>9s} {'replay/bare':>11s}"
+        f"{'scene':15s} {'preset':9s} {'steps':>5s} {'build ms':>8s} {'first ms':>8s} {'step us':>7s} "
+        f"{'bare us':>8s} {'loop us':>8s} {'replay us':>9s} {'reuse us':>8s} "
+        f"{'loop/bare':>9s} {'replay/bare':>11s} {'reuse/bare':>10s}"
     )
     print(header)
-    for name, scene in scenes().items():
-        for preset in ("default", "accurate"):
-            m = bench(name, scene, preset, args.repeat)
-            print(
-                f"{name:15s} {preset:9s} {m['steps']:5d} {m['build_ms']:9.2f} {m['step_us']:8.2f} "
-                f"{m['bare_us']:8.1f} {m['loop_us']:8.1f} {m['replay_us']:9.1f} "
-                f"{1 + m['loop_overhead']:9.2f} {1 + m['replay_overhead']:11.2f}"
-            )
+    runs = [(name, scene, presets[p], args.repeat) for name, scene in scenes().items() for p in ("default", "accurate")]
+    runs += [(name, scene, SMALL_DT, max(5, args.repeat // 10)) for name, scene in long_scenes().items()]
+    for name, scene, settings, repeat in runs:
+        m = bench(scene, settings, repeat)
+        print(
+            f"{name:15s} {settings.preset:9s} {m['steps']:5d} {m['build_ms']:8.2f} {m['first_ms']:8.2f} "
+            f"{m['step_us']:7.2f} {m['bare_us']:8.1f} {m['loop_us']:8.1f} {m['replay_us']:9.1f} "
+            f"{m['reuse_us']:8.1f} {m['loop_bare']:9.2f} {m['replay_bare']:11.2f} {m['reuse_bare']:10.2f}"
+        )
 
 
 if __name__ == "__main__":
