@@ -13,16 +13,21 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
+import numpy as np
 import pybullet
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import impactbench as ib
 from impactbench.engines import EngineError, Settings, get_engine
+from impactbench.engines.base import regime_from_slip
 from impactbench.engines.pybullet_engine import (
     PYBULLET_DEFAULTS,
     PybulletEngine,
     _build_body,
     set_mass_and_inertia,
+    slip_regime,
 )
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
 
@@ -625,3 +630,83 @@ def test_max_joint_velocity_clamps(engine: PybulletEngine) -> None:
     assert any("maxJointVelocity 100" in n for n in default.notes)
     accurate = engine.replay(scene, engine.presets()["accurate"])
     assert accurate.bodies[0].omega == pytest.approx(150.0, abs=1e-9)
+
+
+# ---------------------------------------------------------------- harness reuse and deferred checks
+def _replay_fields(replay) -> tuple:  # type: ignore[no-untyped-def]
+    """Everything a replay reports except the wall times."""
+    return (
+        replay.bodies,
+        replay.impulse_normal,
+        replay.impulse_tangent,
+        tuple(replay.slip),
+        replay.regime,
+        replay.max_penetration,
+        replay.steps,
+        replay.notes,
+    )
+
+
+def test_replays_in_a_row_equal_fresh_ones(engine: PybulletEngine) -> None:
+    """Every scene, in both presets, replayed twice in a row on the shared
+    adapter (worlds, checked settings and checked scenes cached), then as an
+    equal new Scene object, reports exactly what a fresh adapter reports:
+    no contact manifold, warm-start impulse or cached value leaks between replays."""
+    fresh = PybulletEngine()
+    try:
+        for preset in ("default", "accurate"):
+            chosen = engine.presets()[preset]
+            for name, scene in SCENES.items():
+                alone = _replay_fields(fresh.replay(scene, fresh.presets()[preset]))
+                fresh.close()
+                first = _replay_fields(engine.replay(scene, chosen))
+                second = _replay_fields(engine.replay(scene, chosen))
+                copy = Scene(scene.name, tuple(scene.bodies), scene.e, scene.mu, scene.mu_static, scene.gravity)
+                third = _replay_fields(engine.replay(copy, chosen))
+                assert first == second == third == alone, (name, preset)
+    finally:
+        fresh.close()
+
+
+def test_changed_settings_and_scenes_are_not_taken_from_the_cache(engine: PybulletEngine) -> None:
+    """The caches are keyed by object, and equal values give equal answers:
+    a bad Settings object keeps raising; an equal, new Settings object and
+    a scene with other material give their own answers (e = 0.8 bounces
+    higher than e = 0.2 in the same world)."""
+    bad = Settings(params={"contactSlop": math.nan})
+    for _ in range(2):
+        with pytest.raises(ValueError, match="contactSlop"):
+            engine.replay(SCENES["ball-slide"], bad)
+    d = engine.presets()["default"]
+    again = Settings(dt=d.dt, iterations=d.iterations, max_steps=d.max_steps, params={}, preset="default")
+    assert _replay_fields(engine.replay(SCENES["ball-slide"], again)) == _replay_fields(
+        engine.replay(SCENES["ball-slide"], d)
+    )
+    low = engine.replay(ball(0.0, -2.0, 0.0, e=0.2), d).bodies[0].v
+    high = engine.replay(ball(0.0, -2.0, 0.0, e=0.8), d).bodies[0].v
+    assert high > low > 0
+
+
+def test_tunnelling_names_the_first_step(engine: PybulletEngine) -> None:
+    """The checks run after the loop over the kept states, step by step. The
+    sphere of test_tunnelling_raises starts at a gap of 0.05 m above a rod
+    whose surface reaches 0.501 m from its cg; the adapter calls it tunnelling
+    once body 1 moved more than gap + 0.01 + 0.501 = 0.561 m along the normal.
+    At 100 m/s a 1/240 s step moves it 0.417 m (gravity adds 7e-4 m per
+    step), so step 2 (0.834 m) is the first: the message says so, although
+    the replay ran on to its step budget."""
+    sphere = SceneBody(Disk(0.01, "sphere"), 0.1, (0.0, 0.001 + 0.01 + 0.05), 0.0, (0.0, -100.0), 0.0)
+    thin = SceneBody(Rod(1.0, 0.002), 1.0, (0.0, 0.0), 0.0, (0.0, 0.0), 0.0)
+    with pytest.raises(EngineError, match="tunnelling: body 0 passed through body 1 after 2 steps"):
+        engine.replay(Scene("through", (sphere, thin), 0.5, 0.3))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    slip=st.lists(st.floats(-2.0, 2.0, allow_nan=False) | st.sampled_from([0.0, 1e-7, -1e-7]), min_size=1, max_size=8),
+    tolerance=st.sampled_from([0.0, 1e-6, 0.5]),
+)
+def test_slip_regime_equals_the_shared_rule(slip: list[float], tolerance: float) -> None:
+    """The adapter classifies its slip list without numpy; the answer must be
+    the shared ``regime_from_slip``'s for any history."""
+    assert slip_regime(slip, tolerance) == regime_from_slip(np.asarray(slip), tolerance=tolerance)
