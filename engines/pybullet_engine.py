@@ -127,6 +127,8 @@ _REST: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.
 """State of the ground."""
 _REST_JOINTS = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
 """(position, velocity) per joint of the ground, shaped like ``getJointStates``."""
+_VECTOR_STEPS = 32
+"""From this many steps on, the per-step state checks are screened with numpy first."""
 
 
 @dataclass(slots=True)
@@ -768,6 +770,11 @@ class PybulletEngine:
         clamp = vmax * (1 - 1e-9)
         x10, y10, x20, y20 = s1[0], s1[1], s2[0], s2[1]
         px, py = point
+        # Long replays: numpy finds whether any step needs the state checks below
+        # (the same comparisons); if none does, only the contact sums run per step.
+        check_states = steps < _VECTOR_STEPS or _states_flagged(
+            kept_1, kept_2, clamp, (x10, y10, x20, y20), (nx, ny), through
+        )
         for k in range(steps):
             for cp in kept_points[k]:
                 n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
@@ -781,6 +788,8 @@ class PybulletEngine:
                         f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {k + 1} steps: "
                         "the replay includes a second impact"
                     )
+            if not check_states:
+                continue
             (x1, u1, *_), (y1, v1, *_), (r1, w1, *_) = kept_1[k]
             (x2, u2, *_), (y2, v2, *_), (r2, w2, *_) = kept_2[k]
             if not (  # also catches NaN
@@ -831,6 +840,27 @@ class PybulletEngine:
             build_s=world.build_s,
             notes=tuple(dict.fromkeys(notes)),
         )
+
+
+def _states_flagged(
+    kept_1: list[Any],
+    kept_2: list[Any],
+    clamp: float,
+    origin: tuple[float, float, float, float],
+    normal: tuple[float, float],
+    through: float,
+) -> bool:
+    """True if any kept step has a joint velocity not inside (-clamp, clamp)
+    (or NaN) or has moved body 1 less than ``through`` along ``normal``: the
+    comparisons of the per-step checks, on arrays of the ``getJointStates``
+    records (x, u, y, v, omega per step for each body)."""
+    one = np.array([(x[0], x[1], y[0], y[1], r[1]) for x, y, r in kept_1], dtype=np.float64)
+    two = np.array([(x[0], x[1], y[0], y[1], r[1]) for x, y, r in kept_2], dtype=np.float64)
+    vel = np.concatenate((one[:, [1, 3, 4]], two[:, [1, 3, 4]]), axis=1)
+    inside = np.logical_and(-clamp < vel, vel < clamp).all(axis=1)
+    x10, y10, x20, y20 = origin
+    moved = ((one[:, 0] - x10) - (two[:, 0] - x20)) * normal[0] + ((one[:, 2] - y10) - (two[:, 2] - y20)) * normal[1]
+    return bool(np.any(~inside | (moved < through)))
 
 
 def _point_velocity(state: State, point: tuple[float, float]) -> tuple[float, float]:

@@ -710,3 +710,18 @@ def test_slip_regime_equals_the_shared_rule(slip: list[float], tolerance: float)
     """The adapter classifies its slip list without numpy; the answer must be
     the shared ``regime_from_slip``'s for any history."""
     assert slip_regime(slip, tolerance) == regime_from_slip(np.asarray(slip), tolerance=tolerance)
+
+
+def test_long_replay_keeps_the_clamp_note(engine: PybulletEngine) -> None:
+    """From 32 steps on the per-step checks are screened with numpy first.
+    A frictionless sphere spinning at 150 rad/s 5 cm above the ground with
+    dt = 1e-4 s falls for 0.05/2/1e-4 = 250 steps; btMultiBody clamps its
+    spin at maxJointVelocity 100 from the first step, and the note must
+    survive the screening, with the same answer as in a short replay."""
+    d = engine.presets()["default"]
+    fine = Settings(dt=1e-4, iterations=d.iterations, max_steps=5000, params=d.params)
+    body = SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.15), 0.0, (0.0, -2.0), 150.0)
+    replay = engine.replay(ground_scene(body, 0.5, 0.0), fine)
+    assert replay.steps >= 250
+    assert any("maxJointVelocity 100" in n for n in replay.notes)
+    assert replay.bodies[0].omega <= 100.0
