@@ -717,7 +717,7 @@ def test_long_replay_keeps_the_clamp_note(engine: PybulletEngine) -> None:
     A frictionless sphere spinning at 150 rad/s 5 cm above the ground with
     dt = 1e-4 s falls for 0.05/2/1e-4 = 250 steps; btMultiBody clamps its
     spin at maxJointVelocity 100 from the first step, and the note must
-    survive the screening, with the same answer as in a short replay."""
+    survive the screening."""
     d = engine.presets()["default"]
     fine = Settings(dt=1e-4, iterations=d.iterations, max_steps=5000, params=d.params)
     body = SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.15), 0.0, (0.0, -2.0), 150.0)
