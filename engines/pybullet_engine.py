@@ -125,10 +125,8 @@ _JOINTS = (0, 1, 2)
 """Joint indices of a free body: prismatic x, prismatic z, revolute about -y."""
 _REST: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 """State of the ground."""
-_REST_JOINTS = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
-"""(position, velocity) per joint of the ground, shaped like ``getJointStates``."""
-_VECTOR_STEPS = 32
-"""From this many steps on, the per-step state checks are screened with numpy first."""
+_REST_JOINTS = ((0.0, 0.0, (0.0,) * 6, 0.0),) * 3
+"""The ground's joint records, shaped like ``getJointStates``: (position, velocity, reaction, torque)."""
 
 
 @dataclass(slots=True)
@@ -653,12 +651,10 @@ class PybulletEngine:
         closest: Closest | None,
         notes: list[str],
     ) -> Replay:
-        """Step until separation. The loop only steps, keeps the raw contact
-        points and joint states of each step, and sums the normal impulse it
-        needs to decide when the impact is over; slip, friction impulse,
-        penetration and the checks for NaN, clamping and tunnelling are
-        computed from the kept numbers afterwards, step by step in the same
-        order, so errors and notes name the step they first occur in."""
+        """Step until separation. Per step: the engine calls (step, contact
+        points of the pair, joint states), sums and checks on plain floats, and
+        the slip only on steps with impulse; no objects are built and nothing
+        is kept but the sums, so errors and notes name the step they occur in."""
         cid = world.client
         i1, i2 = info.pair
         id1, id2 = world.body_ids[i1], world.body_ids[i2]
@@ -702,26 +698,27 @@ class PybulletEngine:
             notes.append(prep.slop_note)
         notes.extend(prep.fixed_notes)
 
-        # ---- the stepping loop: engine calls, raw records, the stop decision
+        # ---- the stepping loop: one pass, nothing kept but sums and the slip list
         I_N = 0.0
+        I_T = 0.0  # impulse on body 1 along the tangent
+        max_pen = max(0.0, -gap0)
         touched = False
         quiet = 0
         steps = 0
         max_steps = settings.max_steps
         quiet_closing = _QUIET_IMPULSE * scale
-        kept_points: list[Any] = []
-        kept_1: list[Any] = []
-        kept_2: list[Any] = []
-        in_contact: list[int] = []
-        keep_points, keep_1, keep_2, keep_contact = (
-            kept_points.append,
-            kept_1.append,
-            kept_2.append,
-            in_contact.append,
-        )
+        reach = 0.25 * ext1
+        # Tunnelling: body 1 moved through body 2 along the first normal.
+        through = -(gap0 + ext1 + ext2)
+        clamp = vmax * (1 - 1e-9)
+        x10, y10, x20, y20 = s1[0], s1[1], s2[0], s2[1]
+        px, py = point
+        slip = [S0]
+        keep_slip = slip.append
         step = pybullet.stepSimulation
         contact_points = pybullet.getContactPoints
         joint_states = pybullet.getJointStates
+        hypot = math.hypot
         joints = _JOINTS
         j2 = _REST_JOINTS
         separated = False
@@ -730,68 +727,25 @@ class PybulletEngine:
             step(physicsClientId=cid)
             steps += 1
             pts = contact_points(id1, id2, physicsClientId=cid)
-            j1 = joint_states(id1, joints, physicsClientId=cid)
+            (x1, u1, _, _), (y1, v1, _, _), (r1, w1, _, _) = joint_states(id1, joints, physicsClientId=cid)
             if free2:
                 j2 = joint_states(id2, joints, physicsClientId=cid)
-            keep_points(pts)
-            keep_1(j1)
-            keep_2(j2)
+            (x2, u2, _, _), (y2, v2, _, _), (r2, w2, _, _) = j2
             step_N = 0.0
             for cp in pts:
                 # contactNormalOnB points from body 2 into body 1 (A); forces act on A.
                 n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
-                step_N += (
-                    (fn * n_w[0] + f1 * d1[0] + f2 * d2[0]) * nx + (fn * n_w[2] + f1 * d1[2] + f2 * d2[2]) * ny
-                ) * dt
-            I_N += step_N
-            if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
-                keep_contact(steps - 1)
-                touched = True
-                quiet = 0
-            elif not touched and substeps > 1:
-                if relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[1] <= quiet_closing:
-                    touched = True  # the impact happened in an earlier sub-step
-            elif touched:
-                quiet += 1
-                if (
-                    quiet >= _SEPARATED_STEPS
-                    and relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[1] <= quiet_closing
-                ):
-                    separated = True
-                    break
-        wall = time.perf_counter() - start
-
-        # ---- after the loop: the per-step checks and sums, in step order
-        I_T = 0.0  # impulse on body 1 along the tangent
-        max_pen = max(0.0, -gap0)
-        reach = 0.25 * ext1
-        # Tunnelling: body 1 moved through body 2 along the first normal.
-        through = -(gap0 + ext1 + ext2)
-        clamp = vmax * (1 - 1e-9)
-        x10, y10, x20, y20 = s1[0], s1[1], s2[0], s2[1]
-        px, py = point
-        # Long replays: numpy finds whether any step needs the state checks below
-        # (the same comparisons); if none does, only the contact sums run per step.
-        check_states = steps < _VECTOR_STEPS or _states_flagged(
-            kept_1, kept_2, clamp, (x10, y10, x20, y20), (nx, ny), through
-        )
-        for k in range(steps):
-            for cp in kept_points[k]:
-                n_w, d1, d2, fn, f1, f2 = cp[7], cp[11], cp[13], cp[9], cp[10], cp[12]
                 fx = fn * n_w[0] + f1 * d1[0] + f2 * d2[0]
                 fz = fn * n_w[2] + f1 * d1[2] + f2 * d2[2]
+                step_N += (fx * nx + fz * ny) * dt
                 I_T += (fx * tx + fz * ty) * dt
                 if -cp[8] > max_pen:
                     max_pen = -cp[8]
-                if fn > 0.0 and math.hypot(cp[5][0] - px, cp[5][2] - py) > reach:
+                if fn > 0.0 and hypot(cp[5][0] - px, cp[5][2] - py) > reach:
                     notes.append(
-                        f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {k + 1} steps: "
+                        f"a second contact at ({cp[5][0]:.3g}, {cp[5][2]:.3g}) took impulse after {steps} steps: "
                         "the replay includes a second impact"
                     )
-            if not check_states:
-                continue
-            (x1, u1, *_), (y1, v1, *_), (r1, w1, *_) = kept_1[k]
-            (x2, u2, *_), (y2, v2, *_), (r2, w2, *_) = kept_2[k]
             if not (  # also catches NaN
                 -clamp < u1 < clamp
                 and -clamp < v1 < clamp
@@ -801,28 +755,37 @@ class PybulletEngine:
                 and -clamp < w2 < clamp
             ):
                 if not all(map(math.isfinite, (x1, y1, r1, u1, v1, w1, x2, y2, r2, u2, v2, w2))):
-                    raise EngineError(f"NaN or infinite state after {k + 1} steps")
+                    raise EngineError(f"NaN or infinite state after {steps} steps")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
             moved = ((x1 - x10) - (x2 - x20)) * nx + ((y1 - y10) - (y2 - y20)) * ny
             if moved < through:
                 raise EngineError(
-                    f"tunnelling: body {i1} passed through body {i2} after {k + 1} steps "
+                    f"tunnelling: body {i1} passed through body {i2} after {steps} steps "
                     f"(moved {-moved:.3g} m along the normal without a stopping contact)"
                 )
+            I_N += step_N
+            if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
+                keep_slip(relative(u1, v1, w1, u2, v2, w2)[0])
+                touched = True
+                quiet = 0
+            elif not touched and substeps > 1:
+                if relative(u1, v1, w1, u2, v2, w2)[1] <= quiet_closing:
+                    touched = True  # the impact happened in an earlier sub-step
+            elif touched:
+                quiet += 1
+                if quiet >= _SEPARATED_STEPS and relative(u1, v1, w1, u2, v2, w2)[1] <= quiet_closing:
+                    separated = True
+                    break
+        wall = time.perf_counter() - start
         if not separated:
             raise EngineError(
                 f"no separation within {max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)"
             )
         if max_pen > 0.5 * ext1:
             raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m")
-        slip = [S0]
-        for k in in_contact:
-            j1, j2 = kept_1[k], kept_2[k]
-            slip.append(relative(j1[0][1], j1[1][1], j1[2][1], j2[0][1], j2[1][1], j2[2][1])[0])
-        last_1, last_2 = kept_1[-1], kept_2[-1]
         final = {
-            i1: BodyState(u=last_1[0][1], v=last_1[1][1], omega=last_1[2][1]),
-            i2: BodyState(u=last_2[0][1], v=last_2[1][1], omega=last_2[2][1]),
+            i1: BodyState(u=u1, v=v1, omega=w1),
+            i2: BodyState(u=u2, v=v2, omega=w2),
         }
         report = substeps <= 1
         return Replay(
@@ -840,27 +803,6 @@ class PybulletEngine:
             build_s=world.build_s,
             notes=tuple(dict.fromkeys(notes)),
         )
-
-
-def _states_flagged(
-    kept_1: list[Any],
-    kept_2: list[Any],
-    clamp: float,
-    origin: tuple[float, float, float, float],
-    normal: tuple[float, float],
-    through: float,
-) -> bool:
-    """True if any kept step has a joint velocity not inside (-clamp, clamp)
-    (or NaN) or has moved body 1 less than ``through`` along ``normal``: the
-    comparisons of the per-step checks, on arrays of the ``getJointStates``
-    records (x, u, y, v, omega per step for each body)."""
-    one = np.array([(x[0], x[1], y[0], y[1], r[1]) for x, y, r in kept_1], dtype=np.float64)
-    two = np.array([(x[0], x[1], y[0], y[1], r[1]) for x, y, r in kept_2], dtype=np.float64)
-    vel = np.concatenate((one[:, [1, 3, 4]], two[:, [1, 3, 4]]), axis=1)
-    inside = np.logical_and(-clamp < vel, vel < clamp).all(axis=1)
-    x10, y10, x20, y20 = origin
-    moved = ((one[:, 0] - x10) - (two[:, 0] - x20)) * normal[0] + ((one[:, 2] - y10) - (two[:, 2] - y20)) * normal[1]
-    return bool(np.any(~inside | (moved < through)))
 
 
 def _point_velocity(state: State, point: tuple[float, float]) -> tuple[float, float]:

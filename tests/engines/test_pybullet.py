@@ -688,13 +688,12 @@ def test_changed_settings_and_scenes_are_not_taken_from_the_cache(engine: Pybull
 
 
 def test_tunnelling_names_the_first_step(engine: PybulletEngine) -> None:
-    """The checks run after the loop over the kept states, step by step. The
-    sphere of test_tunnelling_raises starts at a gap of 0.05 m above a rod
+    """The check runs on every step, so the error names the first step that
+    fails it. The sphere of test_tunnelling_raises starts at a gap of 0.05 m above a rod
     whose surface reaches 0.501 m from its cg; the adapter calls it tunnelling
     once body 1 moved more than gap + 0.01 + 0.501 = 0.561 m along the normal.
     At 100 m/s a 1/240 s step moves it 0.417 m (gravity adds 7e-4 m per
-    step), so step 2 (0.834 m) is the first: the message says so, although
-    the replay ran on to its step budget."""
+    step), so step 2 (0.834 m) is the first: the message says so."""
     sphere = SceneBody(Disk(0.01, "sphere"), 0.1, (0.0, 0.001 + 0.01 + 0.05), 0.0, (0.0, -100.0), 0.0)
     thin = SceneBody(Rod(1.0, 0.002), 1.0, (0.0, 0.0), 0.0, (0.0, 0.0), 0.0)
     with pytest.raises(EngineError, match="tunnelling: body 0 passed through body 1 after 2 steps"):
@@ -713,11 +712,10 @@ def test_slip_regime_equals_the_shared_rule(slip: list[float], tolerance: float)
 
 
 def test_long_replay_keeps_the_clamp_note(engine: PybulletEngine) -> None:
-    """From 32 steps on the per-step checks are screened with numpy first.
-    A frictionless sphere spinning at 150 rad/s 5 cm above the ground with
+    """The clamp check runs on every step of a long replay, too. A
+    frictionless sphere spinning at 150 rad/s 5 cm above the ground with
     dt = 1e-4 s falls for 0.05/2/1e-4 = 250 steps; btMultiBody clamps its
-    spin at maxJointVelocity 100 from the first step, and the note must
-    survive the screening."""
+    spin at maxJointVelocity 100 from the first step, and the replay says so."""
     d = engine.presets()["default"]
     fine = Settings(dt=1e-4, iterations=d.iterations, max_steps=5000, params=d.params)
     body = SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.15), 0.0, (0.0, -2.0), 150.0)
