@@ -332,7 +332,8 @@ class PybulletEngine:
 
     Worlds are built once per scene family (shapes, masses, inertias and
     engine parameters) and reused: a replay only resets poses, velocities,
-    material and time step, after flushing old contact manifolds.
+    material and time step, after flushing old contact manifolds. Checked
+    settings and scenes, with what is derived from them, are kept per object.
     """
 
     name = "pybullet"
@@ -651,10 +652,11 @@ class PybulletEngine:
         closest: Closest | None,
         notes: list[str],
     ) -> Replay:
-        """Step until separation. Per step: the engine calls (step, contact
-        points of the pair, joint states), sums and checks on plain floats, and
-        the slip only on steps with impulse; no objects are built and nothing
-        is kept but the sums, so errors and notes name the step they occur in."""
+        """Step until separation. Per step: the three engine calls (step, the
+        pair's contact points, joint states), then sums and checks on floats
+        unpacked from the returned tuples; the slip only on steps with impulse,
+        the closing speed only once the impulse has stopped. Nothing is kept
+        but the sums and the slip, and errors and notes name the step they occur in."""
         cid = world.client
         i1, i2 = info.pair
         id1, id2 = world.body_ids[i1], world.body_ids[i2]

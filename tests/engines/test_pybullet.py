@@ -723,3 +723,17 @@ def test_long_replay_keeps_the_clamp_note(engine: PybulletEngine) -> None:
     assert replay.steps >= 250
     assert any("maxJointVelocity 100" in n for n in replay.notes)
     assert replay.bodies[0].omega <= 100.0
+
+
+def test_set_states_read_back_exactly(engine: PybulletEngine) -> None:
+    """The stepping loop starts from the states it just set instead of reading
+    them: PyBullet keeps joint positions and velocities in double precision,
+    so arbitrary values come back bit for bit."""
+    scene = SCENES["two-cylinders"]
+    world = engine._world(scene, {})
+    states = [
+        (0.1234567890123, 1.0 / 3.0, math.pi * 1e-7, -2.0 / 7.0, 1e-300, 5.0 / 3.0),
+        (-1.0 / 9.0, 2.5e-9, -0.7, 0.3, -1.0 / 11.0, 7.0),
+    ]
+    engine._set_states(world, states)
+    assert [engine._read(world, k) for k in range(2)] == states
