@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+import pymunk.batch
 from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
@@ -63,6 +64,7 @@ PARAMS: Mapping[str, Any] = MappingProxyType(
 """Accepted ``Settings.params`` keys and their values when not given (pymunk's own
 defaults for the Space knobs, checked against ``pymunk.Space()`` in the tests)."""
 
+_VERSION = f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version.split('-')[0]})"
 _LEAD_INS = ("touching", "exact")
 _QUIET = 1e-12
 """A step whose contact impulse is below this fraction of the largest one so far
@@ -137,6 +139,34 @@ def _smallest_half_size(body: SceneBody) -> float:
     return math.inf
 
 
+def _ground_half_width(scene: Scene) -> float:
+    """Half-width of the static box that stands for the ground, m: 100 times the
+    scene's size, at least 100 m."""
+    span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
+    return max(100.0, 100.0 * span)
+
+
+def _family(scene: Scene, settings: Settings, params: Mapping[str, Any]) -> tuple[Any, ...]:
+    """What a Space depends on besides poses and velocities: replays with equal
+    keys can share one Space."""
+    bodies = tuple(
+        (sb.shape, None if isinstance(sb.shape, Ground) else (float(sb.mass), radius_of_gyration(sb)))
+        for sb in scene.bodies
+    )
+    return (
+        bodies,
+        _ground_half_width(scene),
+        float(scene.e),
+        float(scene.mu),
+        float(scene.gravity),
+        settings.iterations,
+        float(params["collision_slop"]),
+        float(params["collision_bias"]),
+        int(params["collision_persistence"]),
+        float(params["damping"]),
+    )
+
+
 def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymunk.Shape:
     if isinstance(shape, Disk):
         return pymunk.Circle(body, shape.radius)
@@ -152,8 +182,72 @@ def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymu
     raise ValueError(f"scene body shape must be disk, rod, box or ground, got {shape!r}")
 
 
+_A = pymunk.batch.ArbiterFields
+_B = pymunk.batch.BodyFields
+_ARB_FIELDS = (
+    _A.TOTAL_IMPULSE
+    | _A.NORMAL
+    | _A.CONTACT_COUNT
+    | _A.POINT_A_1
+    | _A.POINT_B_1
+    | _A.POINT_A_2
+    | _A.POINT_B_2
+)
+_BODY_FIELDS = _B.POSITION | _B.VELOCITY | _B.ANGULAR_VELOCITY
+_ARB_LAYOUT = pymunk.batch.get_arbiter_layout(_ARB_FIELDS)
+_BODY_LAYOUT = pymunk.batch.get_body_layout(_BODY_FIELDS)
+_ARB_STRIDE = _ARB_LAYOUT.float_stride
+_BODY_STRIDE = _BODY_LAYOUT.float_stride
+_J = _ARB_LAYOUT[_A.TOTAL_IMPULSE][0]
+_N = _ARB_LAYOUT[_A.NORMAL][0]
+_PA = (_ARB_LAYOUT[_A.POINT_A_1][0], _ARB_LAYOUT[_A.POINT_A_2][0])
+_PB = (_ARB_LAYOUT[_A.POINT_B_1][0], _ARB_LAYOUT[_A.POINT_B_2][0])
+_P = _BODY_LAYOUT[_B.POSITION][0]
+_V = _BODY_LAYOUT[_B.VELOCITY][0]
+_W = _BODY_LAYOUT[_B.ANGULAR_VELOCITY][0]
+"""Record layouts of pymunk's batch readers (``pmSpaceArbiterIteratorFuncBatched``,
+``pmSpaceBodyGetIteratorFuncBatched``), which append one record of C doubles per call.
+The arbiter record holds ``cpArbiterGetNormal`` (in the order of ``cpArbiterGetBodies``)
+but ``cpArbiterGetPointA/B`` in the arbiter's internal order, which differs when the
+arbiter is ``swapped``; the distances are computed from the points as
+``cpArbiterGetContactPointSet`` does (``cpArbiterGetDepth`` rounds differently)."""
+_CACHE_SIZE = 8
+"""Spaces kept per adapter for reuse (one per scene family and settings)."""
+
+
+class _Records:
+    """A growing C array of doubles (and one of integers) that pymunk's batch
+    readers append records to, freed with the object."""
+
+    def __init__(self, fields: Any) -> None:
+        self.floats = _ffi.gc(_cp.pmFloatArrayNew(256), _cp.pmFloatArrayFree)
+        self.ints = _ffi.gc(_cp.pmIntArrayNew(16), _cp.pmIntArrayFree)
+        self.data = _ffi.new("pmBatchedData *")
+        self.data.fields = fields.value
+        self.data.floatArray = self.floats
+        self.data.intArray = self.ints
+
+    def clear(self) -> None:
+        self.floats.num = 0
+        self.ints.num = 0
+
+    def values(self) -> list[float]:
+        """All doubles appended since the last clear."""
+        return _ffi.unpack(self.floats.arr, self.floats.num)  # type: ignore[no-any-return]
+
+
 class _World:
-    """One pymunk Space holding the scene's two bodies, and the per-step contact log."""
+    """One pymunk Space holding the scene's two bodies, and the contact readout.
+
+    A Space serves every replay of one scene family (same shapes, masses,
+    material and Space settings): :meth:`reset` makes a used Space behave as a
+    fresh one. A contact's start comes from a ``begin`` handler (called once per
+    contact, not per step), its end from ``cpArbiterGetCount``, which is 0 once
+    Chipmunk has cached the arbiter (no ``separate`` handler); while a contact
+    lasts, each step appends one arbiter record and one record per free body to
+    C arrays through pymunk's batch readers, so the stepping loop creates no
+    Python objects.
+    """
 
     def __init__(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         space = pymunk.Space()
@@ -163,8 +257,7 @@ class _World:
         space.collision_persistence = int(params["collision_persistence"])
         space.damping = float(params["damping"])
         space.gravity = (0.0, -float(scene.gravity))
-        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
-        ground_half_width = max(100.0, 100.0 * span)
+        ground_half_width = _ground_half_width(scene)
         mat = material(scene)
         self.bodies: list[pymunk.Body] = []
         self.shapes: list[pymunk.Shape] = []
@@ -184,65 +277,78 @@ class _World:
             self.bodies.append(body)
             self.shapes.append(shape)
         self.space = space
+        self.space_ptr = space._space
+        self.free = [i for i, sb in enumerate(scene.bodies) if not isinstance(sb.shape, Ground)]
+        """Indices (scene order) of the free bodies: their state is recorded each contact step."""
+        self.body_ptrs = [b._body for b in self.bodies]
+        self._pair = tuple(s._shape for s in sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)]))
         self._body_a = _ffi.new("cpBody *[1]")
         self._body_b = _ffi.new("cpBody *[1]")
-        self._body0 = self.bodies[0]._body
-        self.log: list[tuple[Any, ...]] = []
-        space.on_collision(post_solve=self._post_solve)
+        self._body0 = self.body_ptrs[0]
+        self.touching = False
+        """Whether a contact has begun and was not yet seen to end."""
+        self.arbiter: Any = None
+        """Chipmunk arbiter of the current contact (valid while touching)."""
+        self.first_is_0 = True
+        """Whether the arbiter's first body (``cpArbiterGetBodies``) is scene body 0."""
+        self.swapped = False
+        """Whether the arbiter is swapped (its internal order is not ``cpArbiterGetBodies``')."""
+        self.begins = 0
+        """Contacts begun since the last reset."""
+        self.arb = _Records(_ARB_FIELDS)
+        self.body = _Records(_BODY_FIELDS)
+        self.key: tuple[Any, ...] = ()
+        """The scene family this Space serves (see :func:`_family`)."""
+        space.on_collision(begin=self._begin)
 
-    def _post_solve(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        """Record (Jx, Jy on shapes[0]'s body, normal from shapes[0] to shapes[1],
-        mean contact points on shapes[0] and shapes[1], deepest overlap, number of
-        points, whether shapes[0] belongs to scene body 0). Never raises: pymunk
-        would swallow the exception."""
-        # Read through Chipmunk's C accessors (the same ones pymunk's Arbiter
-        # properties call) to keep the per-step cost of the harness small.
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        """A contact starts. Never raises: pymunk would swallow the exception."""
         arb = arbiter._arbiter
-        j = _cp.cpArbiterTotalImpulse(arb)
-        cps = _cp.cpArbiterGetContactPointSet(arb)
         _cp.cpArbiterGetBodies(arb, self._body_a, self._body_b)
-        count = cps.count
-        ax = ay = bx = by = 0.0
-        depth = 0.0
-        for i in range(count):
-            p = cps.points[i]
-            ax += p.pointA.x
-            ay += p.pointA.y
-            bx += p.pointB.x
-            by += p.pointB.y
-            depth = max(depth, -p.distance)
-        c = 1.0 / max(count, 1)
-        self.log.append(
-            (
-                j.x,
-                j.y,
-                cps.normal.x,
-                cps.normal.y,
-                ax * c,
-                ay * c,
-                bx * c,
-                by * c,
-                depth,
-                count,
-                self._body_a[0] == self._body0,
-            )
-        )
+        self.first_is_0 = self._body_a[0] == self._body0
+        # cpArbiterGetContactPointSet swaps pointA and pointB for a swapped
+        # arbiter, cpArbiterGetPointA does not (equal points: the order is moot).
+        cps = _cp.cpArbiterGetContactPointSet(arb)
+        pa = _cp.cpArbiterGetPointA(arb, 0)
+        self.swapped = cps.points[0].pointA.x != pa.x or cps.points[0].pointA.y != pa.y
+        self.arbiter = arb
+        self.touching = True
+        self.begins += 1
+
+    def reset(self) -> None:
+        """Make a used Space behave as a fresh one. Chipmunk keeps a separated
+        contact's arbiter cached for ``collision_persistence`` steps, and a new
+        contact of the same pair would inherit its accumulated impulses
+        (``cpArbiterUpdate`` copies ``jnAcc``, ``jtAcc``): removing and re-adding
+        the free bodies' shapes, in their original order, drops the arbiter
+        (``cpSpaceFilterArbiters``). ``cpBodyUpdatePosition`` with dt = 0 clears the
+        bias velocities position recovery may have left, without moving the body."""
+        sp = self.space_ptr
+        shapes = [self.shapes[i]._shape for i in self.free]
+        for shape in shapes:
+            _cp.cpSpaceRemoveShape(sp, shape)
+        for shape in shapes:
+            _cp.cpSpaceAddShape(sp, shape)
+        for i in self.free:
+            _cp.cpBodyUpdatePosition(self.body_ptrs[i], 0.0)
+        self.touching = False
+        self.arbiter = None
+        self.begins = 0
+        self.arb.clear()
+        self.body.clear()
 
     def place(self, scene: Scene, advance: float) -> None:
         """Put each free body at its scene pose moved along its own motion by ``advance`` s."""
-        for sb, body in zip(scene.bodies, self.bodies):
-            if isinstance(sb.shape, Ground):
-                continue
-            body.position = (
-                sb.position[0] + sb.velocity[0] * advance,
-                sb.position[1] + sb.velocity[1] * advance,
+        for i in self.free:
+            sb, ptr = scene.bodies[i], self.body_ptrs[i]
+            _cp.cpBodySetPosition(
+                ptr, (sb.position[0] + sb.velocity[0] * advance, sb.position[1] + sb.velocity[1] * advance)
             )
-            body.angle = sb.angle + sb.omega * advance
-            body.velocity = sb.velocity
-            body.angular_velocity = sb.omega
-        for sb, body in zip(scene.bodies, self.bodies):
-            if not isinstance(sb.shape, Ground):
-                self.space.reindex_shapes_for_body(body)
+            _cp.cpBodySetAngle(ptr, sb.angle + sb.omega * advance)
+            _cp.cpBodySetVelocity(ptr, sb.velocity)
+            _cp.cpBodySetAngularVelocity(ptr, sb.omega)
+        for i in self.free:
+            _cp.cpSpaceReindexShapesForBody(self.space_ptr, self.body_ptrs[i])
 
     def overlap(self) -> float:
         """Deepest overlap of the two shapes at their current poses, m (<= 0 when apart)."""
@@ -250,8 +356,7 @@ class _World:
         # (count 0), so the Chipmunk call behind it is used directly, with the
         # shapes in Chipmunk's own order (circle, segment, poly): in the other
         # order the distance comes back with the wrong sign.
-        a, b = sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)])
-        cps = _cp.cpShapesCollide(a._shape, b._shape)
+        cps = _cp.cpShapesCollide(*self._pair)
         if cps.count == 0:
             return -math.inf
         return max(-cps.points[i].distance for i in range(cps.count))
@@ -274,12 +379,24 @@ def _time_of_first_overlap(world: _World, scene: Scene, depth: float, dt: float)
     raise EngineError("no contact: the scene's bodies do not approach within the probe horizon")
 
 
-def _velocity_at(body: pymunk.Body, px: float, py: float) -> tuple[float, float]:
-    """Velocity of the material point of ``body`` at world point (px, py), m/s."""
-    vx, vy = body.velocity
-    w = body.angular_velocity
-    rx, ry = px - body.position.x, py - body.position.y
+def _velocity_at(state: list[float], at: int | None, px: float, py: float) -> tuple[float, float]:
+    """Velocity of the material point at world point (px, py) of the body whose
+    record starts at ``state[at]`` (None: the ground), m/s."""
+    if at is None:
+        return 0.0, 0.0
+    vx, vy, w = state[at + _V], state[at + _V + 1], state[at + _W]
+    rx, ry = px - state[at + _P], py - state[at + _P + 1]
     return vx - w * ry, vy + w * rx
+
+
+def _check_first_normal(nx: float, ny: float, on1: bool) -> None:
+    """Raise EngineError unless the first contact's normal into body 1 (from the
+    arbiter's normal (nx, ny) and whether its first shape is body 1's) is the
+    ground's +y."""
+    sgn = 1.0 if on1 else -1.0
+    n1x, n1y = -sgn * nx, -sgn * ny
+    if n1y < 0.5:
+        raise EngineError(f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y")
 
 
 class PymunkEngine:
@@ -287,9 +404,15 @@ class PymunkEngine:
 
     name = "pymunk"
 
+    def __init__(self) -> None:
+        self._worlds: dict[tuple[Any, ...], _World] = {}
+        """Spaces of recent scene families, each free while no replay uses it."""
+        self._last_settings: tuple[Settings, dict[str, Any]] | None = None
+        self._last_scene: tuple[Scene, Settings, list[bool], tuple[Any, ...]] | None = None
+
     @property
     def version(self) -> str:
-        return f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version.split('-')[0]})"
+        return _VERSION
 
     def presets(self) -> Mapping[str, Settings]:
         """``default``: pymunk's own Space settings, a 1/60 s step (the step of
@@ -322,12 +445,48 @@ class PymunkEngine:
             }
         )
 
+    def _params(self, settings: Settings) -> dict[str, Any]:
+        """Checked params of ``settings`` (remembered for the last Settings object)."""
+        last = self._last_settings
+        if last is not None and last[0] is settings:
+            return last[1]
+        params = _check_params(settings.params)
+        self._last_settings = (settings, params)
+        return params
+
+    def _scene_checks(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> tuple[list[bool], Any]:
+        """Which bodies are the ground, and the scene's family key (both remembered
+        for the last scene and Settings objects, which are immutable)."""
+        last = self._last_scene
+        if last is not None and last[0] is scene and last[1] is settings:
+            return last[2], last[3]
+        kinds = _check_scene(scene)
+        key = _family(scene, settings, params)
+        self._last_scene = (scene, settings, kinds, key)
+        return kinds, key
+
+    def _take_world(self, scene: Scene, settings: Settings, params: Mapping[str, Any], key: Any) -> _World:
+        """A Space for the scene's family: a cached one made as good as fresh, or a new one."""
+        world = self._worlds.pop(key, None)
+        if world is None:
+            world = _World(scene, settings, params)
+            world.key = key
+        else:
+            world.reset()
+        return world
+
+    def _give_back(self, world: _World) -> None:
+        """Keep a Space whose replay ended cleanly for the next replay of its family."""
+        self._worlds[world.key] = world
+        while len(self._worlds) > _CACHE_SIZE:
+            del self._worlds[next(iter(self._worlds))]
+
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
         """Play the scene's impact; velocities world frame, impulses in the contact frame."""
         if settings is None:
             settings = self.presets()["default"]
-        params = _check_params(settings.params)
-        kinds = _check_scene(scene)
+        params = self._params(settings)
+        kinds, key = self._scene_checks(scene, settings, params)
         index1 = _index1(scene)
         notes: list[str] = []
         if scene.mu_static is not None and scene.mu_static != scene.mu:
@@ -337,7 +496,7 @@ class PymunkEngine:
             )
 
         t0 = time.perf_counter()
-        world = _World(scene, settings, params)
+        world = self._take_world(scene, settings, params, key)
         dt = settings.dt
         if params["lead_in"] == "exact":
             t_hit = _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), dt)
@@ -346,82 +505,153 @@ class PymunkEngine:
             world.place(scene, 0.0)
         build_s = time.perf_counter() - t0
 
-        b1, b2 = world.bodies[index1], world.bodies[1 - index1]
-        free = None if kinds[0] == kinds[1] else world.bodies[kinds.index(False)]
-        space, log = world.space, world.log
-        slip: list[float] = []
-        jn_total = jt_total = 0.0
-        max_depth = 0.0
-        contact_steps = quiet = 0
-        first_depth: float | None = None
-        c0 = residual = 0.0
-        most_points = 0
+        ground = kinds[0] != kinds[1]
+        free_ptr = world.body_ptrs[kinds.index(False)] if ground else None
+        movers = [world.body_ptrs[i] for i in world.free]
+        mover0 = movers[0]
+        mover1 = movers[1] if len(movers) > 1 else None
+        step = _cp.cpSpaceStep
+        push_arbiter = _cp.pmSpaceArbiterIteratorFuncBatched
+        push_body = _cp.pmSpaceBodyGetIteratorFuncBatched
+        count = _cp.cpArbiterGetCount
+        space_ptr = world.space_ptr
+        arb_data, arb_floats = world.arb.data, world.arb.floats
+        body_data = world.body.data
+        segments: list[tuple[int, bool, bool]] = []  # (first record, first_is_0, swapped) per contact
+        begins = records = 0
         peak = 0.0
+        contact_steps = quiet = 0
         sep_steps = int(params["separation_steps"])
+        max_steps = settings.max_steps
         steps = 0
         t1 = time.perf_counter()
+        # The loop steps Chipmunk directly (pymunk's Space.step adds only Python
+        # bookkeeping for deferred adds/removes and post-step callbacks, unused
+        # here) and, while a contact lasts, appends raw records in C; everything
+        # derived from them (contact frame, impulses, slip, depth) is computed
+        # after the loop.
         while True:
-            if steps >= settings.max_steps:
+            if steps >= max_steps:
                 if contact_steps == 0:
-                    raise EngineError(
-                        f"no contact within max_steps {settings.max_steps}: the bodies missed or tunnelled"
-                    )
-                raise EngineError(
-                    f"no separation within max_steps {settings.max_steps} ({contact_steps} steps with impulse)"
-                )
-            log.clear()
-            space.step(dt)
+                    raise EngineError(f"no contact within max_steps {max_steps}: the bodies missed or tunnelled")
+                raise EngineError(f"no separation within max_steps {max_steps} ({contact_steps} steps with impulse)")
+            step(space_ptr, dt)
             steps += 1
-            if not log and contact_steps == 0 and free is not None and free.position.y < 0.0:
-                raise EngineError(
-                    f"tunnelling: the body passed below the ground (y = {free.position.y:.3g} m) "
-                    f"without a contact in step {steps}"
-                )
-            impulse = False
-            for jx, jy, nx, ny, ax, ay, bx, by, depth, npts, first_is_0 in log:
-                on1 = first_is_0 == (index1 == 0)  # shapes[0] is body 1
-                sgn = 1.0 if on1 else -1.0
-                # Normal into body 1: arbiter.normal points from shapes[0] to shapes[1].
-                n1x, n1y = -sgn * nx, -sgn * ny
-                j1x, j1y = sgn * jx, sgn * jy
-                tx, ty = n1y, -n1x
-                # Contact points on body 1 and body 2 (Chipmunk's r1, r2 ends).
-                p1x, p1y, p2x, p2y = (ax, ay, bx, by) if on1 else (bx, by, ax, ay)
-                if first_depth is None:
-                    first_depth = depth
-                    if kinds[0] != kinds[1] and n1y < 0.5:
-                        raise EngineError(
-                            "tunnelling: first contact normal into body 1 is "
-                            f"({n1x:.3g}, {n1y:.3g}), "
-                            "not the ground's +y"
-                        )
-                    # Slip before the impact, at the first contact points.
-                    sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
-                    dvx, dvy = _scene_relative(sb1, b1, p1x, p1y, sb2, b2, p2x, p2y)
-                    slip.append(dvx * tx + dvy * ty)
-                    c0 = -(dvx * n1x + dvy * n1y)
-                max_depth = max(max_depth, depth)
-                most_points = max(most_points, npts)
-                size = math.hypot(jx, jy)
-                peak = max(peak, size)
+            touching = world.touching
+            if touching and not count(world.arbiter):
+                # The arbiter is cached (separated); it must not be read again:
+                # Chipmunk may pool it, and cpArbiterGetPointA asserts on it.
+                world.touching = touching = False
+            if touching:
+                if world.begins != begins:
+                    begins = world.begins
+                    segments.append((records, world.first_is_0, world.swapped))
+                push_arbiter(world.arbiter, arb_data)
+                push_body(mover0, body_data)
+                if mover1 is not None:
+                    push_body(mover1, body_data)
+                f = arb_floats.arr
+                k = records * _ARB_STRIDE + _J
+                size = math.hypot(f[k], f[k + 1])
+                if records == 0 and ground:
+                    _check_first_normal(f[_N], f[_N + 1], segments[0][1] == (index1 == 0))
+                records += 1
+                if size > peak:
+                    peak = size
                 if size > _QUIET * peak:
-                    impulse = True
-                    jn_total += j1x * n1x + j1y * n1y
-                    jt_total -= j1x * tx + j1y * ty
-                    v1 = _velocity_at(b1, p1x, p1y)
-                    v2 = _velocity_at(b2, p2x, p2y)
-                    slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
-                    if contact_steps == 0 and npts == 1:
-                        c_after = -((v1[0] - v2[0]) * n1x + (v1[1] - v2[1]) * n1y)
-                        residual = c_after + scene.e * c0
-            if impulse:
-                contact_steps += 1
-                quiet = 0
-            elif contact_steps:
+                    contact_steps += 1
+                    quiet = 0
+                    continue
+            elif contact_steps == 0 and free_ptr is not None:
+                y = _cp.cpBodyGetPosition(free_ptr).y
+                if y < 0.0:
+                    raise EngineError(
+                        f"tunnelling: the body passed below the ground (y = {y:.3g} m) without a contact in step {steps}"
+                    )
+            if contact_steps:
                 quiet += 1
                 if quiet >= sep_steps:
                     break
         wall_s = time.perf_counter() - t1
+
+        # Records of the contact steps: arbiter (impulse on its first body,
+        # normal from its first shape to its second, up to two contact points on
+        # each shape and their distances) and the free bodies' state after the step.
+        arb = world.arb.values()
+        counts = _ffi.unpack(world.arb.ints.arr, records)
+        movers_state = world.body.values()
+        per_step = len(movers) * _BODY_STRIDE
+        # Where body 1's and body 2's states sit in a step's body records (None: the ground).
+        slot = {i: j * _BODY_STRIDE for j, i in enumerate(world.free)}
+        slot1, slot2 = slot.get(index1), slot.get(1 - index1)
+        sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
+        slip: list[float] = []
+        jn_total = jt_total = 0.0
+        max_depth = 0.0
+        first_depth: float | None = None
+        c0 = residual = 0.0
+        most_points = 0
+        peak = 0.0
+        impulse_steps = 0
+        segment = 0
+        first_is_0 = swapped = False
+        for r in range(records):
+            while segment < len(segments) and segments[segment][0] == r:
+                _, first_is_0, swapped = segments[segment]
+                segment += 1
+            a = r * _ARB_STRIDE
+            jx, jy, nx, ny = arb[a + _J], arb[a + _J + 1], arb[a + _N], arb[a + _N + 1]
+            # Contact points as cpArbiterGetContactPointSet gives them (on the
+            # first body of cpArbiterGetBodies, then the second), their
+            # distance = dot(point on internal b - point on internal a, internal n).
+            ia, ib = (_PB, _PA) if swapped else (_PA, _PB)
+            inx, iny = (-nx, -ny) if swapped else (nx, ny)
+            npts = counts[r]
+            ax = bx = ay = by = depth = 0.0
+            for i in range(npts):
+                pax, pay, pbx, pby = arb[a + ia[i]], arb[a + ia[i] + 1], arb[a + ib[i]], arb[a + ib[i] + 1]
+                ax += pax
+                ay += pay
+                bx += pbx
+                by += pby
+                if swapped:
+                    distance = (pax - pbx) * inx + (pay - pby) * iny
+                else:
+                    distance = (pbx - pax) * inx + (pby - pay) * iny
+                depth = max(depth, -distance)
+            c = 1.0 / max(npts, 1)
+            ax, ay, bx, by = ax * c, ay * c, bx * c, by * c
+            on1 = first_is_0 == (index1 == 0)  # the arbiter's first shape is body 1's
+            sgn = 1.0 if on1 else -1.0
+            # Normal into body 1: the arbiter's normal points from its first shape to its second.
+            n1x, n1y = -sgn * nx, -sgn * ny
+            j1x, j1y = sgn * jx, sgn * jy
+            tx, ty = n1y, -n1x
+            # Contact points on body 1 and body 2 (Chipmunk's r1, r2 ends).
+            p1x, p1y, p2x, p2y = (ax, ay, bx, by) if on1 else (bx, by, ax, ay)
+            s = r * per_step
+            s1 = None if slot1 is None else s + slot1
+            s2 = None if slot2 is None else s + slot2
+            if first_depth is None:
+                first_depth = depth
+                # Slip before the impact, at the first contact points.
+                dvx, dvy = _scene_relative(sb1, movers_state, s1, p1x, p1y, sb2, s2, p2x, p2y)
+                slip.append(dvx * tx + dvy * ty)
+                c0 = -(dvx * n1x + dvy * n1y)
+            max_depth = max(max_depth, depth)
+            most_points = max(most_points, npts)
+            size = math.hypot(jx, jy)
+            peak = max(peak, size)
+            if size > _QUIET * peak:
+                jn_total += j1x * n1x + j1y * n1y
+                jt_total -= j1x * tx + j1y * ty
+                v1 = _velocity_at(movers_state, s1, p1x, p1y)
+                v2 = _velocity_at(movers_state, s2, p2x, p2y)
+                slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
+                if impulse_steps == 0 and npts == 1:
+                    c_after = -((v1[0] - v2[0]) * n1x + (v1[1] - v2[1]) * n1y)
+                    residual = c_after + scene.e * c0
+                impulse_steps += 1
 
         states = []
         for sb, body in zip(scene.bodies, world.bodies):
@@ -459,6 +689,7 @@ class PymunkEngine:
             notes.append(f"impulse spread over {contact_steps} steps")
         if scene.gravity and contact_steps:
             notes.append("gravity acts during the impact steps")
+        self._give_back(world)
         return Replay(
             engine=self.name,
             version=self.version,
@@ -505,24 +736,26 @@ def _approach(scene: Scene) -> tuple[float, ...]:
 
 def _scene_relative(
     sb1: SceneBody,
-    b1: pymunk.Body,
+    state: list[float],
+    at1: int | None,
     p1x: float,
     p1y: float,
     sb2: SceneBody,
-    b2: pymunk.Body,
+    at2: int | None,
     p2x: float,
     p2y: float,
 ) -> tuple[float, float]:
     """Velocity of body 1's contact point relative to body 2's before the impact
-    (the scene's velocities), world frame, m/s."""
+    (the scene's velocities, lever arms from the recorded positions ``state[at]``),
+    world frame, m/s."""
 
-    def vel(sb: SceneBody, body: pymunk.Body, px: float, py: float) -> tuple[float, float]:
-        if isinstance(sb.shape, Ground):
+    def vel(sb: SceneBody, at: int | None, px: float, py: float) -> tuple[float, float]:
+        if at is None:
             return 0.0, 0.0
-        rx, ry = px - body.position.x, py - body.position.y
+        rx, ry = px - state[at + _P], py - state[at + _P + 1]
         return sb.velocity[0] - sb.omega * ry, sb.velocity[1] + sb.omega * rx
 
-    v1, v2 = vel(sb1, b1, p1x, p1y), vel(sb2, b2, p2x, p2y)
+    v1, v2 = vel(sb1, at1, p1x, p1y), vel(sb2, at2, p2x, p2y)
     return v1[0] - v2[0], v1[1] - v2[1]
 
 

@@ -585,3 +585,114 @@ def test_registry_default_disks_on_ground_are_exact(scene: Scene) -> None:
     r = ENGINE.replay(scene, PRESETS["default"])
     err = world_error(scene, r, t.bodies, t.outcome.C0)
     assert err <= TOLERANCES[("default", "newton-lcp", "disk")]
+
+
+# ---------------------------------------------------------------- Space reuse and the batch readout
+def replay_fields(r: object) -> tuple[object, ...]:
+    """Everything a replay reports except the wall times."""
+    return (
+        r.bodies,  # type: ignore[attr-defined]
+        r.impulse_normal,  # type: ignore[attr-defined]
+        r.impulse_tangent,  # type: ignore[attr-defined]
+        tuple(r.slip.tolist()),  # type: ignore[attr-defined]
+        r.regime,  # type: ignore[attr-defined]
+        r.max_penetration,  # type: ignore[attr-defined]
+        r.steps,  # type: ignore[attr-defined]
+        r.notes,  # type: ignore[attr-defined]
+    )
+
+
+def two_disks_scene() -> Scene:
+    top = SceneBody(Disk(0.1), 1.0, (0.0, 0.1), 0.0, (0.2, -1.0), 0.0)
+    bottom = SceneBody(Disk(0.2), 3.0, (0.0, -0.2), 0.0, (0.0, 0.5), 1.0)
+    return Scene("two disks", (top, bottom), 0.6, 0.4)
+
+
+# Recovery with slop 0 on a 1/60 s step leaves bias velocities in the bodies at
+# the end of a replay; the default preset ends with the arbiter still touching.
+RECOVERING = dataclasses.replace(
+    PRESETS["default"], params=dict(PRESETS["default"].params, collision_slop=0.0, collision_bias=0.1)
+)
+REUSE_CASES = [
+    (scene, settings)
+    for scene in (
+        disk_scene(u=0.5, w=4.0, mu=0.5),
+        rod_scene(u=1.0, mu=0.3),
+        box_scene(mu=0.5),
+        two_disks_scene(),
+        dataclasses.replace(disk_scene(), bodies=(SceneBody(Ground()), disk_scene().bodies[0])),
+    )
+    for settings in (PRESETS["default"], PRESETS["accurate"], RECOVERING)
+]
+
+
+def test_reused_space_replays_equal_fresh_ones_bit_for_bit() -> None:
+    """A reused Space must carry nothing from one replay to the next (cached
+    arbiters with their accumulated impulses, bias velocities): every replay of a
+    family, in any order and after other families, equals a replay in a fresh
+    adapter (a new Space), exactly."""
+    fresh = {i: replay_fields(get_engine("pymunk").replay(s, st)) for i, (s, st) in enumerate(REUSE_CASES)}
+    engine = get_engine("pymunk")
+    order = list(range(len(REUSE_CASES)))
+    for i in order + order[::-1] + order:
+        scene, settings = REUSE_CASES[i]
+        assert replay_fields(engine.replay(scene, settings)) == fresh[i], (scene.name, settings.params)
+
+
+def test_reuse_shares_a_space_within_a_family_only() -> None:
+    engine = get_engine("pymunk")
+    engine.replay(disk_scene(u=0.5), PRESETS["default"])
+    (world,) = engine._worlds.values()  # type: ignore[attr-defined]
+    engine.replay(disk_scene(u=-0.7, w=2.0), PRESETS["default"])  # same shapes, masses, material: same family
+    assert list(engine._worlds.values()) == [world]  # type: ignore[attr-defined]
+    engine.replay(disk_scene(u=0.5, e=0.3), PRESETS["default"])  # other e: another Space
+    engine.replay(disk_scene(u=0.5), PRESETS["accurate"])  # other iterations and params: another Space
+    assert len(engine._worlds) == 3  # type: ignore[attr-defined]
+
+
+def test_reset_drops_the_cached_arbiter() -> None:
+    """After the default preset's disk impact the arbiter is still cached (the disk
+    overlaps for more than the two quiet steps): Chipmunk would hand its impulses
+    to the next contact of the pair. reset() leaves no arbiter in the Space."""
+    engine = get_engine("pymunk")
+    engine.replay(disk_scene(), PRESETS["default"])
+    (world,) = engine._worlds.values()  # type: ignore[attr-defined]
+    fields = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.TOTAL_IMPULSE
+    cached = pymunk.batch.Buffer()
+    pymunk.batch.get_space_arbiters(world.space, fields, cached)
+    assert len(memoryview(cached.int_buf()).cast("P")) == 1
+    world.reset()
+    cleared = pymunk.batch.Buffer()
+    pymunk.batch.get_space_arbiters(world.space, fields, cleared)
+    assert len(memoryview(cleared.int_buf()).cast("P")) == 0
+
+
+@pytest.mark.parametrize("scene", [disk_scene(u=0.5, w=4.0), rod_scene(u=1.0), box_scene(), two_disks_scene()])
+def test_batch_records_match_pymunks_arbiter(scene: Scene) -> None:
+    """The batch readout (pymunk's pmSpaceArbiterIteratorFuncBatched record, the
+    points put in contact-point-set order, the distance recomputed from them)
+    gives exactly what pymunk's own Arbiter reports in a post-solve handler."""
+    from impactbench.engines import pymunk_engine as pe
+
+    settings = PRESETS["default"]
+    world = pe._World(scene, settings, pe._check_params(settings.params))
+    seen: list[tuple[float, ...]] = []
+
+    def post_solve(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        cps = arbiter.contact_point_set
+        p = cps.points[0]
+        seen.append((*arbiter.total_impulse, *cps.normal, *p.point_a, *p.point_b, p.distance))
+
+    world.space.on_collision(post_solve=post_solve)
+    world.place(scene, 0.0)
+    world.space.step(settings.dt)
+    assert world.touching and len(seen) == 1
+    pe._cp.pmSpaceArbiterIteratorFuncBatched(world.arbiter, world.arb.data)
+    f = world.arb.values()
+    a, b = (pe._PB[0], pe._PA[0]) if world.swapped else (pe._PA[0], pe._PB[0])
+    n = (f[pe._N], f[pe._N + 1])
+    inner = (-n[0], -n[1]) if world.swapped else n
+    sign = -1.0 if world.swapped else 1.0
+    distance = sign * ((f[b] - f[a]) * inner[0] + (f[b + 1] - f[a + 1]) * inner[1])
+    got = (f[pe._J], f[pe._J + 1], *n, f[a], f[a + 1], f[b], f[b + 1], distance)
+    assert got == seen[0]
