@@ -185,13 +185,7 @@ def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymu
 _A = pymunk.batch.ArbiterFields
 _B = pymunk.batch.BodyFields
 _ARB_FIELDS = (
-    _A.TOTAL_IMPULSE
-    | _A.NORMAL
-    | _A.CONTACT_COUNT
-    | _A.POINT_A_1
-    | _A.POINT_B_1
-    | _A.POINT_A_2
-    | _A.POINT_B_2
+    _A.TOTAL_IMPULSE | _A.NORMAL | _A.CONTACT_COUNT | _A.POINT_A_1 | _A.POINT_B_1 | _A.POINT_A_2 | _A.POINT_B_2
 )
 _BODY_FIELDS = _B.POSITION | _B.VELOCITY | _B.ANGULAR_VELOCITY
 _ARB_LAYOUT = pymunk.batch.get_arbiter_layout(_ARB_FIELDS)
@@ -281,6 +275,8 @@ class _World:
         self.free = [i for i, sb in enumerate(scene.bodies) if not isinstance(sb.shape, Ground)]
         """Indices (scene order) of the free bodies: their state is recorded each contact step."""
         self.body_ptrs = [b._body for b in self.bodies]
+        self.thinnest = min(_smallest_half_size(b) for b in scene.bodies)
+        """Half the thinnest body size, m."""
         self._pair = tuple(s._shape for s in sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)]))
         self._body_a = _ffi.new("cpBody *[1]")
         self._body_b = _ffi.new("cpBody *[1]")
@@ -389,6 +385,28 @@ def _velocity_at(state: list[float], at: int | None, px: float, py: float) -> tu
     return vx - w * ry, vy + w * rx
 
 
+def _mean_points(
+    arb: list[float], a: int, ia: tuple[int, int], ib: tuple[int, int], npts: int, swapped: bool, inx: float, iny: float
+) -> tuple[float, float, float, float, float]:
+    """Mean contact points on the two shapes (contact-point-set order) of the arbiter
+    record at ``arb[a]`` and the deepest overlap, m; distance of a point pair =
+    dot(point on the internal b - point on the internal a, internal normal)."""
+    ax = ay = bx = by = depth = 0.0
+    for i in range(npts):
+        pax, pay, pbx, pby = arb[a + ia[i]], arb[a + ia[i] + 1], arb[a + ib[i]], arb[a + ib[i] + 1]
+        ax += pax
+        ay += pay
+        bx += pbx
+        by += pby
+        if swapped:
+            distance = (pax - pbx) * inx + (pay - pby) * iny
+        else:
+            distance = (pbx - pax) * inx + (pby - pay) * iny
+        depth = max(depth, -distance)
+    c = 1.0 / max(npts, 1)
+    return ax * c, ay * c, bx * c, by * c, depth
+
+
 def _check_first_normal(nx: float, ny: float, on1: bool) -> None:
     """Raise EngineError unless the first contact's normal into body 1 (from the
     arbiter's normal (nx, ny) and whether its first shape is body 1's) is the
@@ -396,7 +414,9 @@ def _check_first_normal(nx: float, ny: float, on1: bool) -> None:
     sgn = 1.0 if on1 else -1.0
     n1x, n1y = -sgn * nx, -sgn * ny
     if n1y < 0.5:
-        raise EngineError(f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y")
+        raise EngineError(
+            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y"
+        )
 
 
 class PymunkEngine:
@@ -607,20 +627,15 @@ class PymunkEngine:
             ia, ib = (_PB, _PA) if swapped else (_PA, _PB)
             inx, iny = (-nx, -ny) if swapped else (nx, ny)
             npts = counts[r]
-            ax = bx = ay = by = depth = 0.0
-            for i in range(npts):
-                pax, pay, pbx, pby = arb[a + ia[i]], arb[a + ia[i] + 1], arb[a + ib[i]], arb[a + ib[i] + 1]
-                ax += pax
-                ay += pay
-                bx += pbx
-                by += pby
+            if npts == 1:
+                ax, ay, bx, by = arb[a + ia[0]], arb[a + ia[0] + 1], arb[a + ib[0]], arb[a + ib[0] + 1]
                 if swapped:
-                    distance = (pax - pbx) * inx + (pay - pby) * iny
+                    distance = (ax - bx) * inx + (ay - by) * iny
                 else:
-                    distance = (pbx - pax) * inx + (pby - pay) * iny
-                depth = max(depth, -distance)
-            c = 1.0 / max(npts, 1)
-            ax, ay, bx, by = ax * c, ay * c, bx * c, by * c
+                    distance = (bx - ax) * inx + (by - ay) * iny
+                depth = -distance if distance < 0.0 else 0.0
+            else:
+                ax, ay, bx, by, depth = _mean_points(arb, a, ia, ib, npts, swapped, inx, iny)
             on1 = first_is_0 == (index1 == 0)  # the arbiter's first shape is body 1's
             sgn = 1.0 if on1 else -1.0
             # Normal into body 1: the arbiter's normal points from its first shape to its second.
@@ -638,10 +653,13 @@ class PymunkEngine:
                 dvx, dvy = _scene_relative(sb1, movers_state, s1, p1x, p1y, sb2, s2, p2x, p2y)
                 slip.append(dvx * tx + dvy * ty)
                 c0 = -(dvx * n1x + dvy * n1y)
-            max_depth = max(max_depth, depth)
-            most_points = max(most_points, npts)
+            if depth > max_depth:
+                max_depth = depth
+            if npts > most_points:
+                most_points = npts
             size = math.hypot(jx, jy)
-            peak = max(peak, size)
+            if size > peak:
+                peak = size
             if size > _QUIET * peak:
                 jn_total += j1x * n1x + j1y * n1y
                 jt_total -= j1x * tx + j1y * ty
@@ -654,24 +672,25 @@ class PymunkEngine:
                 impulse_steps += 1
 
         states = []
-        for sb, body in zip(scene.bodies, world.bodies):
+        for sb, ptr in zip(scene.bodies, world.body_ptrs):
             if isinstance(sb.shape, Ground):
                 states.append(BodyState(0.0, 0.0, 0.0))
                 continue
-            vx, vy = body.velocity
-            w = body.angular_velocity
-            if not all(math.isfinite(q) for q in (vx, vy, w, body.position.x, body.position.y)):
+            v, p, w = _cp.cpBodyGetVelocity(ptr), _cp.cpBodyGetPosition(ptr), _cp.cpBodyGetAngularVelocity(ptr)
+            vx, vy, py = v.x, v.y, p.y
+            if not (
+                math.isfinite(vx)
+                and math.isfinite(vy)
+                and math.isfinite(w)
+                and math.isfinite(p.x)
+                and math.isfinite(py)
+            ):
                 raise EngineError(f"non-finite state after {steps} steps: the engine diverged")
-            states.append(BodyState(float(vx), float(vy), float(w)))
-        thinnest = min(_smallest_half_size(b) for b in scene.bodies)
-        if max_depth > thinnest:
-            notes.append(f"overlap {max_depth:.3g} m exceeds half the thinnest body size {thinnest:.3g} m")
-        if kinds[0] != kinds[1]:
-            for sb, body in zip(scene.bodies, world.bodies):
-                if not isinstance(sb.shape, Ground) and body.position.y < 0.0:
-                    raise EngineError(
-                        f"tunnelling: a body's centre ended below the ground (y = {body.position.y:.3g} m)"
-                    )
+            if ground and py < 0.0:
+                raise EngineError(f"tunnelling: a body's centre ended below the ground (y = {py:.3g} m)")
+            states.append(BodyState(vx, vy, w))
+        if max_depth > world.thinnest:
+            notes.append(f"overlap {max_depth:.3g} m exceeds half the thinnest body size {world.thinnest:.3g} m")
         slip_arr = np.asarray(slip, dtype=np.float64)
         scale = max(abs(s) for s in (slip_arr[0], *_approach(scene))) if slip_arr.size else 1.0
         regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
