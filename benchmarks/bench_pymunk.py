@@ -19,9 +19,9 @@ medians measured in the same run) of
 - loop/bare: **the target's ratio** (the harness's overhead over the engine's
   bare stepping for the same steps; target < 1.2), also loop/C step;
 - replay/bare: the whole replay over the same number of bare steps;
-- new bare: ``space.step`` on a Space that has never stepped (Chipmunk
-  allocates its contact buffers and arbiter on the first contact), us per step,
-  and 1st loop/: the first replay's stepping loop over it (a new family).
+- 1st loop: the stepping loop of a family's first replay, us per step (a
+  Space that has never stepped is slower: Chipmunk allocates its arbiter and
+  contact buffers at the first contact).
 
 The ``gap`` rows start the body 5 cm above the ground with dt = 1e-4 s, so
 the replay runs several hundred steps and the per-step cost dominates.
@@ -106,13 +106,11 @@ def bare(world: _World, scene: Scene, settings: Settings, steps: int, direct: bo
 
 def measure(scene: Scene, settings: Settings, label: str, repeat: int) -> None:
     engine = PymunkEngine()
-    first, first_loop, fresh = [], [], []
+    first, first_loop = [], []
     for _ in range(max(5, repeat // 4)):
         r = PymunkEngine().replay(scene, settings)
         first.append(r.build_s)
-        first_loop.append(r.wall_s)
-        fresh.append(bare(bare_world(scene, settings), scene, settings, r.steps, direct=False))
-    f_loop, f_bare = statistics.median(first_loop), statistics.median(fresh)
+        first_loop.append(r.wall_s / r.steps)
     engine.replay(scene, settings)  # the family's Space is now cached
     reuse, loop, total, plain, direct = [], [], [], [], []
     world = bare_world(scene, settings)
@@ -132,7 +130,7 @@ def measure(scene: Scene, settings: Settings, label: str, repeat: int) -> None:
         f"{scene.name:8} {label:8} {steps:5d} {statistics.median(first) * 1e6:8.1f} "
         f"{statistics.median(reuse) * 1e6:8.1f} {b / steps * 1e6:8.2f} {c / steps * 1e6:8.2f} "
         f"{lp / steps * 1e6:8.2f} {t * 1e6:9.1f} {lp / b:9.2f} {lp / c:8.2f} {t / b:11.2f} "
-        f"{f_bare / steps * 1e6:9.2f} {f_loop / f_bare:9.2f}"
+        f"{statistics.median(first_loop) * 1e6:9.2f}"
     )
 
 
@@ -146,7 +144,7 @@ def main() -> None:
     print(
         f"{'scene':8} {'preset':8} {'steps':>5} {'build us':>8} {'reuse us':>8} {'bare us':>8} "
         f"{'C step':>8} {'loop us':>8} {'replay us':>9} {'loop/bare':>9} {'loop/C':>8} {'replay/bare':>11} "
-        f"{'new bare':>9} {'1st loop/':>9}"
+        f"{'1st loop':>9}"
     )
     for scene in scenes():
         for preset in ("default", "accurate"):

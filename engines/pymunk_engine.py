@@ -185,13 +185,24 @@ def _make_shape(body: pymunk.Body, shape: Any, ground_half_width: float) -> pymu
 _A = pymunk.batch.ArbiterFields
 _B = pymunk.batch.BodyFields
 _ARB_FIELDS = (
-    _A.TOTAL_IMPULSE | _A.NORMAL | _A.CONTACT_COUNT | _A.POINT_A_1 | _A.POINT_B_1 | _A.POINT_A_2 | _A.POINT_B_2
+    _A.BODY_A_ID
+    | _A.TOTAL_IMPULSE
+    | _A.NORMAL
+    | _A.CONTACT_COUNT
+    | _A.POINT_A_1
+    | _A.POINT_B_1
+    | _A.POINT_A_2
+    | _A.POINT_B_2
 )
+_PROBE_FIELDS = _A.CONTACT_COUNT
 _BODY_FIELDS = _B.POSITION | _B.VELOCITY | _B.ANGULAR_VELOCITY
 _ARB_LAYOUT = pymunk.batch.get_arbiter_layout(_ARB_FIELDS)
 _BODY_LAYOUT = pymunk.batch.get_body_layout(_BODY_FIELDS)
 _ARB_STRIDE = _ARB_LAYOUT.float_stride
 _BODY_STRIDE = _BODY_LAYOUT.float_stride
+_ARB_INTS = _ARB_LAYOUT.int_stride
+_BODY_A = _ARB_LAYOUT[_A.BODY_A_ID][0]
+_COUNT = _ARB_LAYOUT[_A.CONTACT_COUNT][0]
 _J = _ARB_LAYOUT[_A.TOTAL_IMPULSE][0]
 _N = _ARB_LAYOUT[_A.NORMAL][0]
 _PA = (_ARB_LAYOUT[_A.POINT_A_1][0], _ARB_LAYOUT[_A.POINT_A_2][0])
@@ -200,11 +211,15 @@ _P = _BODY_LAYOUT[_B.POSITION][0]
 _V = _BODY_LAYOUT[_B.VELOCITY][0]
 _W = _BODY_LAYOUT[_B.ANGULAR_VELOCITY][0]
 """Record layouts of pymunk's batch readers (``pmSpaceArbiterIteratorFuncBatched``,
-``pmSpaceBodyGetIteratorFuncBatched``), which append one record of C doubles per call.
-The arbiter record holds ``cpArbiterGetNormal`` (in the order of ``cpArbiterGetBodies``)
-but ``cpArbiterGetPointA/B`` in the arbiter's internal order, which differs when the
-arbiter is ``swapped``; the distances are computed from the points as
+``pmSpaceBodyGetIteratorFuncBatched``), which append one record per call (doubles;
+the body id of ``cpArbiterGetBodies``' first body and the contact count as
+integers). The arbiter record holds ``cpArbiterGetNormal``, in the order of
+``cpArbiterGetBodies``, and ``cpArbiterGetPointA/B`` in the arbiter's internal
+order; the two agree because the Space has only Chipmunk's default collision
+handler, whose type A is the wildcard, so no arbiter is ever ``swapped``
+(``cpArbiterUpdate``). The distances are computed from the points as
 ``cpArbiterGetContactPointSet`` does (``cpArbiterGetDepth`` rounds differently)."""
+_ARBITER_READER = _ffi.addressof(_cp, "pmSpaceArbiterIteratorFuncBatched")
 _CACHE_SIZE = 8
 """Spaces kept per adapter for reuse (one per scene family and settings)."""
 
@@ -235,12 +250,12 @@ class _World:
 
     A Space serves every replay of one scene family (same shapes, masses,
     material and Space settings): :meth:`reset` makes a used Space behave as a
-    fresh one. A contact's start comes from a ``begin`` handler (called once per
-    contact, not per step), its end from ``cpArbiterGetCount``, which is 0 once
-    Chipmunk has cached the arbiter (no ``separate`` handler); while a contact
-    lasts, each step appends one arbiter record and one record per free body to
-    C arrays through pymunk's batch readers, so the stepping loop creates no
-    Python objects.
+    fresh one. No Python runs inside a step (no collision handler): after each
+    step one call of pymunk's batch arbiter reader over the Space's cached
+    arbiters (at most one: the Space holds one pair of shapes) with only the
+    contact count tells whether the pair is in contact (a cached, separated
+    arbiter has count 0); while it is, the step appends one arbiter record and
+    one record per free body to C arrays, so the loop creates no Python objects.
     """
 
     def __init__(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
@@ -281,35 +296,13 @@ class _World:
         self._body_a = _ffi.new("cpBody *[1]")
         self._body_b = _ffi.new("cpBody *[1]")
         self._body0 = self.body_ptrs[0]
-        self.touching = False
-        """Whether a contact has begun and was not yet seen to end."""
-        self.arbiter: Any = None
-        """Chipmunk arbiter of the current contact (valid while touching)."""
-        self.first_is_0 = True
-        """Whether the arbiter's first body (``cpArbiterGetBodies``) is scene body 0."""
-        self.swapped = False
-        """Whether the arbiter is swapped (its internal order is not ``cpArbiterGetBodies``')."""
-        self.begins = 0
-        """Contacts begun since the last reset."""
+        self.body0_id = int(_ffi.cast("uintptr_t", _cp.cpBodyGetUserData(self.body_ptrs[0])))
+        """Chipmunk user data of scene body 0 (pymunk's ``Body.id``), as the batch reader writes it."""
+        self.probe = _Records(_PROBE_FIELDS)
         self.arb = _Records(_ARB_FIELDS)
         self.body = _Records(_BODY_FIELDS)
         self.key: tuple[Any, ...] = ()
         """The scene family this Space serves (see :func:`_family`)."""
-        space.on_collision(begin=self._begin)
-
-    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
-        """A contact starts. Never raises: pymunk would swallow the exception."""
-        arb = arbiter._arbiter
-        _cp.cpArbiterGetBodies(arb, self._body_a, self._body_b)
-        self.first_is_0 = self._body_a[0] == self._body0
-        # cpArbiterGetContactPointSet swaps pointA and pointB for a swapped
-        # arbiter, cpArbiterGetPointA does not (equal points: the order is moot).
-        cps = _cp.cpArbiterGetContactPointSet(arb)
-        pa = _cp.cpArbiterGetPointA(arb, 0)
-        self.swapped = cps.points[0].pointA.x != pa.x or cps.points[0].pointA.y != pa.y
-        self.arbiter = arb
-        self.touching = True
-        self.begins += 1
 
     def reset(self) -> None:
         """Make a used Space behave as a fresh one. Chipmunk keeps a separated
@@ -327,9 +320,7 @@ class _World:
             _cp.cpSpaceAddShape(sp, shape)
         for i in self.free:
             _cp.cpBodyUpdatePosition(self.body_ptrs[i], 0.0)
-        self.touching = False
-        self.arbiter = None
-        self.begins = 0
+        self.probe.clear()
         self.arb.clear()
         self.body.clear()
 
@@ -385,24 +376,18 @@ def _velocity_at(state: list[float], at: int | None, px: float, py: float) -> tu
     return vx - w * ry, vy + w * rx
 
 
-def _mean_points(
-    arb: list[float], a: int, ia: tuple[int, int], ib: tuple[int, int], npts: int, swapped: bool, inx: float, iny: float
-) -> tuple[float, float, float, float, float]:
-    """Mean contact points on the two shapes (contact-point-set order) of the arbiter
-    record at ``arb[a]`` and the deepest overlap, m; distance of a point pair =
-    dot(point on the internal b - point on the internal a, internal normal)."""
+def _mean_points(arb: list[float], a: int, npts: int, nx: float, ny: float) -> tuple[float, float, float, float, float]:
+    """Mean contact points on the two shapes of the arbiter record at ``arb[a]``
+    and the deepest overlap, m; distance of a point pair = dot(point on b - point
+    on a, normal)."""
     ax = ay = bx = by = depth = 0.0
     for i in range(npts):
-        pax, pay, pbx, pby = arb[a + ia[i]], arb[a + ia[i] + 1], arb[a + ib[i]], arb[a + ib[i] + 1]
+        pax, pay, pbx, pby = arb[a + _PA[i]], arb[a + _PA[i] + 1], arb[a + _PB[i]], arb[a + _PB[i] + 1]
         ax += pax
         ay += pay
         bx += pbx
         by += pby
-        if swapped:
-            distance = (pax - pbx) * inx + (pay - pby) * iny
-        else:
-            distance = (pbx - pax) * inx + (pby - pay) * iny
-        depth = max(depth, -distance)
+        depth = max(depth, -((pbx - pax) * nx + (pby - pay) * ny))
     c = 1.0 / max(npts, 1)
     return ax * c, ay * c, bx * c, by * c, depth
 
@@ -531,14 +516,14 @@ class PymunkEngine:
         mover0 = movers[0]
         mover1 = movers[1] if len(movers) > 1 else None
         step = _cp.cpSpaceStep
-        push_arbiter = _cp.pmSpaceArbiterIteratorFuncBatched
+        each_arbiter = _cp.cpSpaceEachCachedArbiter
+        reader = _ARBITER_READER
         push_body = _cp.pmSpaceBodyGetIteratorFuncBatched
-        count = _cp.cpArbiterGetCount
         space_ptr = world.space_ptr
-        arb_data, arb_floats = world.arb.data, world.arb.floats
+        probe_data, probe_ints = world.probe.data, world.probe.ints
+        arb_data, arb_floats, arb_ints = world.arb.data, world.arb.floats, world.arb.ints
         body_data = world.body.data
-        segments: list[tuple[int, bool, bool]] = []  # (first record, first_is_0, swapped) per contact
-        begins = records = 0
+        records = 0
         peak = 0.0
         contact_steps = quiet = 0
         sep_steps = int(params["separation_steps"])
@@ -557,16 +542,14 @@ class PymunkEngine:
                 raise EngineError(f"no separation within max_steps {max_steps} ({contact_steps} steps with impulse)")
             step(space_ptr, dt)
             steps += 1
-            touching = world.touching
-            if touching and not count(world.arbiter):
-                # The arbiter is cached (separated); it must not be read again:
-                # Chipmunk may pool it, and cpArbiterGetPointA asserts on it.
-                world.touching = touching = False
+            # Contact count of the pair's cached arbiter, if any (0: separated).
+            each_arbiter(space_ptr, reader, probe_data)
+            touching = False
+            if probe_ints.num:
+                probe_ints.num = 0
+                touching = probe_ints.arr[0] != 0
             if touching:
-                if world.begins != begins:
-                    begins = world.begins
-                    segments.append((records, world.first_is_0, world.swapped))
-                push_arbiter(world.arbiter, arb_data)
+                each_arbiter(space_ptr, reader, arb_data)
                 push_body(mover0, body_data)
                 if mover1 is not None:
                     push_body(mover1, body_data)
@@ -574,7 +557,8 @@ class PymunkEngine:
                 k = records * _ARB_STRIDE + _J
                 size = math.hypot(f[k], f[k + 1])
                 if records == 0 and ground:
-                    _check_first_normal(f[_N], f[_N + 1], segments[0][1] == (index1 == 0))
+                    first_is_0 = arb_ints.arr[_BODY_A] == world.body0_id
+                    _check_first_normal(f[_N], f[_N + 1], first_is_0 == (index1 == 0))
                 records += 1
                 if size > peak:
                     peak = size
@@ -598,7 +582,7 @@ class PymunkEngine:
         # normal from its first shape to its second, up to two contact points on
         # each shape and their distances) and the free bodies' state after the step.
         arb = world.arb.values()
-        counts = _ffi.unpack(world.arb.ints.arr, records)
+        ints = _ffi.unpack(world.arb.ints.arr, records * _ARB_INTS)
         movers_state = world.body.values()
         per_step = len(movers) * _BODY_STRIDE
         # Where body 1's and body 2's states sit in a step's body records (None: the ground).
@@ -613,29 +597,20 @@ class PymunkEngine:
         most_points = 0
         peak = 0.0
         impulse_steps = 0
-        segment = 0
-        first_is_0 = swapped = False
+        body0_id = world.body0_id
         for r in range(records):
-            while segment < len(segments) and segments[segment][0] == r:
-                _, first_is_0, swapped = segments[segment]
-                segment += 1
             a = r * _ARB_STRIDE
+            first_is_0 = ints[r * _ARB_INTS + _BODY_A] == body0_id
+            npts = ints[r * _ARB_INTS + _COUNT]
             jx, jy, nx, ny = arb[a + _J], arb[a + _J + 1], arb[a + _N], arb[a + _N + 1]
-            # Contact points as cpArbiterGetContactPointSet gives them (on the
-            # first body of cpArbiterGetBodies, then the second), their
-            # distance = dot(point on internal b - point on internal a, internal n).
-            ia, ib = (_PB, _PA) if swapped else (_PA, _PB)
-            inx, iny = (-nx, -ny) if swapped else (nx, ny)
-            npts = counts[r]
+            # Contact points (on the first body of cpArbiterGetBodies, then the
+            # second); distance = dot(point on b - point on a, normal).
             if npts == 1:
-                ax, ay, bx, by = arb[a + ia[0]], arb[a + ia[0] + 1], arb[a + ib[0]], arb[a + ib[0] + 1]
-                if swapped:
-                    distance = (ax - bx) * inx + (ay - by) * iny
-                else:
-                    distance = (bx - ax) * inx + (by - ay) * iny
+                ax, ay, bx, by = arb[a + _PA[0]], arb[a + _PA[0] + 1], arb[a + _PB[0]], arb[a + _PB[0] + 1]
+                distance = (bx - ax) * nx + (by - ay) * ny
                 depth = -distance if distance < 0.0 else 0.0
             else:
-                ax, ay, bx, by, depth = _mean_points(arb, a, ia, ib, npts, swapped, inx, iny)
+                ax, ay, bx, by, depth = _mean_points(arb, a, npts, nx, ny)
             on1 = first_is_0 == (index1 == 0)  # the arbiter's first shape is body 1's
             sgn = 1.0 if on1 else -1.0
             # Normal into body 1: the arbiter's normal points from its first shape to its second.

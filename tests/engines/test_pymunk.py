@@ -667,32 +667,45 @@ def test_reset_drops_the_cached_arbiter() -> None:
     assert len(memoryview(cleared.int_buf()).cast("P")) == 0
 
 
-@pytest.mark.parametrize("scene", [disk_scene(u=0.5, w=4.0), rod_scene(u=1.0), box_scene(), two_disks_scene()])
+@pytest.mark.parametrize(
+    "scene",
+    [
+        disk_scene(u=0.5, w=4.0),
+        rod_scene(u=1.0),
+        box_scene(),
+        box_scene(theta_deg=0.0),  # flat: two contact points
+        two_disks_scene(),
+        dataclasses.replace(disk_scene(), bodies=(SceneBody(Ground()), disk_scene().bodies[0])),
+    ],
+)
 def test_batch_records_match_pymunks_arbiter(scene: Scene) -> None:
-    """The batch readout (pymunk's pmSpaceArbiterIteratorFuncBatched record, the
-    points put in contact-point-set order, the distance recomputed from them)
-    gives exactly what pymunk's own Arbiter reports in a post-solve handler."""
+    """The batch readout (pymunk's pmSpaceArbiterIteratorFuncBatched record over
+    the Space's cached arbiters, the distance recomputed from the points) gives
+    exactly what pymunk's own Arbiter reports in a post-solve handler; in
+    particular the arbiter is not swapped (points and normal in one order)."""
     from impactbench.engines import pymunk_engine as pe
 
     settings = PRESETS["default"]
     world = pe._World(scene, settings, pe._check_params(settings.params))
-    seen: list[tuple[float, ...]] = []
+    seen: list[tuple[object, ...]] = []
 
     def post_solve(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         cps = arbiter.contact_point_set
-        p = cps.points[0]
-        seen.append((*arbiter.total_impulse, *cps.normal, *p.point_a, *p.point_b, p.distance))
+        points = tuple((*p.point_a, *p.point_b, p.distance) for p in cps.points)
+        seen.append((arbiter.bodies[0].id, *arbiter.total_impulse, *cps.normal, points))
 
     world.space.on_collision(post_solve=post_solve)
     world.place(scene, 0.0)
     world.space.step(settings.dt)
-    assert world.touching and len(seen) == 1
-    pe._cp.pmSpaceArbiterIteratorFuncBatched(world.arbiter, world.arb.data)
+    assert len(seen) == 1
+    pe._cp.cpSpaceEachCachedArbiter(world.space_ptr, pe._ARBITER_READER, world.arb.data)
     f = world.arb.values()
-    a, b = (pe._PB[0], pe._PA[0]) if world.swapped else (pe._PA[0], pe._PB[0])
-    n = (f[pe._N], f[pe._N + 1])
-    inner = (-n[0], -n[1]) if world.swapped else n
-    sign = -1.0 if world.swapped else 1.0
-    distance = sign * ((f[b] - f[a]) * inner[0] + (f[b + 1] - f[a + 1]) * inner[1])
-    got = (f[pe._J], f[pe._J + 1], *n, f[a], f[a + 1], f[b], f[b + 1], distance)
+    ints = pe._ffi.unpack(world.arb.ints.arr, world.arb.ints.num)
+    assert len(f) == pe._ARB_STRIDE  # one arbiter
+    nx, ny = f[pe._N], f[pe._N + 1]
+    points = []
+    for i in range(ints[pe._COUNT]):
+        a, b = pe._PA[i], pe._PB[i]
+        points.append((f[a], f[a + 1], f[b], f[b + 1], (f[b] - f[a]) * nx + (f[b + 1] - f[a + 1]) * ny))
+    got = (ints[pe._BODY_A], f[pe._J], f[pe._J + 1], nx, ny, tuple(points))
     assert got == seen[0]
