@@ -293,9 +293,6 @@ class _World:
         self.thinnest = min(_smallest_half_size(b) for b in scene.bodies)
         """Half the thinnest body size, m."""
         self._pair = tuple(s._shape for s in sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)]))
-        self._body_a = _ffi.new("cpBody *[1]")
-        self._body_b = _ffi.new("cpBody *[1]")
-        self._body0 = self.body_ptrs[0]
         self.body0_id = int(_ffi.cast("uintptr_t", _cp.cpBodyGetUserData(self.body_ptrs[0])))
         """Chipmunk user data of scene body 0 (pymunk's ``Body.id``), as the batch reader writes it."""
         self.probe = _Records(_PROBE_FIELDS)
