@@ -709,3 +709,15 @@ def test_batch_records_match_pymunks_arbiter(scene: Scene) -> None:
         points.append((f[a], f[a + 1], f[b], f[b + 1], (f[b] - f[a]) * nx + (f[b + 1] - f[a + 1]) * ny))
     got = (ints[pe._BODY_A], f[pe._J], f[pe._J + 1], nx, ny, tuple(points))
     assert got == seen[0]
+
+
+def test_a_failed_replay_drops_its_space() -> None:
+    """A replay that raises (here: the step budget ends inside the impact) leaves
+    no Space behind for its family, and the next replay equals a fresh one."""
+    engine = get_engine("pymunk")
+    short = dataclasses.replace(PRESETS["accurate"], max_steps=2)
+    with pytest.raises(EngineError, match="no separation"):
+        engine.replay(disk_scene(), short)
+    assert len(engine._worlds) == 0  # type: ignore[attr-defined]
+    fresh = replay_fields(get_engine("pymunk").replay(disk_scene(), PRESETS["accurate"]))
+    assert replay_fields(engine.replay(disk_scene(), PRESETS["accurate"])) == fresh
