@@ -691,7 +691,14 @@ class PybulletEngine:
                     "(GJK/EPA on two cylinders; diskAsSphere avoids it)"
                 )
         if gap0 > _GAP_TOLERANCE:
-            notes.append(f"first contact at a gap of {gap0:.3g} m: the bounce loses up to gap/dt = {gap0 / dt:.3g} m/s")
+            # Bullet makes the contact once the gap is below contactBreakingThreshold,
+            # so that (or the starting gap, if smaller) bounds the gap it is seen at.
+            breaking = float(prep.params.get("contactBreakingThreshold", PYBULLET_DEFAULTS["contactBreakingThreshold"]))
+            seen = min(gap0, breaking)
+            notes.append(
+                f"first contact at a gap of {seen:.3g} m (bodies start {gap0:.3g} m apart, contacts are made "
+                f"within contactBreakingThreshold {breaking:g} m): the bounce loses up to gap/dt = {seen / dt:.3g} m/s"
+            )
         elif gap0 < -_GAP_TOLERANCE:
             notes.append(f"bodies start overlapping by {-gap0:.3g} m: the solver pushes them apart")
         if 0.0 < C0 < threshold and scene.e > 0:
