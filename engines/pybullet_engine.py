@@ -39,7 +39,17 @@ from typing import Any
 import numpy as np
 import pybullet
 
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration, validate_scene
+from impactbench.scene import (
+    Box,
+    Disk,
+    Ground,
+    Rod,
+    Scene,
+    SceneBody,
+    bounding_radius,
+    radius_of_gyration,
+    validate_scene,
+)
 
 from .base import BodyState, EngineError, Replay, Settings
 
@@ -309,18 +319,6 @@ def _build_body(client: int, body: SceneBody, disk_as_sphere: bool = False) -> i
     return body_id
 
 
-def _extent(body: SceneBody) -> float:
-    """Largest distance of the body's surface from its cg, m."""
-    shape = body.shape
-    if isinstance(shape, Disk):
-        return shape.radius
-    if isinstance(shape, Rod):
-        return shape.length / 2 + shape.thickness / 2
-    if isinstance(shape, Box):
-        return math.hypot(shape.width, shape.height) / 2
-    return 0.0
-
-
 State = tuple[float, float, float, float, float, float]
 """(x, y, angle, u, v, omega) of one body, scene frame."""
 Closest = tuple[float, tuple[float, float], tuple[float, float]]
@@ -519,7 +517,7 @@ class PybulletEngine:
             states=tuple(
                 (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
             ),
-            extents=(_extent(b1), _extent(b2)),
+            extents=(bounding_radius(b1), bounding_radius(b2)),
             disks=isinstance(b1.shape, Disk) and isinstance(b2.shape, Disk),
         )
         _remember(self._scenes, id(scene), (scene, info))

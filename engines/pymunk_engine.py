@@ -43,7 +43,7 @@ import pymunk.batch
 from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, bounding_radius, radius_of_gyration
 
 from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
 
@@ -115,18 +115,6 @@ def _check_params(params: Mapping[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def _extent(body: SceneBody) -> float:
-    """Half the largest size of a body's shape, m (0 for the ground)."""
-    shape = body.shape
-    if isinstance(shape, Disk):
-        return shape.radius
-    if isinstance(shape, Rod):
-        return shape.length / 2.0 + shape.thickness / 2.0
-    if isinstance(shape, Box):
-        return 0.5 * math.hypot(shape.width, shape.height)
-    return 0.0
-
-
 def _smallest_half_size(body: SceneBody) -> float:
     """Half the thinnest size of a body's shape, m (inf for the ground)."""
     shape = body.shape
@@ -142,7 +130,7 @@ def _smallest_half_size(body: SceneBody) -> float:
 def _ground_half_width(scene: Scene) -> float:
     """Half-width of the static box that stands for the ground, m: 100 times the
     scene's size, at least 100 m."""
-    span = max(abs(c) for b in scene.bodies for c in b.position) + sum(_extent(b) for b in scene.bodies)
+    span = max(abs(c) for b in scene.bodies for c in b.position) + sum(bounding_radius(b) for b in scene.bodies)
     return max(100.0, 100.0 * span)
 
 

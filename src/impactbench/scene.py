@@ -49,6 +49,7 @@ __all__ = [
     "Shape",
     "Truth",
     "analytic",
+    "bounding_radius",
     "contact",
     "contact_velocity",
     "load_scene",
@@ -144,6 +145,18 @@ class BodyState:
     """Velocity of the cg along world y, m/s."""
     omega: float
     """Angular velocity, counter-clockwise, rad/s."""
+
+
+def bounding_radius(body: SceneBody) -> float:
+    """Largest distance of the body's surface from its cg, m (0 for the ground)."""
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return shape.radius
+    if isinstance(shape, Rod):
+        return shape.length / 2.0 + shape.thickness / 2.0
+    if isinstance(shape, Box):
+        return 0.5 * math.hypot(shape.width, shape.height)
+    return 0.0
 
 
 def radius_of_gyration(body: SceneBody) -> float:
