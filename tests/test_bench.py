@@ -22,6 +22,7 @@ def test_quick_bench_writes_results_and_diagrams(tmp_path: Path, capsys: pytest.
     assert {r["engine"] for r in engines} == {"pymunk", "pybullet", "mujoco"}
     assert {r["preset"] for r in engines} == {"default", "accurate"}
     assert {r["regime"] for r in engines} == {"sliding", "sticking", "reversal"}
+    assert {r["group"] for r in engines} == {"sliding", "sticking", "reversal", "hard"}
     assert "vs Routh-Poisson (physics)" in text and "pybullet" in text
     page = (tmp_path / "index.html").read_text()
     for name in ("errors-by-regime.svg", "cost-vs-error.svg", "fig4a.svg"):

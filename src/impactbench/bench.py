@@ -87,7 +87,14 @@ def engine_rows(*, quick: bool, progress: bool = True) -> list[dict[str, Any]]:
         for preset in ("default", "accurate"):
             result = compare(scene, preset=preset)
             for engine, entry in result["engines"].items():
-                row = {"scene": scene.name, "regime": result["truth"]["regime"], "engine": engine, "preset": preset}
+                regime = result["truth"]["regime"]
+                row = {
+                    "scene": scene.name,
+                    "regime": regime,
+                    "group": "hard" if "hard" in scene.tags else regime,
+                    "engine": engine,
+                    "preset": preset,
+                }
                 if "error" in entry:
                     rows.append({**row, "error": entry["error"]})
                     continue
@@ -106,10 +113,10 @@ def engine_rows(*, quick: bool, progress: bool = True) -> list[dict[str, Any]]:
 
 
 def _summary(rows: list[dict[str, Any]]) -> str:
-    """Median and worst velocity error per engine, preset and regime."""
+    """Median and worst velocity error per engine, preset and regime (``hard`` scenes apart)."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault((row["engine"], row["preset"], row["regime"]), []).append(row)
+        groups.setdefault((row["engine"], row["preset"], row["group"]), []).append(row)
     head = (
         f"{'engine':<10}{'preset':<10}{'regime':<10}{'n':>3}{'fail':>5}"
         f"{'physics med':>13}{'max':>10}{'model med':>11}{'max':>10}{'ms/impact':>11}"

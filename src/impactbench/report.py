@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 __all__ = ["write_dashboard"]
 
-_REGIMES = ("sliding", "sticking", "reversal")
+_REGIMES = ("sliding", "sticking", "reversal", "hard")
 _ENGINE_COLOURS = {"pymunk": "#1b9e77", "pybullet": "#d95f02", "mujoco": "#7570b3"}
 
 
@@ -25,7 +25,7 @@ def _groups(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, str, str], list[d
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for row in rows:
         if "error" not in row:
-            groups.setdefault((row["engine"], row["preset"], row["regime"]), []).append(row)
+            groups.setdefault((row["engine"], row["preset"], row["group"]), []).append(row)
     return groups
 
 
@@ -160,7 +160,7 @@ figure {{ display: inline-block; margin: 0.5em; }}
 <h1>{html.escape(title)}</h1>
 <h2>Engines against the ground truth</h2>
 <p class="note">Velocity error: the largest error in u, v or k&middot;omega of a free body, over the approach
-speed C0. <b>physics</b>: against Routh-Poisson, the rigid-body answer. <b>model</b>: against the one-step
+speed C0; scenarios tagged <i>hard</i> (grazing incidence, extreme mass ratio, regime edges) form their own group. <b>physics</b>: against Routh-Poisson, the rigid-body answer. <b>model</b>: against the one-step
 newton-lcp impulse, the model these engines solve: what remains there is the engine's numerics.</p>
 <img src="errors-by-regime.svg" alt="median error per regime, engine and preset" width="1000">
 {engines}
