@@ -260,31 +260,24 @@ finite = st.floats(-3.0, 3.0, allow_nan=False)
 positive = st.floats(0.01, 10.0)
 
 
+movable_bodies = st.builds(
+    ib.Body,
+    mass=positive,
+    k=st.floats(0.01, 2.0),
+    x=finite,
+    y=st.floats(0.0, 3.0),
+    u=finite,
+    v=finite,
+    omega=finite,
+)
+
+
 @st.composite
 def impacts(draw: st.DrawFn, *, fixed_ground: bool | None = None) -> tuple[ib.Body, ib.Body, float, float, float]:
     """Two bodies that approach (C0 > 0), with e, mu and mu_static."""
-    b1 = ib.Body(
-        mass=draw(positive),
-        k=draw(st.floats(0.01, 2.0)),
-        x=draw(finite),
-        y=draw(st.floats(0.0, 3.0)),
-        u=draw(finite),
-        v=draw(finite),
-        omega=draw(finite),
-    )
+    b1 = draw(movable_bodies)
     ground = draw(st.booleans()) if fixed_ground is None else fixed_ground
-    if ground:
-        b2 = ib.Body.fixed()
-    else:
-        b2 = ib.Body(
-            mass=draw(positive),
-            k=draw(st.floats(0.01, 2.0)),
-            x=draw(finite),
-            y=draw(st.floats(0.0, 3.0)),
-            u=draw(finite),
-            v=draw(finite),
-            omega=draw(finite),
-        )
+    b2 = ib.Body.fixed() if ground else draw(movable_bodies)
     _, C0 = ib.routh.approach_velocities(b1, b2)
     assume(C0 > 1e-3)
     e = draw(st.sampled_from([0.0, 1.0]) | st.floats(0.0, 1.0))
@@ -354,6 +347,11 @@ def test_outcome_is_consistent(case: tuple, law: str) -> None:
         terms += (
             abs(after.u) + abs(after.v) + spin * (abs(after.x) + abs(after.y)) + (abs(out.I_F) + out.I_N) / after.mass
         )
+    if law == "newton-lcp":
+        # Its impulse solves the 2x2 system [[a, c], [c, b]] at once: rounding
+        # grows with that matrix's condition, about a*b/det (1e3 for k = 0.03 m
+        # with a 3 m lever).
+        terms *= out.a * out.b / ib.impact_constants(b1, b2)[3]
     assert S == pytest.approx(out.S_end, abs=1e-14 * v_scale + 1e-15 * terms)
     assert C == pytest.approx(out.C_end, abs=1e-14 * v_scale + 1e-15 * terms)
     assert out.C_end <= 1e-12 * v_scale  # separating or at rest
