@@ -264,7 +264,7 @@ BAD_ROWS = [
     ({"v1": 0.0, "v2": 0.0, "w1": 0.0, "w2": 0.0}, "not approaching"),  # C0 == 0
     ({"m1": 0.0, "e": 2.0}, "mass not positive"),  # the first rule broken is named
     ({"e": 2.0, "v1": 5.0}, "e outside [0, 1]"),
-    ({"v1": -1e200, "k1": 1e-3}, "non-finite result"),  # energies overflow
+    ({"v1": -1e200, "k1": 1e-3}, "result beyond the float range"),  # energies overflow
 ]
 
 
@@ -287,7 +287,7 @@ def test_invalid_rows_are_flagged_and_do_not_poison_neighbours(law: str) -> None
         assert r["regime"][i] == batch_module.INVALID_REGIME
         assert r["diagram"][i] == batch_module.INVALID_DIAGRAM
         assert not r["energy_gain_warning"][i]
-        if reason != "non-finite result":  # solve() rejects the same rows
+        if True:  # solve() rejects the same rows
             with pytest.raises(ValueError):
                 _reference(kw, i, law)
 

@@ -25,11 +25,13 @@ matrix (small radius of gyration) accurate.
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
+from . import algebra
 from .body import Body
 
 __all__ = [
@@ -45,9 +47,7 @@ LAWS: tuple[str, ...] = ("poisson", "newton", "stronge", "newton-lcp")
 REGIMES: tuple[str, ...] = ("sliding", "sticking", "reversal")
 """Regime names; their index is the integer code of :func:`impactbench.solve_batch`."""
 
-SLIDING, STICKING, REVERSAL = 0, 1, 2
-_ENERGY_GAIN_TOLERANCE = 1e-9
-"""Energy gains below this fraction of the impact's energy scale are rounding."""
+SLIDING, STICKING, REVERSAL = algebra.SLIDING, algebra.STICKING, algebra.REVERSAL
 
 
 class Outcome(NamedTuple):
@@ -152,20 +152,8 @@ def impact_constants(body1: Body, body2: Body) -> tuple[float, float, float, flo
     ``p = 1/(M k**2)``, ``X = p1 x1**2 + p2 x2**2``, ``Y = p1 y1**2 + p2 y2**2``:
     every term is non-negative, so it carries no cancellation.
     """
-    im1 = 0.0 if body1.is_fixed else 1.0 / body1.mass
-    im2 = 0.0 if body2.is_fixed else 1.0 / body2.mass
-    p1 = im1 / (body1.k * body1.k)
-    p2 = im2 / (body2.k * body2.k)
-    x1, y1, x2, y2 = body1.x, body1.y, body2.x, body2.y
-    base = im1 + im2
-    rot_y = p1 * y1 * y1 + p2 * y2 * y2
-    rot_x = p1 * x1 * x1 + p2 * x2 * x2
-    a = base + rot_y
-    b = base + rot_x
-    c = p1 * x1 * y1 - p2 * x2 * y2
-    cross = x1 * y2 + x2 * y1
-    det = base * base + base * (rot_x + rot_y) + p1 * p2 * cross * cross
-    return a, b, c, det
+    geometry = [(0.0, 1.0, 0.0, 0.0) if b.is_fixed else (1.0 / b.mass, b.k, b.x, b.y) for b in (body1, body2)]
+    return algebra.constants(*geometry[0], *geometry[1])
 
 
 def impulse_path(
@@ -173,159 +161,31 @@ def impulse_path(
 ) -> tuple[list[tuple[Any, Any]], int, str, Any, Any, tuple[Any, Any], Any, Any, Any]:
     """The impulse diagram of one impact, from the seed's constants alone.
 
-    Written with ``+ - * /`` and comparisons only (``math.sqrt`` for the
-    Stronge law), so that it runs unchanged on :class:`fractions.Fraction` for exact
-    cross-checks. ``C0 > 0`` and valid coefficients are the caller's duty.
-
-    The path has at most two straight phases: phase 1 from I_N = 0, and phase
-    2 from ``I1`` where phase 1 reaches the no-sliding line (eq. 14). Each
-    phase is given by its slope dI_F/dI_N (``sig``) and the rates dS/dI_N,
-    dC/dI_N that follow from eqs. (11, 12).
+    :func:`impactbench.algebra.path` with the vertices as a list: it runs
+    unchanged on :class:`fractions.Fraction` for exact cross-checks (but for
+    the ``math.sqrt`` of the Stronge law). ``C0 > 0`` and valid coefficients
+    are the caller's duty.
 
     Returns ``(vertices, regime, diagram, S_end, C_end, compression,
     energy_loss, work_compression, work_restitution)``; vertices are
     (I_F, I_N) pairs, regime an index into :data:`REGIMES`.
     """
-    if law == "newton-lcp":
-        return _newton_lcp(S0, C0, a, b, c, det, e, mu, mu_static)
-    zero = S0 - S0
-    # The phase that follows S = 0: sticking along eq. (14), or sliding the way c pushes.
-    if abs(c) <= mu_static * a:
-        sig2, dS2, dC2, kind2 = -c / a, zero, -det / a, STICKING
-    else:
-        sig2 = -mu if c > 0 else mu
-        dS2, dC2, kind2 = -(a * sig2 + c), -(b + c * sig2), REVERSAL
-    I1 = None  # I_N where phase 1 reaches the no-sliding line, if it does
-    if S0 != 0:
-        s = 1 if S0 > 0 else -1
-        sig1 = s * mu
-        dS1, dC1, kind1 = -(a * sig1 + c), -(b + c * sig1), SLIDING
-        stop_rate = a * mu + s * c  # -dS/dI_N along the sense of sliding
-        if stop_rate > 0:
-            I1 = abs(S0) / stop_rate
-            F1, C1 = sig1 * I1, C0 + dC1 * I1
-    else:  # no phase 1: the contact sticks at once or slides from the first instant
-        s = 0
-        sig1, dS1, dC1 = sig2, dS2, dC2
-        kind1 = STICKING if kind2 == STICKING else SLIDING
-
-    # Maximum compression, C = 0 (eq. 15). C falls in phase 2 always; in phase 1
-    # it may grow (b + c*sig1 < 0), and then phase 2 exists (a*b > c**2).
-    Ic1 = C0 / (-dC1) if dC1 < 0 else None
-    if Ic1 is not None and (I1 is None or Ic1 <= I1):
-        in_phase1 = True
-        I_c, F_c = Ic1, sig1 * Ic1
-        work_c = C0 * I_c / 2
-    elif I1 is not None:
-        in_phase1 = False
-        I_c = I1 + C1 / (-dC2)
-        F_c = F1 + sig2 * (I_c - I1)
-        work_c = (C0 + C1) * I1 / 2 + C1 * (I_c - I1) / 2
-    else:  # cannot happen for a positive definite mass matrix
-        raise ArithmeticError("compression never ends: the mass matrix is not positive definite")
-
-    # End of the impact, by the restitution law.
-    if law == "poisson":
-        I_end = (1 + e) * I_c
-    elif law == "newton":  # C = -e*C0, C falling linearly in each phase after I_c
-        I_end = I_c + e * C0 / (-(dC1 if in_phase1 else dC2))
-        if in_phase1 and I1 is not None and I_end > I1:
-            I_end = I1 + (C1 + e * C0) / (-dC2)
-    elif law == "stronge":  # work returned since I_c = e**2 * work_c
-        work = e * e * work_c
-        span = I1 - I_c if in_phase1 and I1 is not None else None
-        if span is not None and work > -dC1 * span * span / 2:
-            work -= -dC1 * span * span / 2
-            # -C1*d + beta*d**2/2 = work with C1 <= 0, solved without cancellation.
-            beta = -dC2
-            I_end = I1 + 2 * work / (-C1 + math.sqrt(C1 * C1 + 2 * beta * work))
-        else:
-            beta = -(dC1 if in_phase1 else dC2)
-            I_end = I_c + math.sqrt(2 * work / beta)
-    else:
+    if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
-
-    # Vertices, end values and the energy lost: the integral of S dI_F + C dI_N,
-    # exact by trapezoids because S and C are linear along each straight piece.
-    if I1 is not None and I1 < I_end:
-        d = I_end - I1
-        F_end, S_end, C_end = F1 + sig2 * d, dS2 * d, C1 + dC2 * d
-        vertices = [(zero, zero), (F1, I1), (F_end, I_end)]
-        normal_work = (C0 + C1) * I1 / 2 + (C1 + C_end) * d / 2
-        energy_loss = S0 * F1 / 2 + S_end * sig2 * d / 2 + normal_work
-        regime = kind2
-    else:
-        F_end, S_end, C_end = sig1 * I_end, S0 + dS1 * I_end, C0 + dC1 * I_end
-        vertices = [(zero, zero), (F_end, I_end)]
-        normal_work = (C0 + C_end) * I_end / 2
-        energy_loss = (S0 + S_end) * F_end / 2 + normal_work
-        regime = kind1
-    diagram = _diagram(regime, s, sig2)
-    return (
-        vertices,
-        regime,
-        diagram,
-        S_end,
-        C_end,
-        (F_c, I_c),
-        energy_loss,
-        work_c,
-        work_c - normal_work,
+    (status, regime, diagram, corner, F1, I1, F_c, I_c, F, N, S_end, C_end, loss, work_c, work_r) = algebra.path(
+        S0, C0, a, b, c, det, e, mu, mu_static, LAWS.index(law)
     )
-
-
-def _diagram(regime: int, s: int, last_sigma: Any) -> str:
-    """The seed's Fig. 4 type: a (sliding), b/c (sticking), d (reversal)."""
-    if regime == SLIDING:
-        return "a"
-    if regime == REVERSAL:
-        return "d"
-    # Sticking: b if friction keeps acting in the forward sense of sliding
-    # (I_F keeps growing, or stays), c if it turns to hold back a backward slip.
-    # A contact that sticks from S0 = 0 has no forward sense: b.
-    return "c" if s != 0 and s * last_sigma < 0 else "b"
-
-
-def _newton_lcp(
-    S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: Any, mu_static: Any
-) -> tuple[list[tuple[Any, Any]], int, str, Any, Any, tuple[Any, Any], Any, Any, Any]:
-    """One velocity-level impulse with Newton restitution and a Coulomb cone.
-
-    Stick if the impulse that makes ``S = 0`` and ``C = -e*C0`` lies inside the
-    cone ``|I_F| <= mu_static*I_N``; otherwise slide at ``mu`` in the sense
-    that leaves the final slip and the friction consistent.
-    """
-    target_N = (1 + e) * C0
-    F = (b * S0 - c * target_N) / det
-    N = (a * target_N - c * S0) / det
+    if status != algebra.OK:
+        raise ArithmeticError(_FAILURES[status])
     zero = S0 - S0
-    if N >= 0 and abs(F) <= mu_static * N:
-        vertices = [(zero, zero), (F, N)]
-        s = 1 if S0 > 0 else (-1 if S0 < 0 else 0)
-        regime = STICKING
-        S_end = zero
-        diagram = _diagram(regime, s, F)
-    else:
-        first = 1 if S0 > 0 else (-1 if S0 < 0 else (1 if c < 0 else -1))
-        for sigma_sign in (first, -first):
-            sigma = sigma_sign * mu
-            N = target_N / (b + c * sigma)
-            S_end = S0 - (a * sigma + c) * N
-            if N > 0 and sigma_sign * S_end >= 0:
-                break
-        else:  # pragma: no cover - the cone problem always has a solution here
-            raise ArithmeticError("no consistent sliding impulse")
-        F = sigma * N
-        vertices = [(zero, zero), (F, N)]
-        regime = REVERSAL if S0 != 0 and sigma_sign * S0 < 0 else SLIDING
-        diagram = "d" if regime == REVERSAL else "a"
-    C_end = -e * C0
-    energy_loss = (S0 + S_end) * F / 2 + (C0 + C_end) * N / 2
-    # The impulse is instantaneous: split its normal work at C = 0 for reporting.
-    I_c = N / (1 + e)
-    work_c = C0 * I_c / 2
-    work_r = e * C0 * (N - I_c) / 2
-    return vertices, regime, diagram, S_end, C_end, (F / (1 + e), I_c), energy_loss, work_c, work_r
+    vertices = [(zero, zero), (F1, I1), (F, N)] if corner else [(zero, zero), (F, N)]
+    return vertices, regime, "abcd"[diagram], S_end, C_end, (F_c, I_c), loss, work_c, work_r
+
+
+_FAILURES = {
+    algebra.COMPRESSION_NEVER_ENDS: "compression never ends: the mass matrix is not positive definite",
+    algebra.NO_SLIDING_IMPULSE: "no consistent sliding impulse",
+}
 
 
 def _check_coefficients(e: float, mu: float, mu_static: float | None, law: str) -> float:
@@ -368,33 +228,37 @@ def solve(
     ``mu`` is the sliding friction coefficient, ``mu_static`` (default ``mu``)
     decides whether the contact sticks once sliding stops.
 
-    Raises ``ValueError`` naming the field for invalid input, including bodies
-    that are not approaching (``C0 <= 0``) and two immovable bodies.
+    Any finite, valid input is solved after scaling to size one
+    (:func:`impactbench.algebra.solve_contact`), so every field of the
+    outcome is finite. Raises ``ValueError`` naming the field for invalid
+    input, including bodies that are not approaching (``C0 <= 0``), two
+    immovable bodies, and inputs whose answer is beyond the float range.
     """
     if not isinstance(body1, Body) or not isinstance(body2, Body):
         raise TypeError("body1 and body2 must be impactbench.Body instances")
     mu_s = _check_coefficients(e, mu, mu_static, law)
     if body1.is_fixed and body2.is_fixed:
         raise ValueError("body1, body2: at most one body may be immovable (infinite mass)")
-    S0, C0 = approach_velocities(body1, body2)
-    if not C0 > 0.0:
-        raise ValueError(f"C0 = {C0!r} m/s: the bodies are not approaching (eq. 10 needs C0 > 0)")
-    a, b, c, det = impact_constants(body1, body2)
-    (vertices, regime, diagram, S_end, C_end, compression, loss, work_c, work_r) = impulse_path(
-        S0, C0, a, b, c, det, float(e), float(mu), mu_s, law
-    )
-    I_F, I_N = vertices[-1]
+    b1, b2 = body1, body2
+    r = algebra.solve_contact(
+        b1.mass, b1.k, b1.x, b1.y, b1.u, b1.v, b1.omega,
+        b2.mass, b2.k, b2.x, b2.y, b2.u, b2.v, b2.omega,
+        float(e), float(mu), mu_s, _LAW_CODES[law],
+    )  # fmt: skip
+    (status, regime, diagram, gain, corner, I_N, I_F, u1, v1, w1, u2, v2, w2,
+     S_end, C_end, loss, S0, C0, a, b, c, F_c, I_c, work_c, work_r, F1, I1) = r  # fmt: skip
+    if status != algebra.OK:
+        raise _failure(status, r, body1, body2, float(mu))
+    vertices = [(0.0, 0.0), (F1, I1), (I_F, I_N)] if corner else [(0.0, 0.0), (I_F, I_N)]
     path = np.array(vertices, dtype=np.float64)
     path.flags.writeable = False
-    scale = 0.5 * (S0 * S0 / a + C0 * C0 / b)
-    gain = -loss > _ENERGY_GAIN_TOLERANCE * scale
     return Outcome(
         I_N,
         I_F,
         REGIMES[regime],
-        diagram,
-        _after(body1, -I_F, I_N, -I_F * body1.y - I_N * body1.x),
-        _after(body2, I_F, -I_N, I_N * body2.x - I_F * body2.y),
+        "abcd"[diagram],
+        body1 if body1.is_fixed else body1.with_velocity(u1, v1, w1),
+        body2 if body2.is_fixed else body2.with_velocity(u2, v2, w2),
         path,
         loss,
         gain,
@@ -409,19 +273,49 @@ def solve(
         c,
         S_end,
         C_end,
-        compression,
+        (F_c, I_c),
         work_c,
         work_r,
     )
 
 
-def _after(body: Body, impulse_x: float, impulse_y: float, moment: float) -> Body:
-    """The body after the impulse (N*s along x, y) and moment of impulse (N*m*s): eqs. 1-6."""
-    if body.is_fixed:
-        return body
-    inv_m = 1.0 / body.mass
-    return body.with_velocity(
-        body.u + impulse_x * inv_m,
-        body.v + impulse_y * inv_m,
-        body.omega + moment * inv_m / (body.k * body.k),
-    )
+_LAW_CODES = {name: code for code, name in enumerate(LAWS)}
+_OUTPUT_NAMES = (
+    "I_N", "I_F", "body1.u", "body1.v", "body1.omega", "body2.u", "body2.v", "body2.omega",
+    "S_end", "C_end", "energy_loss", "S0", "C0", "a", "b", "c",
+    "compression I_F", "compression I_N", "work_compression", "work_restitution",
+)  # fmt: skip
+
+
+def _failure(status: int, r: tuple[Any, ...], body1: Body, body2: Body, mu: float) -> Exception:
+    """The error of an impact that :func:`impactbench.algebra.solve_contact` could not solve."""
+    S0, C0 = approach_velocities(body1, body2)
+    if status == algebra.NOT_APPROACHING:
+        return ValueError(f"C0 = {C0!r} m/s: the bodies are not approaching (eq. 10 needs C0 > 0)")
+    if status == algebra.VELOCITY_OUT_OF_RANGE:
+        return ValueError(
+            f"S0 = {S0!r} m/s, C0 = {C0!r} m/s: the contact velocities (eqs. 9, 10) of body1 and body2 "
+            f"(u, v, and omega times x, y) must lie within the float range, |S0|, |C0| <= {_FLOAT_MAX:.3g} m/s"
+        )
+    if status == algebra.K_OUT_OF_RANGE:
+        movable = [(n, b) for n, b in (("body1", body1), ("body2", body2)) if not b.is_fixed]
+        lever = max(max(b.k, abs(b.x), abs(b.y)) for _, b in movable)
+        name, body = min(movable, key=lambda nb: nb[1].k)
+        return ValueError(
+            f"{name}.k = {body.k!r} m is outside the representable range: a movable body's radius of "
+            f"gyration must be at least {algebra.K_RATIO_MIN:.3g} times the largest k, |x|, |y| of the "
+            f"movable bodies ({lever!r} m)"
+        )
+    if status == algebra.OUT_OF_RANGE:
+        values = r[5:16] + r[16:25]
+        beyond = [n for n, v in zip(_OUTPUT_NAMES, values, strict=True) if not math.isfinite(v)] or ["the path"]
+        masses = f"body1.mass = {body1.mass!r} kg, body2.mass = {body2.mass!r} kg"
+        return ValueError(
+            f"{', '.join(beyond)} beyond the float range (|x| <= {_FLOAT_MAX:.3g}): impulses scale as "
+            f"mass x velocity, energies as mass x velocity**2, a, b, c as 1/mass and friction impulses "
+            f"as mu; {masses}, max(|S0|, C0) = {max(abs(S0), C0)!r} m/s, mu = {mu!r}"
+        )
+    return ArithmeticError(_FAILURES[status])
+
+
+_FLOAT_MAX = sys.float_info.max
