@@ -1,12 +1,8 @@
 """solve_batch against the scalar solver, row by row, and its handling of bad rows.
 
-The reference is :func:`impactbench.solve` itself (the batch form is its
-vectorised port). Agreement is asked to 1e-12 relative to the scale of the
-row: impulses against the largest impulse of the row, each velocity against
-the largest of its value before, after, and the change the impulse can make
-(impulse / mass, or impulse * lever / (mass k**2) for omega), slip and
-compression velocities against ``max(|S0|, C0)``, energies against
-``S0**2/(2a) + C0**2/(2b)``.
+The reference is :func:`impactbench.solve` itself. Both run the functions of
+:mod:`impactbench.algebra` (the batch compiled by numba with IEEE arithmetic),
+so agreement is asked bit for bit, for every law and every output.
 """
 
 from __future__ import annotations
@@ -23,7 +19,6 @@ import impactbench as ib
 import impactbench.batch as batch_module
 from impactbench.batch import DIAGRAMS, REASONS, solve_batch
 
-RTOL = 1e-12
 INPUTS = batch_module._INPUTS
 FLOATS = ("I_N", "I_F", "u1", "v1", "w1", "u2", "v2", "w2", "S_end", "C_end", "energy_loss")
 
@@ -56,7 +51,7 @@ def _reference(kw: dict[str, Any], i: int, law: str) -> ib.Outcome:
 
 
 def _check_row(r: dict[str, np.ndarray], kw: dict[str, Any], i: int, o: ib.Outcome) -> None:
-    """Row i of a batch result r (inputs kw) equals the scalar outcome o, to RTOL of the row's scales."""
+    """Row i of a batch result r (inputs kw) equals the scalar outcome o bit for bit."""
     assert r["valid"][i] and r["reason"][i] == 0
     assert ib.REGIMES[r["regime"][i]] == o.regime
     assert DIAGRAMS[r["diagram"][i]] == o.diagram
@@ -88,7 +83,7 @@ def _check_row(r: dict[str, np.ndarray], kw: dict[str, Any], i: int, o: ib.Outco
     for name, (ref, scale) in expected.items():
         got = float(r[name][i])
         assert math.isfinite(got), name
-        assert abs(got - ref) <= RTOL * max(abs(ref), scale), (name, got, ref, scale)
+        assert got == ref, (name, got, ref, scale)
 
 
 def _compare_all(kw: dict[str, Any], law: str) -> dict[str, np.ndarray]:
@@ -388,5 +383,5 @@ def test_details_match_outcome_fields() -> None:
                 ("work_compression", o.work_compression, E),
                 ("work_restitution", o.work_restitution, E),
             ]:
-                assert abs(r[name][i] - ref) <= RTOL * max(abs(ref), scale), (law, name)
+                assert r[name][i] == ref, (law, name, scale)
     assert "S0" not in solve_batch(**_good_row())

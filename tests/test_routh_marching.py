@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import impactbench as ib
@@ -44,7 +44,8 @@ def march(S0: float, C0: float, a: float, b: float, c: float, e: float, mu: floa
         sense = math.copysign(1.0, S) if S != 0 else -math.copysign(1.0, c)
         dF = sense * mu * h_step
         S_next = S - a * dF - c * h_step
-        if S == 0 or S_next * S < 0:
+        # Opposite signs, compared without multiplying: S * S_next of a subnormal slip underflows to -0.0.
+        if S == 0 or S < 0 < S_next or S_next < 0 < S:
             if abs(c) <= mu * a:  # the cone holds: follow the no-sliding line
                 dF = (S - c * h_step) / a
                 S_next = 0.0
@@ -60,6 +61,7 @@ def march(S0: float, C0: float, a: float, b: float, c: float, e: float, mu: floa
 
 
 @settings(max_examples=400, deadline=None)
+@example(mass=1.0, k=0.5, x=-1.0, y=0.5, u=-5e-324, v=-1.0, omega=0.0, e=0.0, mu=1.0)  # |c| = mu*a, subnormal S0
 @given(
     mass=st.floats(0.1, 10.0),
     k=st.floats(0.02, 1.0),

@@ -11,7 +11,10 @@ its centre of gravity from the point of impact: ``x`` along +x for both bodies,
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+
+import numpy as np
 
 __all__ = ["Body"]
 
@@ -40,18 +43,20 @@ class Body:
     """Angular velocity, counter-clockwise, rad/s."""
 
     def __post_init__(self) -> None:
+        for name in ("mass", "k", "x", "y", "u", "v", "omega"):
+            value = getattr(self, name)
+            if type(value) is not float:  # ints and numpy scalars (np.int64, np.float32) are numbers too
+                if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+                    raise TypeError(f"Body.{name} must be a real number, got {value!r}")
+                object.__setattr__(self, name, float(value))
         for name in ("mass", "k"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise TypeError(f"Body.{name} must be a real number, got {value!r}")
             if not value > 0:  # also catches NaN
                 raise ValueError(f"Body.{name} must be positive, got {value!r}")
         if math.isinf(self.k):
             raise ValueError(f"Body.k must be finite, got {self.k!r}")
         for name in ("x", "y", "u", "v", "omega"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise TypeError(f"Body.{name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"Body.{name} must be finite, got {value!r}")
 

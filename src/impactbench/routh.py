@@ -25,6 +25,7 @@ matrix (small radius of gyration) accurate.
 from __future__ import annotations
 
 import math
+import numbers
 import sys
 from typing import Any, Literal, NamedTuple
 
@@ -190,13 +191,13 @@ _FAILURES = {
 
 def _check_coefficients(e: float, mu: float, mu_static: float | None, law: str) -> float:
     """Validate e, mu, mu_static and law; return mu_static (defaulting to mu)."""
-    if not isinstance(e, (int, float)) or not 0.0 <= e <= 1.0:
+    if not isinstance(e, numbers.Real) or not 0.0 <= e <= 1.0:
         raise ValueError(f"e must be in [0, 1], got {e!r}")
-    if not isinstance(mu, (int, float)) or not mu >= 0.0 or math.isinf(mu):
+    if not isinstance(mu, numbers.Real) or not mu >= 0.0 or math.isinf(mu):
         raise ValueError(f"mu must be finite and >= 0, got {mu!r}")
     if mu_static is None:
         mu_static = mu
-    elif not isinstance(mu_static, (int, float)) or not mu_static >= mu or math.isinf(mu_static):
+    elif not isinstance(mu_static, numbers.Real) or not mu_static >= mu or math.isinf(mu_static):
         raise ValueError(f"mu_static must be finite and >= mu ({mu!r}), got {mu_static!r}")
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")

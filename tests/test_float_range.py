@@ -1,0 +1,215 @@
+"""The solver over the whole float range: finite answers, or a ValueError that names the range.
+
+The impact problem is homogeneous in mass, length and time (eqs. 1-13): with
+masses times ``M``, lengths times ``L`` and velocities times ``V`` (angular
+velocities times ``V/L``), impulses scale by ``M V``, energies by ``M V**2``,
+``a, b, c`` by ``1/M`` and the regime stays. ``solve`` scales every problem to
+size one by powers of two, so a problem scaled by powers of two must give
+the scaled answers, here asked to 1e-12 of each output's own scale (a
+relative bound, since a scaled problem may take the unscaled arithmetic
+while its base does not); an answer beyond the float range (an energy of
+1e400 J) must be a ValueError saying so.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+import impactbench as ib
+from impactbench.batch import REASONS, solve_batch
+
+from .test_routh import impacts
+
+EXPONENT = 498  # 2**498 = 1.6e150: masses, lengths and velocities from 1e-150 to 1e150
+
+
+def _scaled(b: ib.Body, eM: int, eL: int, eV: int) -> ib.Body:
+    if b.is_fixed:
+        return ib.Body.fixed(u=math.ldexp(b.u, eV), v=math.ldexp(b.v, eV), omega=math.ldexp(b.omega, eV - eL))
+    return ib.Body(
+        mass=math.ldexp(b.mass, eM),
+        k=math.ldexp(b.k, eL),
+        x=math.ldexp(b.x, eL),
+        y=math.ldexp(b.y, eL),
+        u=math.ldexp(b.u, eV),
+        v=math.ldexp(b.v, eV),
+        omega=math.ldexp(b.omega, eV - eL),
+    )
+
+
+def _fields(out: ib.Outcome) -> dict[str, tuple[float, str]]:
+    """Every float of an outcome with its dimension: J impulse, V velocity, W angular, E energy, A 1/mass."""
+    fields = {
+        "I_N": (out.I_N, "J"),
+        "I_F": (out.I_F, "J"),
+        "compression_F": (out.compression[0], "J"),
+        "compression_N": (out.compression[1], "J"),
+        "S0": (out.S0, "V"),
+        "C0": (out.C0, "V"),
+        "S_end": (out.S_end, "V"),
+        "C_end": (out.C_end, "V"),
+        "energy_loss": (out.energy_loss, "E"),
+        "work_compression": (out.work_compression, "E"),
+        "work_restitution": (out.work_restitution, "E"),
+        "a": (out.a, "A"),
+        "b": (out.b, "A"),
+        "c": (out.c, "A"),
+    }
+    for n, body in (("1", out.body1), ("2", out.body2)):
+        fields.update({"u" + n: (body.u, "V"), "v" + n: (body.v, "V"), "w" + n: (body.omega, "W")})
+    for i, (F, N) in enumerate(out.path.tolist()):
+        fields.update({f"path{i}F": (F, "J"), f"path{i}N": (N, "J")})
+    return fields
+
+
+def _scales(out: ib.Outcome) -> dict[str, float]:
+    """The natural size of each dimension in an outcome, to measure rounding against."""
+    J = max(abs(out.I_N), abs(out.I_F))
+    V = max(abs(out.S0), out.C0, *(abs(getattr(b, f)) for b in (out.body1, out.body2) for f in ("u", "v")))
+    levers = [max(b.k, abs(b.x), abs(b.y)) for b in (out.body1, out.body2) if not b.is_fixed]
+    k_min = min(b.k for b in (out.body1, out.body2) if not b.is_fixed)
+    W = max(abs(out.body1.omega), abs(out.body2.omega), V * max(levers) / k_min**2)
+    E = 0.5 * (out.S0**2 / out.a + out.C0**2 / out.b)
+    return {"J": J, "V": V, "W": W, "E": max(E, abs(out.work_compression)), "A": max(out.a, out.b)}
+
+
+def _assert_strict_json(out: ib.Outcome) -> None:
+    text = json.dumps(out.to_dict(), allow_nan=False)
+    assert "Infinity" not in text and "NaN" not in text
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
+@given(
+    impacts(),
+    st.sampled_from(ib.LAWS),
+    st.integers(-EXPONENT, EXPONENT),
+    st.integers(-EXPONENT, EXPONENT),
+    st.integers(-EXPONENT, EXPONENT),
+)
+@example(
+    (ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0), ib.Body.fixed(), 0.5, 0.3, 0.3), "poisson", 498, 0, 498
+)
+@example(
+    (ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0), ib.Body.fixed(), 0.5, 0.3, 0.3), "stronge", -498, 0, -498
+)
+def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, eL: int, eV: int) -> None:
+    b1, b2, e, mu, mu_s = case
+    base = ib.solve(b1, b2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
+    dims = {"J": eM + eV, "V": eV, "W": eV - eL, "E": eM + 2 * eV, "A": -eM}
+    expected: dict[str, float] = {}
+    beyond = []
+    for name, (value, dim) in _fields(base).items():
+        try:
+            expected[name] = math.ldexp(value, dims[dim])
+        except OverflowError:
+            beyond.append(name)
+    s1, s2 = _scaled(b1, eM, eL, eV), _scaled(b2, eM, eL, eV)
+    if beyond:
+        with pytest.raises(ValueError, match="beyond the float range"):
+            ib.solve(s1, s2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
+        return
+    out = ib.solve(s1, s2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
+    _assert_strict_json(out)
+    assert out.regime == base.regime and out.diagram == base.diagram
+    tiny = 2.0**-1022  # below the normal range the scaled answer carries absolute rounding only
+    scales = _scales(base)
+    for name, (got, dim) in _fields(out).items():
+        scale = math.ldexp(scales[dim], dims[dim]) if scales[dim] else 0.0
+        assert math.isfinite(got), name
+        assert abs(got - expected[name]) <= 1e-12 * max(abs(expected[name]), scale) + 4 * tiny, name
+
+
+def _log_magnitude() -> st.SearchStrategy[float]:
+    """A float of either sign from 1e-150 to 1e150 in magnitude, or zero."""
+    magnitude = st.floats(-150.0, 150.0).map(lambda t: 10.0**t)
+    return st.just(0.0) | st.tuples(st.sampled_from([-1.0, 1.0]), magnitude).map(lambda sm: sm[0] * sm[1])
+
+
+@st.composite
+def extreme_bodies(draw: st.DrawFn) -> ib.Body:
+    positive = st.floats(-150.0, 150.0).map(lambda t: 10.0**t)
+    return ib.Body(
+        mass=draw(positive),
+        k=draw(positive),
+        x=draw(_log_magnitude()),
+        y=abs(draw(_log_magnitude())),
+        u=draw(_log_magnitude()),
+        v=draw(_log_magnitude()),
+        omega=draw(_log_magnitude()),
+    )
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    extreme_bodies(),
+    extreme_bodies() | st.just(ib.Body.fixed()),
+    st.floats(0.0, 1.0),
+    st.floats(0.0, 1e3),
+    st.sampled_from(ib.LAWS),
+)
+@example(ib.Body(mass=1.0, k=1e-200, x=0.5, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
+@example(ib.Body(mass=1.0, k=1e-157, x=0.5, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
+@example(ib.Body(mass=1e-300, k=0.3, x=0.1, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
+@example(ib.Body(mass=1.0, k=0.3, x=0.1, y=0.5, u=1e300, v=-1e300), ib.Body.fixed(), 0.5, 0.3, "stronge")
+def test_every_valid_input_is_finite_or_names_the_range(
+    body1: ib.Body, body2: ib.Body, e: float, mu: float, law: str
+) -> None:
+    """Masses, lengths and velocities drawn apart, each from 1e-150 to 1e150:
+    a finite outcome with strict JSON, or a ValueError; ``solve_batch`` gives
+    the same bits, or marks the row invalid with a reason and NaN, never inf."""
+    columns: dict[str, Any] = {}
+    for n, b in (("1", body1), ("2", body2)):
+        columns.update({"m" + n: b.mass, "k" + n: b.k, "x" + n: b.x, "y" + n: b.y})
+        columns.update({"u" + n: b.u, "v" + n: b.v, "w" + n: b.omega})
+    row = solve_batch(**columns, e=e, mu=mu, law=law)
+    try:
+        out = ib.solve(body1, body2, e=e, mu=mu, law=law)  # type: ignore[arg-type]
+    except ValueError as error:
+        assert "range" in str(error) or "not approaching" in str(error)
+        assert not row["valid"] and REASONS[int(row["reason"])] != "ok"
+        assert math.isnan(float(row["I_N"])) and math.isnan(float(row["energy_loss"]))
+        return
+    _assert_strict_json(out)
+    assert row["valid"]
+    got = {name: float(row[name]) for name in ("I_N", "I_F", "u1", "v1", "w1", "energy_loss")}
+    assert got == {
+        "I_N": out.I_N,
+        "I_F": out.I_F,
+        "u1": out.body1.u,
+        "v1": out.body1.v,
+        "w1": out.body1.omega,
+        "energy_loss": out.energy_loss,
+    }
+
+
+def test_the_issue_examples_give_answers_or_name_the_range() -> None:
+    """k = 1e-200 (k**2 underflows) and k = 1e-157 name body1.k and its range; a mass of
+    1e-300 kg and velocities of 1e300 m/s are solved (a, b, c near 1e300 1/kg) or
+    named (an energy of ~1e600 J)."""
+    body = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0}
+    for k in (1e-200, 1e-157):
+        with pytest.raises(ValueError, match=r"body1\.k = .* representable range"):
+            ib.solve(ib.Body(**{**body, "k": k}), ib.Body.fixed(), e=0.5, mu=0.3)
+    light = ib.solve(ib.Body(**{**body, "mass": 1e-300}), ib.Body.fixed(), e=0.5, mu=0.3)
+    _assert_strict_json(light)
+    assert light.a == pytest.approx(ib.solve(ib.Body(**body), ib.Body.fixed(), e=0.5, mu=0.3).a * 2e300, rel=1e-15)
+    with pytest.raises(ValueError, match="energy_loss.*beyond the float range"):
+        ib.solve(ib.Body(**{**body, "u": 1e300, "v": -1e300}), ib.Body.fixed(), e=0.5, mu=0.3)
+
+
+def test_numpy_scalars_are_numbers() -> None:
+    """np.int64 and np.float32 inputs become floats of the same value."""
+    b = ib.Body(mass=np.int64(2), k=np.float32(0.5), x=np.float64(0.1), y=1, v=np.float32(-1.0))
+    assert b.mass == 2.0 and type(b.mass) is float and b.k == 0.5 and type(b.k) is float
+    out = ib.solve(b, ib.Body.fixed(), e=np.float32(0.5), mu=np.int64(0))
+    ref = ib.solve(ib.Body(mass=2.0, k=0.5, x=0.1, y=1.0, v=-1.0), ib.Body.fixed(), e=0.5, mu=0.0)
+    assert out.to_dict() == ref.to_dict()
+    with pytest.raises(TypeError, match="Body.mass"):
+        ib.Body(mass=np.bool_(True), k=1.0)
