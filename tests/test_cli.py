@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import argparse
+import importlib.metadata
 import io
 import json
+import math
+import os
+import subprocess
 import sys
+import types
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from impactbench.cli import main
+from impactbench import cli
+from impactbench.cli import _parser, main
+from impactbench.commands import print_json
 
 IMPACT = {
     "body1": {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0},
@@ -125,3 +134,237 @@ def test_solve_takes_a_scene_and_answers_in_world_velocities(
     assert out["bodies"][0]["u"] == pytest.approx(2.0 / 3.0, rel=1e-14)
     assert out["bodies"][0]["v"] == pytest.approx(0.5, rel=1e-14)
     assert out["bodies"][1] == {"u": 0.0, "v": 0.0, "omega": 0.0}
+
+
+# ---------------------------------------------------------------------------
+# Input formats, frames and units
+# ---------------------------------------------------------------------------
+
+IMPACT_TOML = """
+e = 0.5
+mu = 0.3
+[body1]
+mass = 2.0
+k = 0.3
+x = 0.1
+y = 0.5
+u = 1.0
+v = -2.0
+omega = 0.0
+[body2]
+fixed = true
+"""
+
+SCENE_TOML = """
+name = "rod-on-ground"
+e = 0.5
+mu = 0.3
+[[bodies]]
+shape = { type = "rod", length = 1.0, thickness = 0.02 }
+mass = 1.0
+position = [0.3830222215594890, 0.3313951281437416]
+angle = 0.6981317007977318
+velocity = [0.5, -2.0]
+omega = 1.0
+[[bodies]]
+shape = { type = "ground" }
+"""
+
+
+def test_solve_takes_toml_like_json(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same impact as TOML file, as TOML on stdin and as JSON gives the same outcome."""
+    (tmp_path / "impact.toml").write_text(IMPACT_TOML)
+    (tmp_path / "impact.json").write_text(json.dumps(IMPACT))
+    assert main(["solve", str(tmp_path / "impact.toml")]) == 0
+    from_toml = json.loads(capsys.readouterr().out)
+    monkeypatch.setattr(sys, "stdin", io.StringIO(IMPACT_TOML))
+    assert main(["solve", "-", "--json"]) == 0
+    from_stdin = json.loads(capsys.readouterr().out)
+    assert main(["solve", str(tmp_path / "impact.json")]) == 0
+    from_json = json.loads(capsys.readouterr().out)
+    assert from_toml == from_json == from_stdin
+    (tmp_path / "bad.toml").write_text("e = ")
+    assert main(["solve", str(tmp_path / "bad.toml")]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    monkeypatch.setattr(sys, "stdin", io.StringIO("e = "))
+    assert main(["solve", "-"]) == 2
+    assert "not valid JSON" in (err := capsys.readouterr().err) and "nor TOML" in err
+
+
+def test_scene_answer_names_its_frames_and_units(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``truth.body1`` is in the contact frame, ``bodies[]`` in the world frame: the
+    world velocity is the contact one rotated by the printed tangent and normal
+    (u_w = u t + v n), and the contact normal of a rod on the ground is +y."""
+    (tmp_path / "scene.toml").write_text(SCENE_TOML)
+    assert main(["solve", str(tmp_path / "scene.toml")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames"]["truth"].startswith("contact frame")
+    assert out["frames"]["bodies"].startswith("world frame")
+    assert out["units"]["u"] == "m/s" and out["units"]["I_N"] == "N s" and out["units"]["energy_loss"] == "J"
+    assert out["contact"]["normal"] == [0.0, 1.0] and out["contact"]["body1"] == 0
+    (tx, ty), (nx, ny) = out["contact"]["tangent"], out["contact"]["normal"]
+    c = out["truth"]["body1"]
+    w = out["bodies"][0]
+    assert w["u"] == pytest.approx(c["u"] * tx + c["v"] * nx, rel=1e-15, abs=1e-15)
+    assert w["v"] == pytest.approx(c["u"] * ty + c["v"] * ny, rel=1e-15, abs=1e-15)
+    assert w["omega"] == c["omega"]
+
+
+def test_impact_answer_says_it_is_in_the_contact_frame(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "impact.json").write_text(json.dumps(IMPACT))
+    assert main(["solve", str(tmp_path / "impact.json")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frame"].startswith("contact frame") and out["units"]["omega"].startswith("rad/s")
+
+
+# ---------------------------------------------------------------------------
+# Options, help, version, exit codes
+# ---------------------------------------------------------------------------
+
+
+def _subparsers() -> dict[str, argparse.ArgumentParser]:
+    parser = _parser()
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(action.choices)
+
+
+def test_every_option_has_help_with_its_default() -> None:
+    """Every argument of every sub-command has help text; an option with a default
+    (not None or False) shows it in ``--help``."""
+    for name, sub in _subparsers().items():
+        text = sub.format_help()
+        for action in sub._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help, f"{name} {action.dest}: no help text"
+            if action.option_strings and action.default not in (None, False, ()):
+                assert f"default: {action.default}" in " ".join(text.split()), f"{name} {action.dest}"
+
+
+def test_serve_help_says_where_it_listens(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["serve", "--help"])
+    assert done.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: 127.0.0.1)" in text and "(default: 8000)" in text
+
+
+def test_version_is_the_installed_one(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == f"impactbench {importlib.metadata.version('impactbench')}"
+
+
+@pytest.mark.parametrize(
+    ("engines", "message"),
+    [
+        ("", "no engine given"),
+        (" ", "no engine given"),
+        ("pymunk,,mujoco", "empty engine name at position 2 of 'pymunk,,mujoco'"),
+        ("pymunk,", "empty engine name at position 2"),
+        ("pymunk,pymunk", "engine 'pymunk' is given twice"),
+    ],
+)
+def test_bad_engine_lists_are_refused_by_name(engines: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["compare", "disk-oblique-slide", "--engines", engines])
+    assert done.value.code == 2
+    assert f"argument --engines: {message}" in capsys.readouterr().err
+
+
+def test_unknown_engine_exits_2_naming_it(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", "disk-oblique-slide", "--engines", "pymunk-x"]) == 2
+    assert "pymunk-x" in capsys.readouterr().err
+
+
+def test_diagram_folder_is_made_and_a_bad_suffix_fails_before_solving(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "impact.json"
+    path.write_text(json.dumps(IMPACT))
+    target = tmp_path / "new" / "folder" / "fig.svg"
+    assert main(["solve", str(path), "--diagram", str(target)]) == 0
+    capsys.readouterr()
+    assert "impulse-path" in target.read_text()
+    # The input does not exist: the suffix is reported, so it was checked first.
+    assert main(["solve", str(tmp_path / "missing.json"), "--diagram", str(tmp_path / "fig.pdf")]) == 2
+    err = capsys.readouterr().err
+    assert "--diagram" in err and ".svg or .png" in err and "missing" not in err
+
+
+def test_a_registered_command_module_runs_and_reports_failure_with_1(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A sub-command is a module with ``register``, listed in ``COMMANDS``; a
+    CommandFailure is exit 1, a non-finite number in JSON output is one."""
+    module = types.ModuleType("fake_command")
+
+    def run(args: argparse.Namespace) -> int:
+        print_json({"rows": [{"x": 1.0}, {"x": math.nan}]})
+        return 0
+
+    def register(commands: Any) -> None:
+        parser = commands.add_parser("fake", help="a command of the test")
+        parser.add_argument("--n", type=int, default=3, help="a number")
+        parser.set_defaults(run=run)
+
+    module.register = register  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "fake_command", module)
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "fake_command"))
+    assert "(default: 3)" in _subparsers()["fake"].format_help()
+    assert main(["fake"]) == 1
+    assert "rows[1].x = nan: not representable in JSON" in capsys.readouterr().err
+
+
+def test_piping_into_head_ends_quietly() -> None:
+    """A reader that has gone (``| head``) ends the command with status 0 and
+    nothing on stderr; before, Python printed a BrokenPipeError."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", "import sys; from impactbench.cli import main; sys.exit(main())", "scenarios"],
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (0, "")
+
+
+# ---------------------------------------------------------------------------
+# impactbench scenarios
+# ---------------------------------------------------------------------------
+
+
+def test_scenarios_lists_every_scenario_with_its_routh_regime(capsys: pytest.CaptureFixture[str]) -> None:
+    from impactbench.registry import default_registry
+    from impactbench.scene import analytic
+
+    assert main(["scenarios", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    registry = default_registry()
+    assert [row["name"] for row in out["scenarios"]] == list(registry.names())
+    assert out["count"] == len(registry)
+    for row in out["scenarios"]:
+        scene = registry.scenario(row["name"])
+        outcome = analytic(scene).outcome
+        assert (row["regime"], row["diagram"], row["tags"]) == (outcome.regime, outcome.diagram, list(scene.tags))
+        assert row["family"] == registry.family(row["name"])
+    assert main(["scenarios"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert len(table) == 1 + len(registry)
+    assert table[0].split()[:2] == ["name", "regime"]
+
+
+def test_scenarios_filters_by_tags(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scenarios", "--tags", "reversal,rod", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["scenarios"]
+    assert rows and all({"reversal", "rod"} <= set(row["tags"]) for row in rows)
+    assert main(["scenarios", "--tags", "revresal"]) == 2
+    assert "unknown tag 'revresal'" in capsys.readouterr().err
