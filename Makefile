@@ -1,22 +1,47 @@
 # impactbench: `make test` and `make bench` work on a fresh machine with Python 3.11+.
+# The environment is installed from requirements.lock (exact versions); pyproject.toml
+# keeps the tested lower bounds. After changing a dependency in pyproject.toml, run
+# `make lock` and commit requirements.lock with it.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
+LOCK   := requirements.lock
 OUT    ?= results
+UV_ARGS ?=
 
-.PHONY: install test lint bench bench-speed clean
+.PHONY: install lock test lint figures bench bench-speed clean
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -r $(LOCK)
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	$(BIN)/python -m pip check
 	touch $(STAMP)
+
+# Resolve every dependency and extra of pyproject.toml for Python >= 3.11 on every
+# platform, keeping the versions already locked where they still fit
+# (`make lock UV_ARGS=--upgrade` moves everything to the newest).
+lock:
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet uv
+	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
+		--quiet $(UV_ARGS) -o $(LOCK)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check src engines service tests benchmarks docs
+	$(BIN)/ruff format --check src engines service tests benchmarks docs
+	$(BIN)/mypy
+
+# Redraw the impulse diagrams of docs/equations.md (docs/figures/*.svg).
+figures: $(STAMP)
+	$(BIN)/python docs/figures/draw.py
 
 bench: $(STAMP)
 	$(BIN)/impactbench bench --quick --out $(OUT)
@@ -26,12 +51,6 @@ bench-speed: $(STAMP)
 	$(BIN)/python benchmarks/bench_pymunk.py
 	$(BIN)/python benchmarks/bench_pybullet.py
 	$(BIN)/python benchmarks/bench_mujoco.py
-
-lint: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,lint]'
-	$(BIN)/ruff check src engines service tests benchmarks
-	$(BIN)/ruff format --check src engines service tests benchmarks
-	$(BIN)/mypy
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info src/*.egg-info
