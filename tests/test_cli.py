@@ -162,7 +162,7 @@ mu = 0.3
 [[bodies]]
 shape = { type = "rod", length = 1.0, thickness = 0.02 }
 mass = 1.0
-position = [0.3830222215594890, 0.3313951281437416]
+position = [0.383022221559489, 0.33139380484326963]
 angle = 0.6981317007977318
 velocity = [0.5, -2.0]
 omega = 1.0

@@ -1,7 +1,7 @@
 """The scalar solver against closed forms, the seed's geometry, and invariants.
 
 Closed forms are derived in the docstrings; the frame and symbols are the
-seed's (``seeds/routh-impulse-diagram.txt``, eqs. 1-15).
+seed's (*General Solution of the Rigid Body Impact Problem*, eqs. 1-15).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Scenes: loading and validation, contact geometry, and the analytic truth.
 
 Geometry is checked against closed forms derived in each test's docstring,
-in the seed's convention (``seeds/routh-impulse-diagram.txt``, Fig. 1): the
+in the seed's convention (*General Solution of the Rigid Body Impact Problem*, Fig. 1): the
 contact frame has +y along the normal into body 1 and +x along the tangent;
 x, y are the components of a body's cg *from* the point of impact, y
 measured into that body, so body 2's cg sits at (x2, -y2).
@@ -706,3 +706,21 @@ def test_rod_end_on_box_face() -> None:
     assert where.point == pytest.approx((end_x, H / 2), abs=1e-14)
     assert (where.body1.x, where.body1.y) == pytest.approx((L / 2 * math.cos(t), L / 2 * math.sin(t) + r), abs=1e-14)
     assert (where.body2.x, where.body2.y) == pytest.approx((-end_x, H / 2), abs=1e-14)
+
+
+def test_scene_module_keeps_every_public_name_of_its_parts() -> None:
+    """``impactbench.scene`` gathers the public names of the modules it was split
+    into (model, validation and I/O, contact geometry, truth): each is importable
+    from it and is the very object of its home module."""
+    import importlib
+
+    import impactbench.scene as scene_module
+
+    homes = ("scene_model", "scene_io", "geometry", "truth")
+    gathered = set()
+    for home in homes:
+        module = importlib.import_module(f"impactbench.{home}")
+        for name in module.__all__:
+            assert getattr(scene_module, name) is getattr(module, name), f"{home}.{name}"
+            gathered.add(name)
+    assert gathered == set(scene_module.__all__)

@@ -1,6 +1,6 @@
 """A rigid body at the instant of impact, in the seed's contact frame.
 
-Frame (``seeds/routh-impulse-diagram.txt``, Fig. 1): the origin is the point of
+Frame (*General Solution of the Rigid Body Impact Problem*, Fig. 1): the origin is the point of
 impact, +y is the common normal pointing into body 1 (the upper body), +x the
 tangent. For either body, ``x`` and ``y`` are the components of the distance of
 its centre of gravity from the point of impact: ``x`` along +x for both bodies,

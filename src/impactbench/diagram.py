@@ -1,7 +1,7 @@
 """The impulse diagram of one impact, drawn as in the seed's Figs. 3 and 4.
 
 Axes: ``I_F`` (friction impulse, horizontal) and ``I_N`` (normal impulse on
-body 1, vertical), both N*s, as in ``seeds/routh-impulse-diagram.txt``. The
+body 1, vertical), both N*s, as in *General Solution of the Rigid Body Impact Problem*. The
 figure shows
 
 - the no-sliding line ``S = 0`` (eq. 14; ``S = S0 - a*I_F - c*I_N``, eq. 11),

@@ -22,7 +22,7 @@ from .body import Body
 from .scene_io import validate_scene
 from .scene_model import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
 
-__all__ = ["FLAT_TOLERANCE", "GAP_TOLERANCE", "OVERLAP_TOLERANCE", "Contact", "Vec", "contact"]
+__all__ = ["FLAT_TOLERANCE", "GAP_TOLERANCE", "OVERLAP_TOLERANCE", "Contact", "contact"]
 
 GAP_TOLERANCE = 1e-4
 """Largest gap between the two shapes that still counts as touching, m."""

@@ -1,6 +1,6 @@
 """Routh's impulse-diagram solution of a planar rigid-body impact with friction.
 
-The symbols follow ``seeds/routh-impulse-diagram.txt`` so that a reader can
+The symbols follow the paper *General Solution of the Rigid Body Impact Problem* (``docs/equations.md``) so that a reader can
 keep the paper open beside the code:
 
 - ``S0``, ``C0``: sliding and compression velocities before impact (eqs. 9, 10);
