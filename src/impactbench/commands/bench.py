@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+__all__ = ["register", "run"]
+
 
 def run(args: argparse.Namespace) -> int:
     from ..bench import run as run_bench

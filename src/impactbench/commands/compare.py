@@ -8,6 +8,8 @@ from typing import Any
 
 from . import add_json_flag, comma_list, print_json
 
+__all__ = ["DEFAULT_ENGINES", "register", "run"]
+
 DEFAULT_ENGINES = "pymunk,pybullet,mujoco"
 
 

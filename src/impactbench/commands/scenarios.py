@@ -8,6 +8,8 @@ from typing import Any
 
 from . import add_json_flag, comma_list, print_json
 
+__all__ = ["register", "rows", "run", "table"]
+
 
 def rows(tags: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """One row per scenario having all ``tags``: name, family file, tags, and the

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+__all__ = ["register", "run"]
+
 
 def run(args: argparse.Namespace) -> int:
     import uvicorn

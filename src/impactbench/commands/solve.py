@@ -12,6 +12,8 @@ from typing import Any
 
 from . import add_json_flag, print_json
 
+__all__ = ["CONTACT_FRAME", "UNITS", "WORLD_FRAME", "read_document", "register", "run"]
+
 UNITS = {
     "mass": "kg",
     "k": "m",
