@@ -233,14 +233,21 @@ def _subparsers() -> dict[str, argparse.ArgumentParser]:
 def test_every_option_has_help_with_its_default() -> None:
     """Every argument of every sub-command has help text; an option with a default
     (not None or False) shows it in ``--help``."""
+    problems = []
     for name, sub in _subparsers().items():
-        text = sub.format_help()
+        text = " ".join(sub.format_help().split())
         for action in sub._actions:
             if isinstance(action, argparse._HelpAction):
                 continue
-            assert action.help, f"{name} {action.dest}: no help text"
-            if action.option_strings and action.default not in (None, False, ()):
-                assert f"default: {action.default}" in " ".join(text.split()), f"{name} {action.dest}"
+            if not action.help:
+                problems.append(f"impactbench {name} {action.dest}: no help text")
+            elif (
+                action.option_strings
+                and action.default not in (None, False, ())
+                and (f"default: {action.default}" not in text)
+            ):
+                problems.append(f"impactbench {name} {action.dest}: help does not show the default")
+    assert not problems, "\n".join(problems)
 
 
 def test_serve_help_says_where_it_listens(capsys: pytest.CaptureFixture[str]) -> None:
@@ -298,7 +305,7 @@ def test_diagram_folder_is_made_and_a_bad_suffix_fails_before_solving(
 def test_a_registered_command_module_runs_and_reports_failure_with_1(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A sub-command is a module with ``register``, listed in ``COMMANDS``; a
+    """A sub-command is a module with ``add_commands``, listed in ``COMMANDS``; a
     CommandFailure is exit 1, a non-finite number in JSON output is one."""
     module = types.ModuleType("fake_command")
 
@@ -306,12 +313,12 @@ def test_a_registered_command_module_runs_and_reports_failure_with_1(
         print_json({"rows": [{"x": 1.0}, {"x": math.nan}]})
         return 0
 
-    def register(commands: Any) -> None:
+    def add_commands(commands: Any) -> None:
         parser = commands.add_parser("fake", help="a command of the test")
         parser.add_argument("--n", type=int, default=3, help="a number")
         parser.set_defaults(run=run)
 
-    module.register = register  # type: ignore[attr-defined]
+    module.add_commands = add_commands  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "fake_command", module)
     monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "fake_command"))
     assert "(default: 3)" in _subparsers()["fake"].format_help()

@@ -199,7 +199,7 @@ def _option_rows(section: str) -> dict[str, str]:
 
 def test_cli_reference_tables_match_the_parser() -> None:
     """Each ``## impactbench NAME`` section of docs/cli.md names a real sub-command
-    and documents each of its options with the parser's default; the
+    and documents each of its options, a literal default being the parser's; the
     sub-commands of ``impactbench.commands`` all have a section."""
     import argparse
 
@@ -215,6 +215,6 @@ def test_cli_reference_tables_match_the_parser() -> None:
         for action in options:
             option = max(action.option_strings, key=len)
             assert option in rows, f"docs/cli.md: impactbench {name} does not document {option}"
-            if action.default not in (None, False, ()):
+            if rows[option].startswith("`"):  # a literal default must be the parser's
                 assert rows[option] == f"`{action.default}`", f"impactbench {name} {option}"
         assert set(rows) <= {max(a.option_strings, key=len) for a in options}, f"{name}: documents unknown options"

@@ -1,7 +1,7 @@
 """The ``impactbench`` command: solve, compare, scenarios, bench, serve.
 
 Each sub-command is a module of :mod:`impactbench.commands` with a
-``register(commands)`` function; :data:`COMMANDS` lists them, one line each,
+``add_commands(commands)`` function; :data:`COMMANDS` lists them, one line each,
 so adding a sub-command is adding its module and its line. Sub-commands only
 translate their arguments into library calls and the answer into text.
 
@@ -32,7 +32,7 @@ COMMANDS: tuple[str, ...] = (
     "impactbench.commands.bench",
     "impactbench.commands.serve",
 )
-"""The sub-command modules, in the order of ``impactbench --help``."""
+"""The modules whose ``add_commands(commands)`` adds sub-commands, in the order of ``impactbench --help``."""
 
 
 class _CommandParser(argparse.ArgumentParser):
@@ -52,7 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"impactbench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_CommandParser)
     for name in COMMANDS:
-        importlib.import_module(name).register(sub)
+        importlib.import_module(name).add_commands(sub)
     return parser
 
 

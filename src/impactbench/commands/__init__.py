@@ -1,9 +1,10 @@
 """The sub-commands of ``impactbench``, one module each, and what they share.
 
-A sub-command module defines ``register(commands)``, which adds its parser to
-the sub-parsers action ``commands`` (``commands.add_parser(name, help=...)``)
-and sets ``run``: a function of the parsed arguments returning the exit
-status. :data:`impactbench.cli.COMMANDS` lists the modules, in the order of
+A sub-command module defines ``add_commands(commands)``, which adds one or
+more parsers to the sub-parsers action ``commands``
+(``commands.add_parser(name, help=...)``) and sets ``run`` on each: a
+function of the parsed arguments returning the exit status.
+:data:`impactbench.cli.COMMANDS` lists the modules, in the order of
 ``impactbench --help``. Every option has help text; its default is appended
 by :class:`DefaultsFormatter`.
 

@@ -8,7 +8,7 @@ from typing import Any
 
 from . import add_json_flag, comma_list, print_json
 
-__all__ = ["DEFAULT_ENGINES", "register", "run"]
+__all__ = ["DEFAULT_ENGINES", "add_commands", "run"]
 
 DEFAULT_ENGINES = "pymunk,pybullet,mujoco"
 
@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     parser = commands.add_parser(
         "compare",
         help="replay one scene in each engine against the analytic answer",

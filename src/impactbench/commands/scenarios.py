@@ -8,7 +8,7 @@ from typing import Any
 
 from . import add_json_flag, comma_list, print_json
 
-__all__ = ["register", "rows", "run", "table"]
+__all__ = ["add_commands", "rows", "run", "table"]
 
 
 def rows(tags: tuple[str, ...] = ()) -> list[dict[str, Any]]:
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     parser = commands.add_parser(
         "scenarios",
         help="list the registered scenarios with their tags and Routh regimes",

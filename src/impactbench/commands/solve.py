@@ -12,7 +12,7 @@ from typing import Any
 
 from . import add_json_flag, print_json
 
-__all__ = ["CONTACT_FRAME", "UNITS", "WORLD_FRAME", "read_document", "register", "run"]
+__all__ = ["CONTACT_FRAME", "UNITS", "WORLD_FRAME", "add_commands", "read_document", "run"]
 
 UNITS = {
     "mass": "kg",
@@ -126,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(commands: Any) -> None:
+def add_commands(commands: Any) -> None:
     from ..routh import LAWS
 
     parser = commands.add_parser(
