@@ -32,7 +32,9 @@ def _declared() -> list[Requirement]:
     texts = list(project["dependencies"])
     for extra in project.get("optional-dependencies", {}).values():
         texts.extend(extra)
-    return [r for r in map(Requirement, texts) if r.marker is None or r.marker.evaluate({"extra": ""})]
+    wanted = [r for r in map(Requirement, texts) if r.marker is None or r.marker.evaluate({"extra": ""})]
+    # An extra may gather others (``all = ["impactbench[a,b]"]``): the project itself is not locked.
+    return [r for r in wanted if canonicalize_name(r.name) != canonicalize_name(project["name"])]
 
 
 def test_the_lock_pins_every_declared_dependency_within_its_bounds() -> None:
