@@ -2,7 +2,8 @@
 
 - ```` ```python ```` blocks run in order, one namespace per document; blocks
   written as ``>>>`` sessions are doctests, so every output they show is
-  checked.
+  checked. A block that cannot run on its own (it needs a results store, say)
+  is fenced ```` ```python no-run ```` and is only shown.
 - ```` ```console ```` blocks are shell sessions: each ``$ command`` runs with
   bash in a temporary folder (one per document, so files made by one block
   serve the next), and what it prints (stdout and stderr) must match the
@@ -34,16 +35,17 @@ from impactbench.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("**/*.md"))]
-_FENCE = re.compile(r"^```(\w+)[^\n]*\n(.*?)^```", re.MULTILINE | re.DOTALL)
+_FENCE = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```", re.MULTILINE | re.DOTALL)
 
 
 def _blocks(path: Path, language: str) -> list[tuple[int, str]]:
-    """(line number, text) of each fenced block of ``language`` in ``path``."""
+    """(line number, text) of each fenced block of ``language`` in ``path``, except
+    those whose fence says ``no-run`` (```` ```python no-run ````)."""
     text = path.read_text(encoding="utf-8")
     return [
-        (text.count("\n", 0, match.start()) + 2, match.group(2))
+        (text.count("\n", 0, match.start()) + 2, match.group(3))
         for match in _FENCE.finditer(text)
-        if match.group(1) == language
+        if match.group(1) == language and "no-run" not in match.group(2).split()
     ]
 
 
