@@ -375,3 +375,15 @@ def test_scenarios_filters_by_tags(capsys: pytest.CaptureFixture[str]) -> None:
     assert rows and all({"reversal", "rod"} <= set(row["tags"]) for row in rows)
     assert main(["scenarios", "--tags", "revresal"]) == 2
     assert "unknown tag 'revresal'" in capsys.readouterr().err
+
+
+def test_bench_json_prints_the_rows_it_wrote(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench --json``: one JSON object on stdout holding the rows of the files
+    written, the human summary on stderr."""
+    assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["solver"] == json.loads((tmp_path / "solver.json").read_text())
+    assert out["engines"] == json.loads((tmp_path / "engines.json").read_text())
+    assert Path(out["dashboard"]).exists()
+    assert "vs Routh-Poisson (physics)" in captured.err
