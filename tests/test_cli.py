@@ -233,14 +233,21 @@ def _subparsers() -> dict[str, argparse.ArgumentParser]:
 def test_every_option_has_help_with_its_default() -> None:
     """Every argument of every sub-command has help text; an option with a default
     (not None or False) shows it in ``--help``."""
+    problems = []
     for name, sub in _subparsers().items():
-        text = sub.format_help()
+        text = " ".join(sub.format_help().split())
         for action in sub._actions:
             if isinstance(action, argparse._HelpAction):
                 continue
-            assert action.help, f"{name} {action.dest}: no help text"
-            if action.option_strings and action.default not in (None, False, ()):
-                assert f"default: {action.default}" in " ".join(text.split()), f"{name} {action.dest}"
+            if not action.help:
+                problems.append(f"impactbench {name} {action.dest}: no help text")
+            elif (
+                action.option_strings
+                and action.default not in (None, False, ())
+                and (f"default: {action.default}" not in text)
+            ):
+                problems.append(f"impactbench {name} {action.dest}: help does not show the default")
+    assert not problems, "\n".join(problems)
 
 
 def test_serve_help_says_where_it_listens(capsys: pytest.CaptureFixture[str]) -> None:
@@ -298,7 +305,7 @@ def test_diagram_folder_is_made_and_a_bad_suffix_fails_before_solving(
 def test_a_registered_command_module_runs_and_reports_failure_with_1(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A sub-command is a module with ``register``, listed in ``COMMANDS``; a
+    """A sub-command is a module with ``add_commands``, listed in ``COMMANDS``; a
     CommandFailure is exit 1, a non-finite number in JSON output is one."""
     module = types.ModuleType("fake_command")
 
@@ -306,12 +313,12 @@ def test_a_registered_command_module_runs_and_reports_failure_with_1(
         print_json({"rows": [{"x": 1.0}, {"x": math.nan}]})
         return 0
 
-    def register(commands: Any) -> None:
+    def add_commands(commands: Any) -> None:
         parser = commands.add_parser("fake", help="a command of the test")
         parser.add_argument("--n", type=int, default=3, help="a number")
         parser.set_defaults(run=run)
 
-    module.register = register  # type: ignore[attr-defined]
+    module.add_commands = add_commands  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "fake_command", module)
     monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "fake_command"))
     assert "(default: 3)" in _subparsers()["fake"].format_help()
@@ -368,3 +375,15 @@ def test_scenarios_filters_by_tags(capsys: pytest.CaptureFixture[str]) -> None:
     assert rows and all({"reversal", "rod"} <= set(row["tags"]) for row in rows)
     assert main(["scenarios", "--tags", "revresal"]) == 2
     assert "unknown tag 'revresal'" in capsys.readouterr().err
+
+
+def test_bench_json_prints_the_rows_it_wrote(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench --json``: one JSON object on stdout holding the rows of the files
+    written, the human summary on stderr."""
+    assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["solver"] == json.loads((tmp_path / "solver.json").read_text())
+    assert out["engines"] == json.loads((tmp_path / "engines.json").read_text())
+    assert Path(out["dashboard"]).exists()
+    assert "vs Routh-Poisson (physics)" in captured.err
