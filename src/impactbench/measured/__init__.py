@@ -1,0 +1,45 @@
+"""Measured impacts: the impact laws and the engines against real square drops.
+
+The pipeline: :func:`extract` the first impacts of drop files (the 250 shipped
+drops by default), :func:`fit` each law's parameters on a training set,
+:func:`score` laws and engines on impacts the fit never saw, or
+:func:`study` every candidate model by cross-validation.
+:func:`measured_figure` draws a :class:`Score` (predicted against measured
+post-impact velocities, and the error distributions).
+"""
+
+from .extract import Extraction, MeasuredImpact, Rejection, extract, impact_scene, load_extraction, shipped_drops
+from .figure import measured_figure, save_figure
+from .fit import CrossValidation, cross_validate, fit, fit_laws, split
+from .model import REACH, Errors, ImpactArrays, Params, arrays, errors, predict
+from .score import CANDIDATES, ModelScore, Score, load_params, score, study
+
+__all__ = [
+    "CANDIDATES",
+    "REACH",
+    "CrossValidation",
+    "Errors",
+    "Extraction",
+    "ImpactArrays",
+    "MeasuredImpact",
+    "ModelScore",
+    "Params",
+    "Rejection",
+    "Score",
+    "arrays",
+    "cross_validate",
+    "errors",
+    "extract",
+    "fit",
+    "fit_laws",
+    "impact_scene",
+    "load_extraction",
+    "load_params",
+    "measured_figure",
+    "predict",
+    "save_figure",
+    "score",
+    "shipped_drops",
+    "split",
+    "study",
+]

@@ -1,0 +1,146 @@
+"""``impactbench measured extract | fit | score | study``: the measured-impact pipeline.
+
+:func:`add_commands` adds the ``measured`` sub-command to the main parser;
+each action returns the exit status (2 on bad input, raised as ValueError).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_commands"]
+
+
+def _read(path: str) -> Any:
+    try:
+        return json.loads(Path(path).read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: not valid JSON ({error})") from None
+
+
+def _impacts(path: str) -> Any:
+    from .extract import load_extraction
+
+    return load_extraction(_read(path)).impacts
+
+
+def _write(data: Any, path: str) -> None:
+    Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _names(text: str | None) -> list[str]:
+    return [n.strip() for n in (text or "").split(",") if n.strip()]
+
+
+def _extract(args: argparse.Namespace) -> int:
+    from .extract import extract
+
+    result = extract(args.dir)
+    _write(result.to_dict(), args.out)
+    total = len(result.impacts) + len(result.rejected)
+    counts = ", ".join(f"{n} {reason}" for reason, n in sorted(result.counts().items(), key=lambda c: -c[1]))
+    print(f"accepted {len(result.impacts)} of {total} drops; rejected: {counts or 'none'}")
+    for rejection in result.rejected:
+        print(f"  traj_{rejection.drop}: {rejection.reason}")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from .fit import fit_laws
+    from .model import arrays
+    from .score import laws_of
+
+    impacts = arrays(_impacts(args.impacts))
+    params = fit_laws(impacts, laws_of(_names(args.law)), _names(args.free), train_fraction=args.train_fraction, seed=args.seed)
+    _write(params, args.out)
+    for law, entry in params.items():
+        ms = entry["mu_static"]
+        print(
+            f"{law:<11} e {entry['e']:.4f}  mu {entry['mu']:.4f}  mu_static {'-' if ms is None else f'{ms:.4f}'}  "
+            f"rounding {1e3 * float(entry['rounding']):.2f} mm  k {1e3 * float(entry['k']):.2f} mm  "  # type: ignore[arg-type]
+            f"training error {entry['train_error']:.4f} ({len(entry['train_drops'])} impacts)"  # type: ignore[arg-type]
+        )
+    return 0
+
+
+def _table(result: dict[str, Any]) -> str:
+    lines = [f"{'model':<28}{'mean':>8}{'95% CI':>17}{'median':>8}{'p90':>8}{'u':>7}{'v':>7}{'omega':>7}"]
+    for group in ("laws", "engines"):
+        for name, s in result[group].items():
+            c = s["components"]
+            lines.append(
+                f"{name:<28}{s['mean']:>8.4f}   ({s['ci95'][0]:.4f}-{s['ci95'][1]:.4f}){s['median']:>8.4f}{s['p90']:>8.4f}"
+                f"{c['u']:>7.3f}{c['v']:>7.3f}{c['omega']:>7.3f}" + (f"  {s['failures']} failed" if s.get("failures") else "")
+            )
+    return "\n".join(lines) + "\n"
+
+
+def _print(result: dict[str, Any], as_json: bool, header: str) -> None:
+    if as_json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        sys.stdout.write(header + "\n" + _table(result))
+
+
+def _score(args: argparse.Namespace) -> int:
+    from .score import load_params, score
+
+    models, trained = load_params(_read(args.params))
+    result = score(_impacts(args.impacts), models, trained, _names(args.engines)).to_dict()
+    header = f"{result['impacts']} impacts not used in the fit ({result['trained_on']} trained on); error over C0"
+    _print(result, args.json, header)
+    return 0
+
+
+def _study(args: argparse.Namespace) -> int:
+    from .score import study
+
+    outcome = study(_impacts(args.impacts), engines=_names(args.engines), folds=args.folds)
+    result = outcome.to_dict()
+    header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0"
+    _print(result, args.json, header)
+    if args.figure:
+        from .figure import save_figure
+
+        save_figure(outcome, args.figure)
+    return 0
+
+
+def add_commands(subparsers: Any) -> None:
+    """Add ``measured`` and its actions to the main parser's ``subparsers``."""
+    measured = subparsers.add_parser("measured", help="the impact laws and the engines against measured square drops")
+    actions = measured.add_subparsers(dest="action", required=True)
+
+    extract = actions.add_parser("extract", help="first impacts of the drop files traj_N.csv in DIR")
+    extract.add_argument("dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench")
+    extract.add_argument("--out", required=True, metavar="IMPACTS.json")
+    extract.set_defaults(run=_extract)
+
+    fit = actions.add_parser("fit", help="fit each law's parameters on a training split of the impacts")
+    fit.add_argument("impacts", metavar="IMPACTS.json")
+    fit.add_argument("--law", default=None, metavar="L[,L..]", help="poisson, newton, stronge, newton-lcp, mirror (default: all)")
+    fit.add_argument("--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)")
+    fit.add_argument("--train-fraction", type=float, default=0.5)
+    fit.add_argument("--seed", type=int, default=0)
+    fit.add_argument("--out", required=True, metavar="PARAMS.json")
+    fit.set_defaults(run=_fit)
+
+    score = actions.add_parser("score", help="errors of the laws and engines on impacts the fit did not use")
+    score.add_argument("impacts", metavar="IMPACTS.json")
+    score.add_argument("--params", required=True, metavar="PARAMS.json")
+    score.add_argument("--engines", default="pymunk,pybullet,mujoco", help="comma-separated; empty for none")
+    score.add_argument("--json", action="store_true", help="print one JSON object")
+    score.set_defaults(run=_score)
+
+    study = actions.add_parser("study", help="cross-validated comparison of the candidate models and the engines")
+    study.add_argument("impacts", metavar="IMPACTS.json")
+    study.add_argument("--engines", default="pymunk,pybullet,mujoco", help="comma-separated; empty for none")
+    study.add_argument("--folds", type=int, default=5)
+    study.add_argument("--figure", default=None, metavar="OUT.svg", help="draw predicted against measured velocities")
+    study.add_argument("--json", action="store_true", help="print one JSON object")
+    study.set_defaults(run=_study)

@@ -1,0 +1,234 @@
+"""Scores of impact laws and engines on measured impacts they were not fitted to.
+
+:func:`score` is ``impactbench measured score``: the laws of a PARAMS file
+and the engines (each preset, the scene's e and mu being the fitted
+``newton-lcp`` parameters, which is the model the engines solve) predict the
+post-impact velocities of every impact outside the fit's training set.
+:func:`study` is the cross-validated comparison of the candidate models
+(``impactbench measured study``): every impact is predicted by parameters
+fitted on the other folds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..routh import LAWS
+from .extract import MeasuredImpact, impact_scene
+from .fit import bootstrap_mean, cross_validate, fold_of
+from .model import MIRROR, Errors, ImpactArrays, Params, arrays, errors, predict, regime_names
+
+__all__ = [
+    "CANDIDATES",
+    "ENGINE_LAW",
+    "ModelScore",
+    "Score",
+    "engine_posts",
+    "load_params",
+    "score",
+    "study",
+]
+
+ENGINE_LAW = "newton-lcp"
+"""The law whose fitted e and mu the engines' scenes carry."""
+PRESETS = ("default", "accurate")
+
+CANDIDATES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("mirror", MIRROR, ("e",)),
+    ("newton-lcp", "newton-lcp", ("e", "mu")),
+    ("newton", "newton", ("e", "mu")),
+    ("poisson", "poisson", ("e", "mu")),
+    ("stronge", "stronge", ("e", "mu")),
+    ("poisson + mu_static", "poisson", ("e", "mu", "mu_static")),
+    ("poisson + rounding", "poisson", ("e", "mu", "rounding")),
+    ("poisson + k", "poisson", ("e", "mu", "k")),
+    ("stronge + k", "stronge", ("e", "mu", "k")),
+    ("poisson + rounding + k", "poisson", ("e", "mu", "rounding", "k")),
+    ("stronge + rounding + k", "stronge", ("e", "mu", "rounding", "k")),
+    ("newton-lcp + rounding + k", "newton-lcp", ("e", "mu", "rounding", "k")),
+    ("poisson + all", "poisson", ("e", "mu", "mu_static", "rounding", "k")),
+)
+"""The models :func:`study` compares: (label, law, free parameters)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ModelScore:
+    """One model's predictions of a set of impacts and their errors."""
+
+    name: str
+    """A law (``poisson``, ...), ``mirror``, a candidate label, or ``engine/preset``."""
+    drops: npt.NDArray[np.int64]
+    measured: npt.NDArray[np.float64]
+    """(n, 3) measured post-impact u, v (m/s), omega (rad/s)."""
+    predicted: npt.NDArray[np.float64]
+    """(n, 3) predicted post-impact u, v, omega (NaN where an engine failed)."""
+    errors: Errors
+    regimes: tuple[str, ...]
+    """Predicted regime per impact ("none" for the mirror baseline and the engines)."""
+    failures: int = 0
+    """Engine replays that raised (each scored as an error of 1)."""
+    params: Params | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary: mean, median, p90, bootstrap 95 % interval, components, regimes."""
+        low, high = bootstrap_mean(self.errors.total)
+        means = self.errors.components.mean(axis=0)
+        result: dict[str, Any] = {
+            **self.errors.summary(),
+            "ci95": [low, high],
+            "components": {"u": float(means[0]), "v": float(means[1]), "omega": float(means[2])},
+            "dominant": self.errors.dominant(),
+            "impacts": len(self.drops),
+        }
+        if self.failures:
+            result["failures"] = self.failures
+        per = {}
+        for regime in sorted(set(self.regimes) - {"none"}):
+            values = self.errors.total[np.array(self.regimes) == regime]
+            per[regime] = {"n": len(values), "mean": float(values.mean()), "ci95": list(bootstrap_mean(values))}
+        if per:
+            result["regimes"] = per
+        if self.params is not None:
+            result["params"] = self.params.to_dict()
+        return result
+
+
+@dataclass(frozen=True, slots=True)
+class Score:
+    """The object of ``measured score --json`` (and the dashboard's data)."""
+
+    impacts: int
+    """Impacts scored (those outside the training set)."""
+    trained_on: int
+    laws: Mapping[str, ModelScore]
+    engines: Mapping[str, ModelScore] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "impacts": self.impacts,
+            "trained_on": self.trained_on,
+            "laws": {name: s.to_dict() for name, s in self.laws.items()},
+            "engines": {name: s.to_dict() for name, s in self.engines.items()},
+        }
+
+
+def load_params(data: Mapping[str, Any]) -> tuple[dict[str, Params], set[int]]:
+    """The models of a PARAMS file and the drops they were trained on."""
+    if not isinstance(data, Mapping) or not data:
+        raise ValueError("params: an object with one entry per law is required (the output of measured fit)")
+    models = {law: Params.from_dict(law, dict(entry)) for law, entry in data.items()}
+    trained: set[int] = set()
+    for entry in data.values():
+        trained.update(int(d) for d in entry.get("train_drops", []))
+    return models, trained
+
+
+def _model_score(name: str, data: ImpactArrays, params: Params) -> ModelScore:
+    prediction = predict(data, params)
+    return ModelScore(
+        name=name,
+        drops=data.drops,
+        measured=data.post,
+        predicted=prediction.post,
+        errors=errors(data, prediction.post),
+        regimes=tuple(regime_names(prediction.regime)),
+        params=params,
+    )
+
+
+def engine_posts(
+    impacts: Sequence[MeasuredImpact], params: Sequence[Params], engine: str, preset: str
+) -> tuple[npt.NDArray[np.float64], int]:
+    """Post-impact (u, v, omega) (n, 3) of each impact replayed in ``engine`` under ``preset``,
+    impact i's scene carrying ``params[i]``'s e and mu; NaN rows and the count where it failed."""
+    from impactbench.engines import EngineError, get_engine
+
+    adapter = get_engine(engine)
+    settings = adapter.presets()[preset]
+    posts = np.full((len(impacts), 3), np.nan)
+    failures = 0
+    for i, (impact, p) in enumerate(zip(impacts, params)):
+        try:
+            replay = adapter.replay(impact_scene(impact, e=p.e, mu=p.mu), settings)
+        except (EngineError, ValueError):
+            failures += 1
+            continue
+        body = replay.bodies[0]
+        posts[i] = (body.u, body.v, body.omega)
+    return posts, failures
+
+
+def _engine_scores(
+    impacts: Sequence[MeasuredImpact], params: Sequence[Params], engines: Sequence[str]
+) -> dict[str, ModelScore]:
+    data = arrays(impacts)
+    scores = {}
+    for engine in engines:
+        for preset in PRESETS:
+            posts, failures = engine_posts(impacts, params, engine, preset)
+            name = f"{engine}/{preset}"
+            scores[name] = ModelScore(
+                name, data.drops, data.post, posts, errors(data, posts), ("none",) * len(data), failures
+            )
+    return scores
+
+
+def score(
+    impacts: Sequence[MeasuredImpact], models: Mapping[str, Params], trained: set[int], engines: Sequence[str] = ()
+) -> Score:
+    """Score every model and engine on the impacts whose drop is not in ``trained``."""
+    test = [i for i in impacts if i.drop not in trained]
+    if not test:
+        raise ValueError("impacts: every impact was used in the fit; nothing is left to test on")
+    data = arrays(test)
+    laws = {name: _model_score(name, data, params) for name, params in models.items()}
+    engine_law = models.get(ENGINE_LAW) or next(iter(models.values()))
+    return Score(
+        impacts=len(test),
+        trained_on=len(impacts) - len(test),
+        laws=laws,
+        engines=_engine_scores(test, [engine_law] * len(test), engines),
+    )
+
+
+def study(
+    impacts: Sequence[MeasuredImpact], *, engines: Sequence[str] = (), folds: int = 5, seed: int = 0
+) -> Score:
+    """Cross-validated scores of every model of :data:`CANDIDATES` and, with the
+    ``newton-lcp`` parameters of each impact's own fold, of the engines: every
+    accepted impact, each predicted by a fit that did not see it."""
+    data = arrays(impacts)
+    laws = {}
+    for label, law, free in CANDIDATES:
+        cv = cross_validate(data, Params(law, 0.5, 0.3), free, folds=folds, seed=seed)
+        laws[label] = ModelScore(
+            label,
+            data.drops,
+            data.post,
+            cv.post,
+            cv.errors,
+            tuple(regime_names(cv.regime)),
+            params=cv.whole,
+        )
+        if label == ENGINE_LAW:
+            which = fold_of(len(data), folds, seed)
+            per_impact = [cv.folds[k] for k in which]
+    return Score(
+        impacts=len(impacts), trained_on=0, laws=laws, engines=_engine_scores(impacts, per_impact, engines)
+    )
+
+
+def laws_of(names: Sequence[str] | None) -> tuple[str, ...]:
+    """The laws to fit: ``names`` checked, or every law and the mirror baseline."""
+    allowed = (*LAWS, MIRROR)
+    if not names:
+        return allowed
+    bad = [n for n in names if n not in allowed]
+    if bad:
+        raise ValueError(f"law must be one of {', '.join(allowed)}; got {bad[0]!r}")
+    return tuple(names)
