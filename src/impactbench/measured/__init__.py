@@ -8,11 +8,11 @@ drops by default), :func:`fit` each law's parameters on a training set,
 post-impact velocities, and the error distributions).
 """
 
-from .extract import Extraction, MeasuredImpact, Rejection, extract, impact_scene, load_extraction, shipped_drops
+from .drops import Extraction, MeasuredImpact, Rejection, extract, impact_scene, load_extraction, shipped_drops
 from .figure import measured_figure, save_figure
-from .fit import CrossValidation, cross_validate, fit, fit_laws, split
+from .fitting import CrossValidation, cross_validate, fit, fit_laws, split
 from .model import REACH, Errors, ImpactArrays, Params, arrays, errors, predict
-from .score import CANDIDATES, ModelScore, Score, load_params, score, study
+from .scoring import CANDIDATES, ModelScore, Score, load_params, score, study
 
 __all__ = [
     "CANDIDATES",

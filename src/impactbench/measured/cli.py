@@ -23,7 +23,7 @@ def _read(path: str) -> Any:
 
 
 def _impacts(path: str) -> Any:
-    from .extract import load_extraction
+    from .drops import load_extraction
 
     return load_extraction(_read(path)).impacts
 
@@ -37,7 +37,7 @@ def _names(text: str | None) -> list[str]:
 
 
 def _extract(args: argparse.Namespace) -> int:
-    from .extract import extract
+    from .drops import extract
 
     result = extract(args.dir)
     _write(result.to_dict(), args.out)
@@ -50,9 +50,9 @@ def _extract(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from .fit import fit_laws
+    from .fitting import fit_laws
     from .model import arrays
-    from .score import laws_of
+    from .scoring import laws_of
 
     impacts = arrays(_impacts(args.impacts))
     params = fit_laws(impacts, laws_of(_names(args.law)), _names(args.free), train_fraction=args.train_fraction, seed=args.seed)
@@ -88,7 +88,7 @@ def _print(result: dict[str, Any], as_json: bool, header: str) -> None:
 
 
 def _score(args: argparse.Namespace) -> int:
-    from .score import load_params, score
+    from .scoring import load_params, score
 
     models, trained = load_params(_read(args.params))
     result = score(_impacts(args.impacts), models, trained, _names(args.engines)).to_dict()
@@ -98,7 +98,7 @@ def _score(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from .score import study
+    from .scoring import study
 
     outcome = study(_impacts(args.impacts), engines=_names(args.engines), folds=args.folds)
     result = outcome.to_dict()

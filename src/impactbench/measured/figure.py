@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .score import ModelScore, Score
+from .scoring import ModelScore, Score
 
 __all__ = ["measured_figure", "save_figure"]
 

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from ..batch import solve_batch
 from ..routh import LAWS, REGIMES
-from .extract import SIDE, MeasuredImpact
+from .drops import SIDE, MeasuredImpact
 
 __all__ = [
     "K_UNIFORM",

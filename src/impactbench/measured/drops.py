@@ -246,7 +246,9 @@ def _fit_arcs(rows: npt.NDArray[np.float64], j: int, shift: int) -> _Arcs:
     from scipy.optimize import minimize_scalar
 
     best = minimize_scalar(
-        lambda ts: chi2_at(ts)[0], bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]), method="bounded"
+        lambda ts: chi2_at(ts)[0], bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
+        method="bounded",
+        options={"xatol": 1e-9},
     )
     t_star = float(best.x)
     chi2, solution = chi2_at(t_star)

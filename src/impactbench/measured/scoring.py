@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ..routh import LAWS
-from .extract import MeasuredImpact, impact_scene
-from .fit import bootstrap_mean, cross_validate, fold_of
+from .drops import MeasuredImpact, impact_scene
+from .fitting import bootstrap_mean, cross_validate, fold_of
 from .model import MIRROR, Errors, ImpactArrays, Params, arrays, errors, predict, regime_names
 
 __all__ = [
