@@ -55,7 +55,9 @@ def _fit(args: argparse.Namespace) -> int:
     from .scoring import laws_of
 
     impacts = arrays(_impacts(args.impacts))
-    params = fit_laws(impacts, laws_of(_names(args.law)), _names(args.free), train_fraction=args.train_fraction, seed=args.seed)
+    params = fit_laws(
+        impacts, laws_of(_names(args.law)), _names(args.free), train_fraction=args.train_fraction, seed=args.seed
+    )
     _write(params, args.out)
     for law, entry in params.items():
         ms = entry["mu_static"]
@@ -74,7 +76,8 @@ def _table(result: dict[str, Any]) -> str:
             c = s["components"]
             lines.append(
                 f"{name:<28}{s['mean']:>8.4f}   ({s['ci95'][0]:.4f}-{s['ci95'][1]:.4f}){s['median']:>8.4f}{s['p90']:>8.4f}"
-                f"{c['u']:>7.3f}{c['v']:>7.3f}{c['omega']:>7.3f}" + (f"  {s['failures']} failed" if s.get("failures") else "")
+                f"{c['u']:>7.3f}{c['v']:>7.3f}{c['omega']:>7.3f}"
+                + (f"  {s['failures']} failed" if s.get("failures") else "")
             )
     return "\n".join(lines) + "\n"
 
@@ -117,14 +120,20 @@ def add_commands(subparsers: Any) -> None:
     actions = measured.add_subparsers(dest="action", required=True)
 
     extract = actions.add_parser("extract", help="first impacts of the drop files traj_N.csv in DIR")
-    extract.add_argument("dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench")
+    extract.add_argument(
+        "dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench"
+    )
     extract.add_argument("--out", required=True, metavar="IMPACTS.json")
     extract.set_defaults(run=_extract)
 
     fit = actions.add_parser("fit", help="fit each law's parameters on a training split of the impacts")
     fit.add_argument("impacts", metavar="IMPACTS.json")
-    fit.add_argument("--law", default=None, metavar="L[,L..]", help="poisson, newton, stronge, newton-lcp, mirror (default: all)")
-    fit.add_argument("--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)")
+    fit.add_argument(
+        "--law", default=None, metavar="L[,L..]", help="poisson, newton, stronge, newton-lcp, mirror (default: all)"
+    )
+    fit.add_argument(
+        "--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)"
+    )
     fit.add_argument("--train-fraction", type=float, default=0.5)
     fit.add_argument("--seed", type=int, default=0)
     fit.add_argument("--out", required=True, metavar="PARAMS.json")

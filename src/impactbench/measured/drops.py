@@ -134,8 +134,8 @@ class MeasuredImpact:
         missing = [n for n in names if n not in data]
         if missing:
             raise ValueError(f"impact: field {missing[0]!r} is required")
-        values = {n: data[n] for n in names}
-        return cls(**{n: int(v) if n in ("drop", "row", "shift") else float(v) for n, v in values.items()})
+        values: dict[str, Any] = {n: int(data[n]) if n in ("drop", "row", "shift") else float(data[n]) for n in names}
+        return cls(**values)
 
 
 @dataclass(frozen=True, slots=True)
@@ -216,7 +216,9 @@ class _Arcs:
 _NOISE = np.array([POSITION_NOISE, POSITION_NOISE, ANGLE_NOISE])
 
 
-def _fit_at(t_star: float, t: npt.NDArray[np.float64], after: npt.NDArray[np.bool_], q: npt.NDArray[np.float64]) -> tuple[float, npt.NDArray[np.float64]]:
+def _fit_at(
+    t_star: float, t: npt.NDArray[np.float64], after: npt.NDArray[np.bool_], q: npt.NDArray[np.float64]
+) -> tuple[float, npt.NDArray[np.float64]]:
     """Chi-square and (3, 3) solution [q*, rate before, rate after] per coordinate of
     arcs meeting at ``t_star``; ``q`` (n, 3) has gravity's term already removed."""
     dt = t - t_star
@@ -246,7 +248,8 @@ def _fit_arcs(rows: npt.NDArray[np.float64], j: int, shift: int) -> _Arcs:
     from scipy.optimize import minimize_scalar
 
     best = minimize_scalar(
-        lambda ts: chi2_at(ts)[0], bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
+        lambda ts: chi2_at(ts)[0],
+        bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]),
         method="bounded",
         options={"xatol": 1e-9},
     )

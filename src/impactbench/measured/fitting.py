@@ -11,7 +11,7 @@ percentiles over impacts.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +30,13 @@ __all__ = [
 
 FREE: tuple[str, ...] = ("e", "mu", "mu_static", "rounding", "k")
 """Parameters a fit may free; the others keep the start's values."""
-_BOUNDS = {"e": (0.0, 1.0), "mu": (0.0, 1.5), "mu_static": (0.0, 1.5), "rounding": (0.0, 1.2e-2), "k": (0.4 * K_UNIFORM, 1.6 * K_UNIFORM)}
+_BOUNDS = {
+    "e": (0.0, 1.0),
+    "mu": (0.0, 1.5),
+    "mu_static": (0.0, 1.5),
+    "rounding": (0.0, 1.2e-2),
+    "k": (0.4 * K_UNIFORM, 1.6 * K_UNIFORM),
+}
 """Search bounds; for ``mu_static`` the bound is on the excess mu_static - mu."""
 
 
@@ -41,7 +47,7 @@ def _params(start: Params, free: Sequence[str], vector: npt.NDArray[np.float64])
     return start.with_values(**values)
 
 
-def _objective(data: ImpactArrays, start: Params, free: Sequence[str]):  # type: ignore[no-untyped-def]
+def _objective(data: ImpactArrays, start: Params, free: Sequence[str]) -> Callable[[npt.NDArray[np.float64]], float]:
     def mean_error(vector: npt.NDArray[np.float64]) -> float:
         return float(np.mean(errors(data, predict(data, _params(start, free, vector)).post).total))
 
@@ -91,7 +97,7 @@ def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu")) ->
     bounds = np.array([_BOUNDS[name] for name in free])
     width = bounds[:, 1] - bounds[:, 0]
     objective = _objective(data, start, free)
-    best = None
+    best_x, best_value = x0, math.inf
     # Nelder-Mead in units of each bound's width, from the grid's best and from starts
     # with the extra parameters inside their range (the objective has kinks).
     for lift in (0.0, 0.2, 0.5):
@@ -109,10 +115,9 @@ def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu")) ->
             bounds=list(zip(bounds[:, 0] / width, bounds[:, 1] / width)),
             options={"xatol": 1e-5, "fatol": 1e-7, "maxiter": 4000, "initial_simplex": simplex},
         )
-        if best is None or result.fun < best.fun:
-            best = result
-    assert best is not None
-    return _params(start, free, np.asarray(best.x) * width)
+        if result.fun < best_value:
+            best_x, best_value = np.asarray(result.x) * width, float(result.fun)
+    return _params(start, free, best_x)
 
 
 def split(drops: npt.ArrayLike, *, train_fraction: float = 0.5, seed: int = 0) -> npt.NDArray[np.bool_]:

@@ -196,14 +196,13 @@ def score(
     )
 
 
-def study(
-    impacts: Sequence[MeasuredImpact], *, engines: Sequence[str] = (), folds: int = 5, seed: int = 0
-) -> Score:
+def study(impacts: Sequence[MeasuredImpact], *, engines: Sequence[str] = (), folds: int = 5, seed: int = 0) -> Score:
     """Cross-validated scores of every model of :data:`CANDIDATES` and, with the
     ``newton-lcp`` parameters of each impact's own fold, of the engines: every
     accepted impact, each predicted by a fit that did not see it."""
     data = arrays(impacts)
     laws = {}
+    per_impact: list[Params] = []
     for label, law, free in CANDIDATES:
         cv = cross_validate(data, Params(law, 0.5, 0.3), free, folds=folds, seed=seed)
         laws[label] = ModelScore(
@@ -218,9 +217,7 @@ def study(
         if label == ENGINE_LAW:
             which = fold_of(len(data), folds, seed)
             per_impact = [cv.folds[k] for k in which]
-    return Score(
-        impacts=len(impacts), trained_on=0, laws=laws, engines=_engine_scores(impacts, per_impact, engines)
-    )
+    return Score(impacts=len(impacts), trained_on=0, laws=laws, engines=_engine_scores(impacts, per_impact, engines))
 
 
 def laws_of(names: Sequence[str] | None) -> tuple[str, ...]:
