@@ -139,3 +139,25 @@ def test_shipped_accepted_drops_agree_with_straight_line_fits_of_each_side() -> 
             assert got[1] == pytest.approx(v, abs=0.02), (impact.drop, side)
             assert got[2] == pytest.approx(w, abs=0.5), (impact.drop, side)
         assert abs(impact.contact_height - result.median_height) <= X.HEIGHT_TOLERANCE
+
+
+def test_corner_rounding_is_measured_from_rest_and_contact_heights(tmp_path: Path) -> None:
+    """Closed form: a corner rounded with radius r touches r * (cos(phi) + sin(phi) - 1) above
+    the sharp corner. Drops whose sharp-corner contact sits that far below a ground 1 mm
+    below (rest height - SIDE / 2), at two tilts, give back r = 8 mm."""
+    r, ground = 8e-3, -1e-3
+    for n, tilt in ((1, 0.5), (2, 0.7)):
+        lift = r * (math.cos(tilt) + math.sin(tilt) - 1.0)
+        drop_y = ground - lift + 0.03 * (math.cos(tilt) + math.sin(tilt))  # cg above the sharp corner
+        write_drop(tmp_path / f"traj_{n}.csv", config=(0.0, drop_y, tilt), pre=PRE, post=POST)
+    rest = np.zeros((X.REST_ROWS + 5, 6))
+    rest[:, 1] = ground + X.SIDE / 2
+    rest[:, 2] = -X.THETA_OFFSET
+    rest[:5, 4] = [-1.0, 1.0, -1.0, 1.0, -1.0]
+    np.savetxt(tmp_path / "traj_3.csv", rest, delimiter=",", header="x,z,th,vx,vz,vth", comments="")
+    result = X.extract(tmp_path)
+    assert len(result.impacts) == 2
+    assert result.rest_height == pytest.approx(ground + X.SIDE / 2, abs=1e-12)
+    assert result.corner_rounding == pytest.approx(r, rel=1e-6)
+    again = X.load_extraction(result.to_dict())
+    assert again.corner_rounding == pytest.approx(r, rel=1e-6)

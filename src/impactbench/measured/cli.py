@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -37,13 +38,17 @@ def _names(text: str | None) -> list[str]:
 
 
 def _extract(args: argparse.Namespace) -> int:
-    from .drops import extract
+    from .drops import SIDE, extract
 
     result = extract(args.dir)
     _write(result.to_dict(), args.out)
     total = len(result.impacts) + len(result.rejected)
     counts = ", ".join(f"{n} {reason}" for reason, n in sorted(result.counts().items(), key=lambda c: -c[1]))
     print(f"accepted {len(result.impacts)} of {total} drops; rejected: {counts or 'none'}")
+    print(
+        f"ground {1e3 * (result.rest_height - SIDE / 2):.2f} mm (blocks at rest), median contact height of sharp corners "
+        f"{1e3 * result.median_height:.2f} mm: corners rounded {1e3 * result.corner_rounding:.1f} mm"
+    )
     for rejection in result.rejected:
         print(f"  traj_{rejection.drop}: {rejection.reason}")
     return 0
@@ -54,9 +59,19 @@ def _fit(args: argparse.Namespace) -> int:
     from .model import arrays
     from .scoring import laws_of
 
-    impacts = arrays(_impacts(args.impacts))
+    from .drops import load_extraction
+
+    extraction = load_extraction(_read(args.impacts))
+    rounding = extraction.corner_rounding if args.rounding == "measured" else float(args.rounding)
+    if not (math.isfinite(rounding) and rounding >= 0.0):
+        raise ValueError(f"--rounding: needs a corner radius >= 0 m (or 'measured'), got {rounding!r}")
     params = fit_laws(
-        impacts, laws_of(_names(args.law)), _names(args.free), train_fraction=args.train_fraction, seed=args.seed
+        arrays(extraction.impacts),
+        laws_of(_names(args.law)),
+        _names(args.free),
+        train_fraction=args.train_fraction,
+        seed=args.seed,
+        rounding=rounding,
     )
     _write(params, args.out)
     for law, entry in params.items():
@@ -101,9 +116,17 @@ def _score(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace) -> int:
+    from .drops import load_extraction
     from .scoring import study
 
-    outcome = study(_impacts(args.impacts), engines=_names(args.engines), folds=args.folds)
+    extraction = load_extraction(_read(args.impacts))
+    rounding = extraction.corner_rounding
+    outcome = study(
+        extraction.impacts,
+        engines=_names(args.engines),
+        folds=args.folds,
+        rounding=rounding if math.isfinite(rounding) else 0.0,
+    )
     result = outcome.to_dict()
     header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0"
     _print(result, args.json, header)
@@ -133,6 +156,12 @@ def add_commands(subparsers: Any) -> None:
     )
     fit.add_argument(
         "--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)"
+    )
+    fit.add_argument(
+        "--rounding",
+        default="0",
+        metavar="R|measured",
+        help="corner radius, m, kept fixed unless freed; 'measured': the one extract measured from geometry",
     )
     fit.add_argument("--train-fraction", type=float, default=0.5)
     fit.add_argument("--seed", type=int, default=0)

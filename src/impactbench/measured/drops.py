@@ -155,6 +155,24 @@ class Extraction:
     rejected: tuple[Rejection, ...]
     median_height: float
     """Median contact height over the drops that land on a corner with a good fit, m."""
+    rest_height: float = math.nan
+    """Median cg height of the drops that end at rest on a face, m: the ground is SIDE/2 below."""
+
+    @property
+    def corner_rounding(self) -> float:
+        """Radius of the block's corners, m, measured from geometry alone (no velocities).
+
+        A corner rounded with radius r, tilted phi from flat, touches
+        r * (cos(phi) + sin(phi) - 1) higher than the sharp corner the contact
+        heights are computed for; the ground is ``rest_height - SIDE / 2``.
+        Least squares over the accepted impacts (NaN without impacts or rest)."""
+        if not self.impacts or not math.isfinite(self.rest_height):
+            return math.nan
+        ground = self.rest_height - SIDE / 2.0
+        tilt = np.array([_tilt(i.angle) for i in self.impacts])
+        lift = np.cos(tilt) + np.sin(tilt) - 1.0
+        depth = ground - np.array([i.contact_height for i in self.impacts])
+        return float(np.dot(lift, depth) / np.dot(lift, lift))
 
     def counts(self) -> dict[str, int]:
         """Rejections per rule (the reason's first word)."""
@@ -168,6 +186,8 @@ class Extraction:
             "theta_offset": THETA_OFFSET,
             "gravity": GRAVITY,
             "median_height": self.median_height,
+            "rest_height": self.rest_height,
+            "corner_rounding": self.corner_rounding,
             "accepted": len(self.impacts),
             "rejected_counts": self.counts(),
             "impacts": [i.to_dict() for i in self.impacts],
@@ -181,7 +201,9 @@ def load_extraction(data: Mapping[str, Any]) -> Extraction:
         raise ValueError("impacts: a list of measured impacts is required (the output of measured extract)")
     impacts = tuple(MeasuredImpact.from_dict(i) for i in data["impacts"])
     rejected = tuple(Rejection(int(r["drop"]), str(r["reason"])) for r in data.get("rejected", []))
-    return Extraction(impacts, rejected, float(data.get("median_height", math.nan)))
+    return Extraction(
+        impacts, rejected, float(data.get("median_height", math.nan)), float(data.get("rest_height", math.nan))
+    )
 
 
 def shipped_drops() -> Path:
@@ -279,6 +301,18 @@ def read_drop(path: Path) -> npt.NDArray[np.float64]:
         raise ValueError(f"{path}: expected 6 columns x, z, th, vx, vz, vth, got {rows.shape[1]}")
     rows[:, 2] += THETA_OFFSET
     return rows
+
+
+REST_ROWS = 20
+"""Final rows that must be still (theta within 2e-3 rad, z within 0.5 mm) for a drop to end at rest."""
+
+
+def rest_height(rows: npt.NDArray[np.float64]) -> float | None:
+    """cg height of a drop that ends at rest (its last :data:`REST_ROWS` rows still), m, else None."""
+    tail = rows[-REST_ROWS:]
+    if len(tail) < REST_ROWS or np.ptp(tail[:, 2]) > 2e-3 or np.ptp(tail[:, 1]) > 5e-4:
+        return None
+    return float(np.mean(tail[:, 1]))
 
 
 def _tilt(angle: float) -> float:
@@ -389,7 +423,9 @@ def extract(folder: str | Path | None = None, *, drops: Iterable[int] | None = N
         paths = [p for p in paths if _drop_number(p) in wanted]
     if not paths:
         raise ValueError(f"{root}: no drop files traj_N.csv")
-    fitted = [_fit_drop(_drop_number(p), read_drop(p)) for p in paths]
+    tables = [read_drop(p) for p in paths]
+    fitted = [_fit_drop(_drop_number(p), rows) for p, rows in zip(paths, tables)]
+    rests = [h for h in map(rest_height, tables) if h is not None]
     good = [c.height for c in fitted if isinstance(c, _Candidate) and _first_rules(c) is None]
     median = float(np.median(good)) if good else math.nan
     judged = [c if isinstance(c, Rejection) else _judge(c, median) for c in fitted]
@@ -397,12 +433,16 @@ def extract(folder: str | Path | None = None, *, drops: Iterable[int] | None = N
         impacts=tuple(i for i in judged if isinstance(i, MeasuredImpact)),
         rejected=tuple(r for r in judged if isinstance(r, Rejection)),
         median_height=median,
+        rest_height=float(np.median(rests)) if rests else math.nan,
     )
 
 
-def impact_scene(impact: MeasuredImpact, *, e: float, mu: float, mu_static: float | None = None) -> Scene:
-    """The impact as a scene: the block (k**2 = SIDE**2 / 6, 1 kg: mass cancels out
-    of the velocities) with its contact corner on the ground y = 0, no gravity."""
+def impact_scene(
+    impact: MeasuredImpact, *, e: float, mu: float, mu_static: float | None = None, k: float | None = None
+) -> Scene:
+    """The impact as a scene: the block (radius of gyration ``k``, default the uniform
+    square's, k**2 = SIDE**2 / 6; 1 kg: mass cancels out of the velocities) with its
+    sharp contact corner on the ground y = 0, no gravity."""
     lowered = impact.y - impact.contact_height
     return Scene(
         name=f"square-drop-{impact.drop}",
@@ -414,7 +454,7 @@ def impact_scene(impact: MeasuredImpact, *, e: float, mu: float, mu_static: floa
                 angle=impact.angle,
                 velocity=(impact.u_pre, impact.v_pre),
                 omega=impact.omega_pre,
-                k=SIDE / math.sqrt(6.0),
+                k=SIDE / math.sqrt(6.0) if k is None else k,
             ),
             SceneBody(Ground()),
         ),

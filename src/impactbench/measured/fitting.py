@@ -91,6 +91,7 @@ def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu")) ->
         raise ValueError(f"free parameters must be among {', '.join(FREE)}; got {unknown[0]!r}")
     if start.law == MIRROR:
         free = tuple(name for name in free if name == "e")
+        start = start.with_values(mu=0.0, mu_static=None)
     if len(data) == 0:
         raise ValueError("impacts: a fit needs at least one impact")
     x0 = _grid_start(data, start, free)
@@ -203,13 +204,15 @@ def fit_laws(
     *,
     train_fraction: float = 0.5,
     seed: int = 0,
+    rounding: float = 0.0,
 ) -> dict[str, dict[str, object]]:
     """The PARAMS.json object: per law the parameters fitted on a reproducible
-    training split, the drops of that split and its (training) mean error."""
+    training split, the drops of that split and its (training) mean error; the corners
+    carry ``rounding`` (m) unless ``free`` fits it."""
     train = impacts.take(split(impacts.drops, train_fraction=train_fraction, seed=seed))
     result: dict[str, dict[str, object]] = {}
     for law in laws:
-        params = fit(train, Params(law, 0.5, 0.3), free)
+        params = fit(train, Params(law, 0.5, 0.3, rounding=rounding), free)
         result[law] = {
             **params.to_dict(),
             "free": [name for name in free if law != MIRROR or name == "e"],

@@ -38,22 +38,27 @@ ENGINE_LAW = "newton-lcp"
 """The law whose fitted e and mu the engines' scenes carry."""
 PRESETS = ("default", "accurate")
 
-CANDIDATES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    ("mirror", MIRROR, ("e",)),
-    ("newton-lcp", "newton-lcp", ("e", "mu")),
-    ("newton", "newton", ("e", "mu")),
-    ("poisson", "poisson", ("e", "mu")),
-    ("stronge", "stronge", ("e", "mu")),
-    ("poisson + mu_static", "poisson", ("e", "mu", "mu_static")),
-    ("poisson + rounding", "poisson", ("e", "mu", "rounding")),
-    ("poisson + k", "poisson", ("e", "mu", "k")),
-    ("stronge + k", "stronge", ("e", "mu", "k")),
-    ("poisson + rounding + k", "poisson", ("e", "mu", "rounding", "k")),
-    ("stronge + rounding + k", "stronge", ("e", "mu", "rounding", "k")),
-    ("newton-lcp + rounding + k", "newton-lcp", ("e", "mu", "rounding", "k")),
-    ("poisson + all", "poisson", ("e", "mu", "mu_static", "rounding", "k")),
+CANDIDATES: tuple[tuple[str, str, tuple[str, ...], bool], ...] = (
+    ("mirror", MIRROR, ("e",), False),
+    ("newton-lcp", "newton-lcp", ("e", "mu"), False),
+    ("newton", "newton", ("e", "mu"), False),
+    ("poisson", "poisson", ("e", "mu"), False),
+    ("stronge", "stronge", ("e", "mu"), False),
+    ("poisson + mu_static", "poisson", ("e", "mu", "mu_static"), False),
+    ("poisson + rounding", "poisson", ("e", "mu", "rounding"), False),
+    ("poisson + k", "poisson", ("e", "mu", "k"), False),
+    ("stronge + k", "stronge", ("e", "mu", "k"), False),
+    ("poisson + rounding + k", "poisson", ("e", "mu", "rounding", "k"), False),
+    ("stronge + rounding + k", "stronge", ("e", "mu", "rounding", "k"), False),
+    ("newton-lcp + rounding + k", "newton-lcp", ("e", "mu", "rounding", "k"), False),
+    ("poisson + all", "poisson", ("e", "mu", "mu_static", "rounding", "k"), False),
+    ("poisson, measured rounding", "poisson", ("e", "mu"), True),
+    ("poisson, measured rounding + k", "poisson", ("e", "mu", "k"), True),
+    ("poisson, measured rounding + k + mu_static", "poisson", ("e", "mu", "k", "mu_static"), True),
+    ("newton-lcp, measured rounding + k", "newton-lcp", ("e", "mu", "k"), True),
 )
-"""The models :func:`study` compares: (label, law, free parameters)."""
+"""The models :func:`study` compares: (label, law, free parameters, whether the corners
+carry the rounding measured from geometry, :attr:`Extraction.corner_rounding`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,7 +150,8 @@ def engine_posts(
     impacts: Sequence[MeasuredImpact], params: Sequence[Params], engine: str, preset: str
 ) -> tuple[npt.NDArray[np.float64], int]:
     """Post-impact (u, v, omega) (n, 3) of each impact replayed in ``engine`` under ``preset``,
-    impact i's scene carrying ``params[i]``'s e and mu; NaN rows and the count where it failed."""
+    impact i's scene carrying ``params[i]``'s e, mu and k (a sharp corner: the scene has no
+    rounding); NaN rows and the count where it failed."""
     from impactbench.engines import EngineError, get_engine
 
     adapter = get_engine(engine)
@@ -154,7 +160,7 @@ def engine_posts(
     failures = 0
     for i, (impact, p) in enumerate(zip(impacts, params)):
         try:
-            replay = adapter.replay(impact_scene(impact, e=p.e, mu=p.mu), settings)
+            replay = adapter.replay(impact_scene(impact, e=p.e, mu=p.mu, k=p.k), settings)
         except (EngineError, ValueError):
             failures += 1
             continue
@@ -196,15 +202,24 @@ def score(
     )
 
 
-def study(impacts: Sequence[MeasuredImpact], *, engines: Sequence[str] = (), folds: int = 5, seed: int = 0) -> Score:
+def study(
+    impacts: Sequence[MeasuredImpact],
+    *,
+    engines: Sequence[str] = (),
+    folds: int = 5,
+    seed: int = 0,
+    rounding: float = 0.0,
+) -> Score:
     """Cross-validated scores of every model of :data:`CANDIDATES` and, with the
     ``newton-lcp`` parameters of each impact's own fold, of the engines: every
-    accepted impact, each predicted by a fit that did not see it."""
+    accepted impact, each predicted by a fit that did not see it. ``rounding`` (m) is the
+    measured corner radius of the candidates that use it."""
     data = arrays(impacts)
     laws = {}
     per_impact: list[Params] = []
-    for label, law, free in CANDIDATES:
-        cv = cross_validate(data, Params(law, 0.5, 0.3), free, folds=folds, seed=seed)
+    for label, law, free, rounded in CANDIDATES:
+        start = Params(law, 0.5, 0.3, rounding=rounding if rounded else 0.0)
+        cv = cross_validate(data, start, free, folds=folds, seed=seed)
         laws[label] = ModelScore(
             label,
             data.drops,
