@@ -55,11 +55,10 @@ def _extract(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
+    from .drops import load_extraction
     from .fitting import fit_laws
     from .model import arrays
     from .scoring import laws_of
-
-    from .drops import load_extraction
 
     extraction = load_extraction(_read(args.impacts))
     rounding = extraction.corner_rounding if args.rounding == "measured" else float(args.rounding)
