@@ -13,7 +13,7 @@ from impactbench.cli import main
 from impactbench.measured import drops as D
 from impactbench.measured.figure import measured_figure
 from impactbench.measured.model import REACH, ImpactArrays, Params, approach_speed, arrays, errors, predict
-from impactbench.measured.scoring import engine_posts, load_params, score
+from impactbench.measured.scoring import engine_posts, load_params, score, study
 
 ACCEPTED = (2, 4, 6, 7)
 """Shipped drops whose first impact is accepted (``impactbench measured extract``)."""
@@ -105,3 +105,20 @@ def test_command_line_rejects_a_file_that_is_not_an_extraction(tmp_path: Path) -
     bad = tmp_path / "bad.json"
     bad.write_text("{}")
     assert main(["measured", "fit", str(bad), "--out", str(tmp_path / "p.json")]) == 2
+
+
+def test_study_predicts_every_impact_out_of_fold(impacts: tuple[D.MeasuredImpact, ...]) -> None:
+    """Two folds over eight impacts: every impact is predicted by the other fold's fit,
+    and the engines replay every impact with its own fold's newton-lcp parameters."""
+    more = D.extract(drops=range(1, 30)).impacts
+    assert len(more) >= 8
+    chosen = (("poisson", "poisson", ("e", "mu"), False), ("newton-lcp", "newton-lcp", ("e", "mu"), False))
+    result = study(more[:8], engines=("pymunk",), folds=2, candidates=chosen)
+    assert set(result.laws) == {"poisson", "newton-lcp"}
+    assert result.impacts == 8 and result.laws["poisson"].errors.total.shape == (8,)
+    accurate = result.engines["pymunk/accurate"]
+    assert accurate.failures == 0
+    # pymunk's accurate preset solves newton-lcp: the same predictions to 1 % of C0.
+    assert np.max(np.abs(accurate.errors.total - result.laws["newton-lcp"].errors.total)) < 0.01
+    summary = result.to_dict()
+    assert {"mean", "median", "p90", "ci95", "regimes"} <= set(summary["laws"]["poisson"])

@@ -12,7 +12,7 @@ from .drops import Extraction, MeasuredImpact, Rejection, extract, impact_scene,
 from .figure import measured_figure, save_figure
 from .fitting import CrossValidation, cross_validate, fit, fit_laws, split
 from .model import REACH, Errors, ImpactArrays, Params, arrays, errors, predict
-from .scoring import CANDIDATES, ModelScore, Score, load_params, score, study
+from .scoring import CANDIDATES, ModelScore, Score, load_params, measured_section, score, study
 
 __all__ = [
     "CANDIDATES",
@@ -36,6 +36,7 @@ __all__ = [
     "load_extraction",
     "load_params",
     "measured_figure",
+    "measured_section",
     "predict",
     "save_figure",
     "score",

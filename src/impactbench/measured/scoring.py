@@ -11,6 +11,7 @@ fitted on the other folds.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,6 +31,7 @@ __all__ = [
     "Score",
     "engine_posts",
     "load_params",
+    "measured_section",
     "score",
     "study",
 ]
@@ -209,15 +211,17 @@ def study(
     folds: int = 5,
     seed: int = 0,
     rounding: float = 0.0,
+    candidates: Sequence[tuple[str, str, tuple[str, ...], bool]] = CANDIDATES,
 ) -> Score:
     """Cross-validated scores of every model of :data:`CANDIDATES` and, with the
     ``newton-lcp`` parameters of each impact's own fold, of the engines: every
     accepted impact, each predicted by a fit that did not see it. ``rounding`` (m) is the
-    measured corner radius of the candidates that use it."""
+    measured corner radius of the candidates that use it; ``candidates`` as :data:`CANDIDATES`
+    (the engines need its ``newton-lcp`` entry)."""
     data = arrays(impacts)
     laws = {}
     per_impact: list[Params] = []
-    for label, law, free, rounded in CANDIDATES:
+    for label, law, free, rounded in candidates:
         start = Params(law, 0.5, 0.3, rounding=rounding if rounded else 0.0)
         cv = cross_validate(data, start, free, folds=folds, seed=seed)
         laws[label] = ModelScore(
@@ -232,7 +236,25 @@ def study(
         if label == ENGINE_LAW:
             which = fold_of(len(data), folds, seed)
             per_impact = [cv.folds[k] for k in which]
+    if engines and not per_impact:
+        raise ValueError(f"candidates: the engines take the {ENGINE_LAW!r} candidate's parameters; it is missing")
     return Score(impacts=len(impacts), trained_on=0, laws=laws, engines=_engine_scores(impacts, per_impact, engines))
+
+
+def measured_section(
+    folder: str | None = None, *, engines: Sequence[str] = ("pymunk", "pybullet", "mujoco"), folds: int = 5
+) -> Score:
+    """The dashboard's "measured" data: :func:`study` of the first impacts of ``folder``
+    (default: the shipped drops), with the corner rounding measured from their geometry.
+    Per model and engine, ``measured`` and ``predicted`` post-impact velocities (n, 3) and the
+    error per impact; ``to_dict()`` the summaries. About 15 s of CPU for the shipped drops."""
+    from .drops import extract
+
+    extraction = extract(folder)
+    rounding = extraction.corner_rounding
+    return study(
+        extraction.impacts, engines=engines, folds=folds, rounding=rounding if math.isfinite(rounding) else 0.0
+    )
 
 
 def laws_of(names: Sequence[str] | None) -> tuple[str, ...]:
