@@ -84,12 +84,12 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _table(result: dict[str, Any]) -> str:
-    lines = [f"{'model':<28}{'mean':>8}{'95% CI':>17}{'median':>8}{'p90':>8}{'u':>7}{'v':>7}{'omega':>7}"]
+    lines = [f"{'model':<44}{'mean':>8}{'95% CI':>17}{'median':>8}{'p90':>8}{'u':>7}{'v':>7}{'omega':>7}"]
     for group in ("laws", "engines"):
         for name, s in result[group].items():
             c = s["components"]
             lines.append(
-                f"{name:<28}{s['mean']:>8.4f}   ({s['ci95'][0]:.4f}-{s['ci95'][1]:.4f}){s['median']:>8.4f}{s['p90']:>8.4f}"
+                f"{name:<44}{s['mean']:>8.4f}   ({s['ci95'][0]:.4f}-{s['ci95'][1]:.4f}){s['median']:>8.4f}{s['p90']:>8.4f}"
                 f"{c['u']:>7.3f}{c['v']:>7.3f}{c['omega']:>7.3f}"
                 + (f"  {s['failures']} failed" if s.get("failures") else "")
             )
@@ -132,7 +132,7 @@ def _study(args: argparse.Namespace) -> int:
     if args.figure:
         from .figure import save_figure
 
-        save_figure(outcome, args.figure)
+        save_figure(outcome, args.figure, _names(args.models) or None)
     return 0
 
 
@@ -179,5 +179,6 @@ def add_commands(subparsers: Any) -> None:
     study.add_argument("--engines", default="pymunk,pybullet,mujoco", help="comma-separated; empty for none")
     study.add_argument("--folds", type=int, default=5)
     study.add_argument("--figure", default=None, metavar="OUT.svg", help="draw predicted against measured velocities")
+    study.add_argument("--models", default=None, metavar="M,..", help="models and engine/preset names the figure draws")
     study.add_argument("--json", action="store_true", help="print one JSON object")
     study.set_defaults(run=_study)

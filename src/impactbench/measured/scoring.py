@@ -54,10 +54,10 @@ CANDIDATES: tuple[tuple[str, str, tuple[str, ...], bool], ...] = (
     ("stronge + rounding + k", "stronge", ("e", "mu", "rounding", "k"), False),
     ("newton-lcp + rounding + k", "newton-lcp", ("e", "mu", "rounding", "k"), False),
     ("poisson + all", "poisson", ("e", "mu", "mu_static", "rounding", "k"), False),
-    ("poisson, measured rounding", "poisson", ("e", "mu"), True),
-    ("poisson, measured rounding + k", "poisson", ("e", "mu", "k"), True),
-    ("poisson, measured rounding + k + mu_static", "poisson", ("e", "mu", "k", "mu_static"), True),
-    ("newton-lcp, measured rounding + k", "newton-lcp", ("e", "mu", "k"), True),
+    ("poisson + measured rounding", "poisson", ("e", "mu"), True),
+    ("poisson + measured rounding + k", "poisson", ("e", "mu", "k"), True),
+    ("poisson + measured rounding + k + mu_static", "poisson", ("e", "mu", "k", "mu_static"), True),
+    ("newton-lcp + measured rounding + k", "newton-lcp", ("e", "mu", "k"), True),
 )
 """The models :func:`study` compares: (label, law, free parameters, whether the corners
 carry the rounding measured from geometry, :attr:`Extraction.corner_rounding`)."""
