@@ -151,7 +151,10 @@ def add_commands(subparsers: Any) -> None:
     fit = actions.add_parser("fit", help="fit each law's parameters on a training split of the impacts")
     fit.add_argument("impacts", metavar="IMPACTS.json")
     fit.add_argument(
-        "--law", default=None, metavar="L[,L..]", help="poisson, newton, stronge, newton-lcp, mirror (default: all)"
+        "--law",
+        default=None,
+        metavar="L[,L..]",
+        help="poisson, newton, stronge, newton-lcp (default: these four), mirror (the baseline)",
     )
     fit.add_argument(
         "--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)"

@@ -277,7 +277,7 @@ def _fit_arcs(rows: npt.NDArray[np.float64], j: int, shift: int) -> _Arcs:
     )
     t_star = float(best.x)
     chi2, solution = chi2_at(t_star)
-    dof = q.size - 10
+    dof = q.size - 11  # t*, the configuration (3) and two rates per coordinate (6)
     return _Arcs(
         t_star=t_star,
         config=(float(solution[0, 0]), float(solution[0, 1]), float(solution[0, 2])),

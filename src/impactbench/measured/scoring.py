@@ -116,6 +116,7 @@ class Score:
     engines: Mapping[str, ModelScore] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form: counts, and each law's and engine's summary."""
         return {
             "impacts": self.impacts,
             "trained_on": self.trained_on,
@@ -258,10 +259,11 @@ def measured_section(
 
 
 def laws_of(names: Sequence[str] | None) -> tuple[str, ...]:
-    """The laws to fit: ``names`` checked, or every law and the mirror baseline."""
+    """The laws to fit: ``names`` checked (the four laws and ``mirror``, the baseline),
+    or by default the four laws of :data:`impactbench.LAWS`."""
     allowed = (*LAWS, MIRROR)
     if not names:
-        return allowed
+        return LAWS
     bad = [n for n in names if n not in allowed]
     if bad:
         raise ValueError(f"law must be one of {', '.join(allowed)}; got {bad[0]!r}")
