@@ -23,9 +23,12 @@ def write_drop(
     j: int = 20,
     shift: int = 0,
     t_frac: float = 0.4,
+    noise: tuple[float, float] = (0.0, 0.0),
+    seed: int = 0,
 ) -> float:
-    """A drop file made of two exact ballistic arcs meeting at t* = (j - 1 + t_frac) / 250 s,
-    row j at the impact configuration, post-impact rows ``shift`` frames late; returns t*."""
+    """A drop file made of two ballistic arcs meeting at t* = (j - 1 + t_frac) / 250 s,
+    row j at the impact configuration, post-impact rows ``shift`` frames late, with
+    Gaussian tracking noise of ``noise`` = (m on x and z, rad on theta); returns t*."""
     t_star = (j - 1 + t_frac) / X.FRAME_RATE
     rows = []
     for i in range(FRAMES):
@@ -35,6 +38,8 @@ def write_drop(
         x0, y0, a0 = config
         rows.append([x0 + u * s, y0 + v * s - 0.5 * X.GRAVITY * s * s, a0 + w * s - X.THETA_OFFSET])
     q = np.array(rows)
+    rng = np.random.default_rng(seed)
+    q += rng.normal(0.0, 1.0, q.shape) * [noise[0], noise[0], noise[1]]
     velocity = np.vstack([q[:1] * 0, np.diff(q, axis=0) * X.FRAME_RATE])  # backward differences
     table = np.hstack([q, velocity])
     header = "x,z,th,vx,vz,vth"

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from impactbench.measured.drops import SIDE
+from impactbench.measured.drops import SIDE, extract
 from impactbench.measured.fitting import bootstrap_mean, cross_validate, fit, fold_of, split
-from impactbench.measured.model import ImpactArrays, Params, errors, predict
+from impactbench.measured.model import ImpactArrays, Params, arrays, errors, predict
+
+from .test_measured_extract import write_drop
 
 
 def synthetic(params: Params, n: int = 60, noise: float = 0.02, seed: int = 1) -> ImpactArrays:
@@ -61,3 +65,28 @@ def test_split_and_bootstrap() -> None:
     assert mask.sum() == 46 and np.array_equal(mask, split(np.arange(91), train_fraction=0.5, seed=0))
     low, high = bootstrap_mean(np.r_[np.zeros(50), np.ones(50)])
     assert low < 0.5 < high and high - low < 0.25
+
+
+def test_extract_then_fit_recovers_e_and_mu_from_solver_made_drop_files(tmp_path: Path) -> None:
+    """End to end: 24 drop files whose post-impact arcs are the solver's answer (Poisson,
+    e 0.5, mu 0.15) to random corner impacts, with the tracking noise of the data (5e-5 m,
+    1e-3 rad) and a frame missing in every other file; extraction then the fit give e and mu back."""
+    truth = Params("poisson", e=0.5, mu=0.15)
+    rng = np.random.default_rng(7)
+    for made in range(1, 25):
+        tilt = float(rng.uniform(0.45, 0.75) * rng.choice([-1.0, 1.0]))
+        pre = (float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-2.6, -2.0)), float(rng.uniform(-4.0, 4.0)))
+        y = 0.03 * (np.cos(tilt) + np.sin(abs(tilt)))  # the lowest corner on y = 0
+        corner = np.array([[-1.0, -1.0]]) * SIDE / 2 if tilt > 0 else np.array([[1.0, -1.0]]) * SIDE / 2
+        one = ImpactArrays(np.zeros(1, dtype=np.int64), np.array([tilt]), corner, np.array([pre]), np.zeros((1, 3)))
+        post = tuple(float(v) for v in predict(one, truth).post[0])
+        write_drop(
+            tmp_path / f"traj_{made}.csv", config=(0.0, y, tilt), pre=pre, post=post,
+            shift=made % 2, noise=(5e-5, 1e-3), seed=made,
+        )  # fmt: skip
+    extraction = extract(tmp_path)
+    assert len(extraction.impacts) == 24, extraction.rejected
+    assert [i.shift for i in extraction.impacts] == [n % 2 for n in range(1, 25)]
+    got = fit(arrays(extraction.impacts), Params("poisson", 0.3, 0.5))
+    assert got.e == pytest.approx(truth.e, abs=0.01)
+    assert got.mu == pytest.approx(truth.mu, abs=0.01)
