@@ -54,10 +54,11 @@ def test_errors_are_mirror_symmetric(impacts: tuple[D.MeasuredImpact, ...], law:
     np.testing.assert_allclose(errors(image, predict(image, params).post).total, direct, rtol=1e-9, atol=1e-12)
 
 
-def test_pymunk_accurate_replays_agree_with_newton_lcp(impacts: tuple[D.MeasuredImpact, ...]) -> None:
-    """The engines' scenes carry the fitted e and mu; pymunk's accurate preset solves the
+@pytest.mark.parametrize("k", [None, 0.02])
+def test_pymunk_accurate_replays_agree_with_newton_lcp(impacts: tuple[D.MeasuredImpact, ...], k: float | None) -> None:
+    """The engines' scenes carry the fitted e, mu (and k); pymunk's accurate preset solves the
     one-step impulse, so it lands on the newton-lcp prediction (to 1 % of C0)."""
-    params = Params("newton-lcp", e=0.46, mu=0.08)
+    params = Params("newton-lcp", e=0.46, mu=0.08) if k is None else Params("newton-lcp", e=0.46, mu=0.08, k=k)
     posts, failures = engine_posts(impacts, [params] * len(impacts), "pymunk", "accurate")
     data = arrays(impacts)
     assert failures == 0

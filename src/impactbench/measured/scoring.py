@@ -153,8 +153,9 @@ def engine_posts(
     impacts: Sequence[MeasuredImpact], params: Sequence[Params], engine: str, preset: str
 ) -> tuple[npt.NDArray[np.float64], int]:
     """Post-impact (u, v, omega) (n, 3) of each impact replayed in ``engine`` under ``preset``,
-    impact i's scene carrying ``params[i]``'s e, mu and k (a sharp corner: the scene has no
-    rounding); NaN rows and the count where it failed."""
+    impact i's scene carrying ``params[i]``'s e and mu, and its k when the model's corner is
+    sharp (a scene's box has no rounding, and a k fitted with a rounded corner belongs to
+    that corner); NaN rows and the count where it failed."""
     from impactbench.engines import EngineError, get_engine
 
     adapter = get_engine(engine)
@@ -163,7 +164,8 @@ def engine_posts(
     failures = 0
     for i, (impact, p) in enumerate(zip(impacts, params)):
         try:
-            replay = adapter.replay(impact_scene(impact, e=p.e, mu=p.mu, k=p.k), settings)
+            k = p.k if p.rounding == 0.0 else None
+            replay = adapter.replay(impact_scene(impact, e=p.e, mu=p.mu, k=k), settings)
         except (EngineError, ValueError):
             failures += 1
             continue
