@@ -31,6 +31,7 @@ COMMANDS: tuple[str, ...] = (
     "impactbench.commands.scenarios",
     "impactbench.commands.bench",
     "impactbench.commands.serve",
+    "impactbench.measured.cli",
 )
 """The modules whose ``add_commands(commands)`` adds sub-commands, in the order of ``impactbench --help``."""
 
