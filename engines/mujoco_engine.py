@@ -37,6 +37,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from impactbench.engine_api import SWEEP_DTS, sweep_rung
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, radius_of_gyration
 
 from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
@@ -314,7 +315,7 @@ def _bounce(model: mujoco.MjModel, data: mujoco.MjData, dampratio: float) -> flo
         released = data.efc_force.size == 0 or data.efc_force[0] <= 0.0
         if released and (data.qvel[0] > 0 or data.qpos[0] > 0.1):
             return max(float(data.qvel[0]), 0.0)
-    raise EngineError(f"calibration: no rebound with dampratio {dampratio!r}")
+    raise EngineError(f"calibration: no rebound with dampratio {dampratio!r}", category="no-separation")
 
 
 @functools.lru_cache(maxsize=256)
@@ -331,7 +332,9 @@ def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str 
     # e falls as dampratio grows; below dt/timeconst the spring is stiffer than the step resolves
     lo, hi = math.log(max(1e-4, dt / timeconst)), math.log(5.0)
     if not _bounce(model, data, math.exp(hi)) <= e <= _bounce(model, data, math.exp(lo)):
-        raise EngineError(f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}")
+        raise EngineError(
+            f"calibration: e = {e!r} out of reach at dt = {dt!r}, timeconst = {timeconst!r}", category="unsupported"
+        )
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if _bounce(model, data, math.exp(mid)) > e:
@@ -544,6 +547,31 @@ class MujocoEngine:
             ),
         }
 
+    def sweep(self) -> tuple[Settings, ...]:
+        """The settings ladder: MuJoCo's defaults over the time steps of
+        :data:`~impactbench.engine_api.SWEEP_DTS` and with 1 and 10 iterations,
+        solref time constants 5 and 10 ms, a harder solimp and noslip; the
+        one-step recipe (``accurate``) over the time steps, with a pyramidal
+        cone, the PGS and CG solvers, impratio 10 and 100 and noslip; and the
+        compliant recipe with one-step friction and with friction on the
+        contact's own solref (``solreffriction`` (0, 0)) (24 settings)."""
+        presets = self.presets()
+        base, accurate, compliant = presets["default"], presets["accurate"], presets["compliant"]
+        return (
+            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS),
+            *(sweep_rung(base, iterations=n) for n in (1, 10)),
+            *(sweep_rung(base, solref=(tc, 1.0)) for tc in (0.005, 0.01)),
+            sweep_rung(base, solimp=(0.99, 0.999, 0.001, 0.5, 2.0)),
+            sweep_rung(base, noslip_iterations=10),
+            *(sweep_rung(accurate, dt=dt) for dt in SWEEP_DTS),
+            sweep_rung(accurate, cone="pyramidal"),
+            *(sweep_rung(accurate, solver=solver) for solver in ("PGS", "CG")),
+            *(sweep_rung(accurate, impratio=ratio) for ratio in (10.0, 100.0)),
+            sweep_rung(accurate, noslip_iterations=10),
+            sweep_rung(compliant),
+            sweep_rung(compliant, solreffriction=(0.0, 0.0)),
+        )
+
     def _build(self, scene: Scene, settings: Settings) -> _Built:
         try:
             key = _family_key(scene, settings)
@@ -578,7 +606,7 @@ class MujocoEngine:
                 column += 5
         closest = column if multi else _DIST
         if model.nsensordata != column + multi:  # pragma: no cover - fixed by _sensors()
-            raise EngineError(f"sensor layout: {model.nsensordata} values, expected {column}")
+            raise EngineError(f"sensor layout: {model.nsensordata} values, expected {column}", category="unsupported")
         order = _order(scene)
         gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{order[0]}")
         size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
@@ -662,14 +690,15 @@ class MujocoEngine:
             deep = np.flatnonzero(pen > 2.0 * size)
             raise EngineError(
                 f"tunnelling: penetration {pen[deep[0]]:.3g} m exceeds the body "
-                f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}"
+                f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}",
+                category="tunnelled",
             )
         if not math.isfinite(sum(data.qvel.tolist()) + sum(data.qpos.tolist())):  # NaN and Inf persist
-            raise EngineError(f"MuJoCo diverged: NaN state within {step} steps")
+            raise EngineError(f"MuJoCo diverged: NaN state within {step} steps", category="nan")
         if not contact_steps or normal is None:
-            raise EngineError(f"no contact within {max_steps} steps")
+            raise EngineError(f"no contact within {max_steps} steps", category="no-contact")
         if not separated:
-            raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)")
+            raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)", category="no-separation")
         after = rows[idx + 1]  # velocities after each contact step (last + 2 <= step)
         max_ncon = int(now[:, _FOUND].max())
         n = np.array(normal)
@@ -677,6 +706,8 @@ class MujocoEngine:
         dv = after[:, cu : cv + 1] - now[:, cu : cv + 1]
         dv[:, 1] -= g_dv
         impulse = scene.bodies[i1].mass * dv.sum(axis=0)  # world (x, z) on body 1
+        accumulated = scene.bodies[i1].mass * np.cumsum(dv, axis=0)  # the same after each contact step
+        path = np.column_stack((-(accumulated @ t), accumulated @ n))
         i_n = float(impulse @ n)
         i_f = -float(impulse @ t)
         before = 0.0
@@ -737,6 +768,7 @@ class MujocoEngine:
             wall_s=wall,
             build_s=built.build_s,
             notes=tuple(notes),
+            impulse_path=path,
         )
 
     @staticmethod

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import pybullet
 
+from impactbench.engine_api import SWEEP_DTS, sweep_rung
 from impactbench.scene import (
     Box,
     Disk,
@@ -237,7 +238,10 @@ def set_mass_and_inertia(
     pybullet.changeDynamics(body_id, link, mass=float(mass), localInertiaDiagonal=list(inertia), physicsClientId=client)
     info = pybullet.getDynamicsInfo(body_id, link, physicsClientId=client)
     if not math.isclose(info[0], mass, rel_tol=1e-12) or not np.allclose(info[2], inertia, rtol=1e-12):
-        raise EngineError(f"PyBullet kept mass {info[0]!r} and inertia {info[2]!r} instead of {mass!r} and {inertia!r}")
+        raise EngineError(
+            f"PyBullet kept mass {info[0]!r} and inertia {info[2]!r} instead of {mass!r} and {inertia!r}",
+            category="unsupported",
+        )
 
 
 def _collision_shape(client: int, shape: Disk | Rod | Box, disk_as_sphere: bool = False) -> int:
@@ -400,6 +404,23 @@ class PybulletEngine:
             }
         )
 
+    def sweep(self) -> tuple[Settings, ...]:
+        """The settings ladder: PyBullet's defaults over the time steps of
+        :data:`~impactbench.engine_api.SWEEP_DTS`; at 1/240 s 10 and 200
+        iterations, contact ERP 0 and 0.2, contact slop 0 and 1 mm, restitution
+        threshold 0 and 1 m/s; and the ``accurate`` recipe over the time steps
+        (18 settings)."""
+        presets = self.presets()
+        base, accurate = presets["default"], presets["accurate"]
+        return (
+            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS),
+            *(sweep_rung(base, iterations=n) for n in (10, 200)),
+            *(sweep_rung(base, contactERP=erp) for erp in (0.0, 0.2)),
+            *(sweep_rung(base, contactSlop=slop) for slop in (0.0, 1e-3)),
+            *(sweep_rung(base, restitutionVelocityThreshold=v) for v in (0.0, 1.0)),
+            *(sweep_rung(accurate, dt=dt) for dt in SWEEP_DTS),
+        )
+
     # ------------------------------------------------------------------ build
     @staticmethod
     def _check_params(params: Mapping[str, Any]) -> None:
@@ -432,7 +453,7 @@ class PybulletEngine:
         start = time.perf_counter()
         client = pybullet.connect(pybullet.DIRECT)
         if client < 0:
-            raise EngineError("PyBullet could not open a DIRECT connection")
+            raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
         try:
             engine_kw = {k: v for k, v in params.items() if k in ENGINE_PARAMS}
             if engine_kw:
@@ -597,12 +618,14 @@ class PybulletEngine:
             world.body_ids[i1], world.body_ids[i2], _SEARCH_DISTANCE, physicsClientId=world.client
         )
         if not pts:
-            raise EngineError(f"no contact: the bodies are more than {_SEARCH_DISTANCE:g} m apart")
+            raise EngineError(
+                f"no contact: the bodies are more than {_SEARCH_DISTANCE:g} m apart", category="no-contact"
+            )
         first = min(pts, key=lambda p: p[8])
         nx, nz = first[7][0], first[7][2]  # contactNormalOnB, from body 2 towards body 1
         norm = math.hypot(nx, nz)
         if not norm > 0.5:
-            raise EngineError(f"contact normal {first[7]!r} leaves the x-z plane")
+            raise EngineError(f"contact normal {first[7]!r} leaves the x-z plane", category="unsupported")
         return float(first[8]), (nx / norm, nz / norm), (first[5][0], first[5][2])
 
     def _advance(
@@ -722,6 +745,8 @@ class PybulletEngine:
         px, py = point
         slip = [S0]
         keep_slip = slip.append
+        path: list[tuple[float, float]] = []
+        keep_path = path.append
         step = pybullet.stepSimulation
         contact_points = pybullet.getContactPoints
         joint_states = pybullet.getJointStates
@@ -762,17 +787,19 @@ class PybulletEngine:
                 and -clamp < w2 < clamp
             ):
                 if not all(map(math.isfinite, (x1, y1, r1, u1, v1, w1, x2, y2, r2, u2, v2, w2))):
-                    raise EngineError(f"NaN or infinite state after {steps} steps")
+                    raise EngineError(f"NaN or infinite state after {steps} steps", category="nan")
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
             moved = ((x1 - x10) - (x2 - x20)) * nx + ((y1 - y10) - (y2 - y20)) * ny
             if moved < through:
                 raise EngineError(
                     f"tunnelling: body {i1} passed through body {i2} after {steps} steps "
-                    f"(moved {-moved:.3g} m along the normal without a stopping contact)"
+                    f"(moved {-moved:.3g} m along the normal without a stopping contact)",
+                    category="tunnelled",
                 )
             I_N += step_N
             if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
                 keep_slip(relative(u1, v1, w1, u2, v2, w2)[0])
+                keep_path((-I_T, I_N))
                 touched = True
                 quiet = 0
             elif not touched and substeps > 1:
@@ -786,10 +813,11 @@ class PybulletEngine:
         wall = time.perf_counter() - start
         if not separated:
             raise EngineError(
-                f"no separation within {max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)"
+                f"no separation within {max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)",
+                category="no-separation",
             )
         if max_pen > 0.5 * ext1:
-            raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m")
+            raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m", category="tunnelled")
         final = {
             i1: BodyState(u=u1, v=v1, omega=w1),
             i2: BodyState(u=u2, v=v2, omega=w2),
@@ -809,6 +837,7 @@ class PybulletEngine:
             wall_s=wall,
             build_s=world.build_s,
             notes=tuple(dict.fromkeys(notes)),
+            impulse_path=np.array(path if report else [], dtype=np.float64).reshape(-1, 2),
         )
 
 

@@ -43,6 +43,7 @@ import pymunk.batch
 from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
+from impactbench.engine_api import SWEEP_DTS, sweep_rung
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, bounding_radius, radius_of_gyration
 
 from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
@@ -348,7 +349,7 @@ def _time_of_first_overlap(world: _World, scene: Scene, depth: float, dt: float)
             rate = (d2 - d1) / h
             return h + (depth - d1) / rate
         h *= 2.0
-    raise EngineError("no contact: the scene's bodies do not approach within the probe horizon")
+    raise EngineError("no contact: the scene's bodies do not approach within the probe horizon", category="no-contact")
 
 
 def _velocity_at(state: list[float], at: int | None, px: float, py: float) -> tuple[float, float]:
@@ -385,7 +386,8 @@ def _check_first_normal(nx: float, ny: float, on1: bool) -> None:
     n1x, n1y = -sgn * nx, -sgn * ny
     if n1y < 0.5:
         raise EngineError(
-            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y"
+            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y",
+            category="tunnelled",
         )
 
 
@@ -433,6 +435,21 @@ class PymunkEngine:
                     preset="accurate",
                 ),
             }
+        )
+
+    def sweep(self) -> tuple[Settings, ...]:
+        """The settings ladder: pymunk's defaults over the time steps of
+        :data:`~impactbench.engine_api.SWEEP_DTS`; iterations 1-100 and each of
+        slop and bias at 1 ms; and the no-recovery, exact-lead-in recipe over the
+        time steps (18 settings)."""
+        base = self.presets()["default"]
+        exact = {"collision_slop": 0.0, "collision_bias": 1.0, "lead_in": "exact", "lead_in_depth": 1e-12}
+        return (
+            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS),
+            *(sweep_rung(base, dt=1e-3, iterations=n) for n in (1, 3, 30, 100)),
+            *(sweep_rung(base, dt=1e-3, collision_slop=slop) for slop in (0.0, 1e-3, 1e-2)),
+            *(sweep_rung(base, dt=1e-3, collision_bias=bias) for bias in (0.1, 1.0)),
+            *(sweep_rung(base, dt=dt, iterations=100, **exact) for dt in (1.0 / 60.0, 1e-3, 1e-4, 1e-5)),
         )
 
     def _params(self, settings: Settings) -> dict[str, Any]:
@@ -523,8 +540,14 @@ class PymunkEngine:
         while True:
             if steps >= max_steps:
                 if contact_steps == 0:
-                    raise EngineError(f"no contact within max_steps {max_steps}: the bodies missed or tunnelled")
-                raise EngineError(f"no separation within max_steps {max_steps} ({contact_steps} steps with impulse)")
+                    raise EngineError(
+                        f"no contact within max_steps {max_steps}: the bodies missed or tunnelled",
+                        category="no-contact",
+                    )
+                raise EngineError(
+                    f"no separation within max_steps {max_steps} ({contact_steps} steps with impulse)",
+                    category="no-separation",
+                )
             step(space_ptr, dt)
             steps += 1
             # Contact count of the pair's cached arbiter, if any (0: separated).
@@ -555,7 +578,8 @@ class PymunkEngine:
                 y = _cp.cpBodyGetPosition(free_ptr).y
                 if y < 0.0:
                     raise EngineError(
-                        f"tunnelling: the body passed below the ground (y = {y:.3g} m) without a contact in step {steps}"
+                        f"tunnelling: the body passed below the ground (y = {y:.3g} m) without a contact in step {steps}",
+                        category="tunnelled",
                     )
             if contact_steps:
                 quiet += 1
@@ -575,6 +599,7 @@ class PymunkEngine:
         slot1, slot2 = slot.get(index1), slot.get(1 - index1)
         sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
         slip: list[float] = []
+        path: list[tuple[float, float]] = []
         jn_total = jt_total = 0.0
         max_depth = 0.0
         first_depth: float | None = None
@@ -623,6 +648,7 @@ class PymunkEngine:
             if size > _QUIET * peak:
                 jn_total += j1x * n1x + j1y * n1y
                 jt_total -= j1x * tx + j1y * ty
+                path.append((jt_total, jn_total))
                 v1 = _velocity_at(movers_state, s1, p1x, p1y)
                 v2 = _velocity_at(movers_state, s2, p2x, p2y)
                 slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
@@ -645,9 +671,11 @@ class PymunkEngine:
                 and math.isfinite(p.x)
                 and math.isfinite(py)
             ):
-                raise EngineError(f"non-finite state after {steps} steps: the engine diverged")
+                raise EngineError(f"non-finite state after {steps} steps: the engine diverged", category="nan")
             if ground and py < 0.0:
-                raise EngineError(f"tunnelling: a body's centre ended below the ground (y = {py:.3g} m)")
+                raise EngineError(
+                    f"tunnelling: a body's centre ended below the ground (y = {py:.3g} m)", category="tunnelled"
+                )
             states.append(BodyState(vx, vy, w))
         if max_depth > world.thinnest:
             notes.append(f"overlap {max_depth:.3g} m exceeds half the thinnest body size {world.thinnest:.3g} m")
@@ -683,6 +711,7 @@ class PymunkEngine:
             wall_s=wall_s,
             build_s=build_s,
             notes=tuple(notes),
+            impulse_path=np.asarray(path, dtype=np.float64).reshape(-1, 2),
         )
 
 

@@ -12,8 +12,11 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from impactbench.body import Body
+from impactbench.engines import engine_names
 from impactbench.impact import Impact
 
+EngineName = Literal.__getitem__(engine_names())  # type: ignore[attr-defined]
+"""The registered engines (entry points and IMPACTBENCH_ENGINES) when the app is built."""
 Law = Literal["poisson", "newton", "stronge", "newton-lcp"]
 
 
@@ -76,7 +79,7 @@ class CompareRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
     scene: dict[str, Any] | None = None
     scenario: str | None = None
-    engines: list[Literal["pymunk", "pybullet", "mujoco"]] = ["pymunk", "pybullet", "mujoco"]
+    engines: list[EngineName] = list(engine_names())  # type: ignore[valid-type]
     preset: Literal["default", "accurate"] = "default"
     settings: dict[str, dict[str, Any]] | None = Field(
         default=None, description="per engine: Settings fields (dt, iterations, max_steps, params)"

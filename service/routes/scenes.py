@@ -39,14 +39,14 @@ def scenarios() -> list[dict[str, Any]]:
 @router.get("/engines")
 def engines() -> list[dict[str, Any]]:
     """Each engine adapter: name, version and presets (or why it cannot load)."""
-    from impactbench.engines import ENGINE_NAMES, get_engine
+    from impactbench.engines import EngineError, engine_names, get_engine
 
     listing: list[dict[str, Any]] = []
-    for name in ENGINE_NAMES:
+    for name in engine_names():
         try:
             adapter = get_engine(name)
             presets = {key: value.to_dict() for key, value in adapter.presets().items()}
             listing.append({"name": name, "version": adapter.version, "presets": presets})
-        except ImportError as error:
+        except (ImportError, EngineError) as error:
             listing.append({"name": name, "error": str(error)})
     return listing

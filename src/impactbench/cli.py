@@ -99,9 +99,11 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--diagram", metavar="OUT.svg|OUT.png", help="draw the impulse diagram")
     solve.set_defaults(run=_solve)
 
+    from impactbench.engines import engine_names
+
     compare = sub.add_parser("compare", help="replay one scene in each engine against the analytic answer")
     compare.add_argument("target", metavar="SCENE|SCENARIO", help="a scene file (.json/.toml) or a scenario name")
-    compare.add_argument("--engines", default="pymunk,pybullet,mujoco")
+    compare.add_argument("--engines", default=",".join(engine_names()), help="comma-separated registered engines")
     compare.add_argument("--preset", default="default", choices=("default", "accurate"))
     compare.add_argument("--json", action="store_true", help="print one JSON object")
     compare.set_defaults(run=_compare)

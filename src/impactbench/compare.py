@@ -28,7 +28,7 @@ def load_target(target: str) -> Scene:
 def compare(
     scene: Scene,
     *,
-    engines: Sequence[str] = ("pymunk", "pybullet", "mujoco"),
+    engines: Sequence[str] | None = None,
     preset: str = "default",
     settings: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
@@ -37,8 +37,12 @@ def compare(
     ``settings`` maps an engine name to a :class:`~impactbench.engines.Settings`
     (or to a dict of its fields) that replaces the preset for that engine. An
     engine that fails gets ``{"error": reason}`` instead of its bodies.
+    ``engines`` defaults to every registered engine.
     """
-    from impactbench.engines import EngineError, Settings, get_engine
+    from impactbench.engines import EngineError, Settings, engine_names, get_engine
+
+    if engines is None:
+        engines = engine_names()
 
     truth = analytic(scene)
     # The engines know one friction coefficient: their own model sticks at mu.
@@ -52,7 +56,7 @@ def compare(
     for name in engines:
         try:
             adapter = get_engine(name)
-        except ImportError as error:
+        except (ImportError, EngineError) as error:
             result["engines"][name] = {"error": f"engine not available: {error}"}
             continue
         chosen = (settings or {}).get(name)
