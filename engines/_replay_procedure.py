@@ -221,12 +221,16 @@ class Trace:
         self.points.append(point)
 
 
-def _frame(scene: Scene, first: ContactPoint) -> tuple[float, float, float, float]:
+def _frame(scene: Scene, first: ContactPoint | None) -> tuple[float, float, float, float]:
     """Contact point and normal into body 1: the scene's (:func:`impactbench.scene.contact`)
     when the scene starts touching, else the engine's first contact."""
     try:
         where = contact(scene)
     except ValueError:
+        if first is None:
+            raise EngineError(
+                "the bodies' momentum changed without a contact the engine reports", category="diverged"
+            ) from None
         return first.x, first.y, first.nx, first.ny
     return (*where.point, *where.normal)
 
@@ -320,10 +324,7 @@ def _replay(
 ) -> Replay:
     one = free.index(index1(scene))
     two = None if len(free) == 1 else 1 - one
-    first = next((p for p in trace.points if p is not None), None)
-    if first is None:
-        raise EngineError("the bodies' momentum changed without a contact the engine reports", category="diverged")
-    px, py, nx, ny = _frame(scene, first)
+    px, py, nx, ny = _frame(scene, next((p for p in trace.points if p is not None), None))
     tx, ty = ny, -nx
     sb = [scene.bodies[i] for i in free]
     # Slip at the contact's material points of bodies 1 and 2 (fixed in each body
@@ -352,14 +353,14 @@ def _replay(
         bodies[i] = BodyState(u, v, w)
     slip_arr = np.asarray(slip, dtype=np.float64)
     speeds = [math.hypot(*b.velocity) for b in sb]
-    del px, py
     scale = max([abs(slip_arr[0]), *speeds]) or 1.0
     regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
     notes = list(notes)
     if scene.mu_static is not None and scene.mu_static != scene.mu:
         notes.append(f"one friction coefficient: mu_static {scene.mu_static} ignored, mu {scene.mu} used")
-    if params["lead_in"] == "touching" and first.depth > 0:
-        notes.append(f"first contact seen {first.depth:.3g} m deep, one step of motion past the touching pose")
+    first = next((p for p in trace.points if p is not None), None)
+    if params["lead_in"] == "touching" and first is not None and first.depth > 0:
+        notes.append(f"contact seen {first.depth:.3g} m deep after the first impulse step")
     if len(trace.impulses) > 1:
         notes.append(f"impulse spread over {len(trace.impulses)} steps")
     if scene.gravity:

@@ -1,0 +1,455 @@
+"""Replay a Scene in Drake (pydrake): each free body on a PlanarJoint in the world's x-y plane.
+
+Drake's contact model, read from the MultibodyPlant documentation and measured
+with this adapter:
+
+- contact is compliant point contact: a normal force ``f = k x (1 + d xdot)``
+  from the overlap ``x`` (stiffness ``k``, N/m; Hunt-Crossley dissipation ``d``,
+  s/m), or for the SAP approximation ``f = k x + tau k xdot`` (a relaxation
+  time ``tau``, s); there is **no coefficient of restitution**: the bounce
+  follows from ``d`` (or ``tau``), the approach speed and, for the discrete
+  solvers, how many steps the contact lasts;
+- a pair's stiffness is ``k1 k2 / (k1 + k2)``, its dissipation
+  ``(k2 d1 + k1 d2) / (k1 + k2)``, its friction ``2 mu1 mu2 / (mu1 + mu2)``
+  (``CalcContactFrictionFromSurfaceProperties``); the adapter gives both
+  geometries ``2k``, ``d`` and ``mu``, so the pair has exactly ``k``, ``d`` and ``mu``;
+- discrete solvers: TAMSI (regularised friction, stiction tolerance), SAP (a
+  convex approximation), and the SAP-solved ``similar`` and ``lagged``
+  (Drake's default) approximations of Hunt-Crossley; ``continuous`` is the
+  plant without a time step, integrated with error control;
+- one coefficient of friction is used (the dynamic one, for point contact).
+
+A disk is a sphere (its in-plane contact is the cylinder's), a rod a capsule,
+a box a box ``depth`` m deep along z, the ground a half-space.
+
+**Calibrated restitution** (``restitution = "calibrated"``): the contact's
+stiffness is chosen per scene so that an undamped contact would last
+``contact_steps`` steps (``k = m_eff (pi / (contact_steps dt))**2`` with the
+effective normal mass ``m_eff = 1/b`` of eq. 13), and the dissipation so that
+a frictionless central impact bounces with the scene's ``e``. The normal
+contact is then scale-free: the bounce depends only on ``d C0`` (or ``tau
+omega``) and on the steps per contact, so :func:`calibration` finds the
+dimensionless dissipation once per solver, ``contact_steps`` and ``e``, by
+bisection on a unit plant (mass 1 kg, stiffness 1 N/m, approach 1 m/s) run by
+the same Drake solver, and the adapter scales it by the scene's ``C0`` (or
+``omega``). ``restitution = "ignored"`` uses ``point_stiffness``,
+``hunt_crossley_dissipation`` and ``relaxation_time`` as given (Drake's
+defaults: 1e6 N/m, 50 s/m, 0.1 s).
+
+Settings ``params`` (see :data:`PARAMS`): ``approximation``, ``restitution``,
+``contact_steps``, ``point_stiffness``, ``hunt_crossley_dissipation``,
+``relaxation_time``, ``sap_near_rigid_threshold``, ``stiction_tolerance``,
+``accuracy`` (the continuous integrator's), ``depth`` and the procedure's
+``lead_in``, ``lead_in_depth``, ``separation_steps``, ``slip_tolerance``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Mapping
+from importlib.metadata import version as _package_version
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from pydrake.geometry import AddContactMaterial, Capsule, HalfSpace, ProximityProperties, Sphere
+from pydrake.geometry import Box as DrakeBox
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from impactbench.engine_api import SWEEP_DTS, EngineError, Replay, Settings, sweep_rung
+from impactbench.routh import approach_velocities, impact_constants
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, contact, radius_of_gyration
+
+from ._replay_procedure import COMMON_PARAMS, ContactPoint, State, check_params, index1, replay_on
+
+__all__ = ["APPROXIMATIONS", "PARAMS", "DrakeEngine", "calibration", "contact_law"]
+
+APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged", "continuous")
+"""Drake's discrete contact approximations, and ``continuous`` (no time step)."""
+
+PARAMS: Mapping[str, Any] = MappingProxyType(
+    {
+        "approximation": "lagged",
+        "restitution": "ignored",
+        "contact_steps": 20,
+        "point_stiffness": 1e6,
+        "hunt_crossley_dissipation": 50.0,
+        "relaxation_time": 0.1,
+        "sap_near_rigid_threshold": 1.0,
+        "stiction_tolerance": 1e-4,
+        "accuracy": 1e-8,
+        "depth": 0.1,
+        **COMMON_PARAMS,
+    }
+)
+"""Accepted ``Settings.params`` keys and their values when not given (Drake's own
+defaults for the plant and ``DefaultProximityProperties``)."""
+
+_VERSION = f"Drake {_package_version('drake')} (pydrake)"
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def _non_negative(value: Any) -> bool:
+    return _positive(value) or value == 0
+
+
+_RULES = {
+    "approximation": (lambda v: v in APPROXIMATIONS, f"one of {', '.join(APPROXIMATIONS)}"),
+    "restitution": (lambda v: v in ("ignored", "calibrated"), "'ignored' or 'calibrated'"),
+    "contact_steps": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 2, "an integer >= 2"),
+    "point_stiffness": (_positive, "a finite number > 0"),
+    "hunt_crossley_dissipation": (_non_negative, "a finite number >= 0"),
+    "relaxation_time": (_non_negative, "a finite number >= 0"),
+    "sap_near_rigid_threshold": (_non_negative, "a finite number >= 0"),
+    "stiction_tolerance": (_positive, "a finite number > 0"),
+    "accuracy": (_positive, "a finite number > 0"),
+    "depth": (_positive, "a finite number > 0"),
+}
+
+
+# ---------------------------------------------------------------------------
+# Plants
+# ---------------------------------------------------------------------------
+
+
+def _config(approximation: str, dt: float, params: Mapping[str, Any]) -> MultibodyPlantConfig:
+    continuous = approximation == "continuous"
+    return MultibodyPlantConfig(
+        time_step=0.0 if continuous else dt,
+        contact_model="point",
+        discrete_contact_approximation="" if continuous else approximation,
+        sap_near_rigid_threshold=float(params["sap_near_rigid_threshold"]),
+        stiction_tolerance=float(params["stiction_tolerance"]),
+        use_sampled_output_ports=False,
+    )
+
+
+def _properties(k: float, d: float, tau: float, mu: float) -> ProximityProperties:
+    """One geometry's properties: stiffness 2k and the pair's d, tau, mu (see the module docstring)."""
+    props = ProximityProperties()
+    AddContactMaterial(dissipation=d, point_stiffness=2.0 * k, friction=CoulombFriction(mu, mu), properties=props)
+    props.AddProperty("material", "relaxation_time", tau)
+    return props
+
+
+def _geometries(shape: Any, depth: float) -> list[tuple[Any, RigidTransform]]:
+    if isinstance(shape, Disk):
+        return [(Sphere(shape.radius), RigidTransform())]
+    if isinstance(shape, Rod):
+        # Drake's capsule lies along its z axis: turn it onto the body's x axis.
+        return [
+            (Capsule(shape.thickness / 2.0, shape.length), RigidTransform(RotationMatrix.MakeYRotation(math.pi / 2)))
+        ]
+    if isinstance(shape, Box):
+        return [(DrakeBox(shape.width, shape.height, depth), RigidTransform())]
+    raise ValueError(f"scene body shape must be disk, rod, box or ground, got {shape!r}")
+
+
+class _Plant:
+    """A built diagram (plant and scene graph) for one scene family; each replay
+    takes a fresh context, so a reused plant answers as a new one."""
+
+    def __init__(self, scene: Scene, dt: float, params: Mapping[str, Any], law: tuple[float, float, float]) -> None:
+        k, d, tau = law
+        approximation = str(params["approximation"])
+        builder = DiagramBuilder()
+        plant, _ = AddMultibodyPlant(_config(approximation, dt, params), builder)
+        plant.mutable_gravity_field().set_gravity_vector([0.0, -float(scene.gravity), 0.0])
+        props = _properties(k, d, tau, float(scene.mu))
+        self.joints: list[Any] = []
+        for i, sb in enumerate(scene.bodies):
+            if isinstance(sb.shape, Ground):
+                pose = HalfSpace.MakePose(np.array([0.0, 1.0, 0.0]), np.zeros(3))  # type: ignore[arg-type]
+                plant.RegisterCollisionGeometry(plant.world_body(), pose, HalfSpace(), "ground", props)
+                continue
+            kg = radius_of_gyration(sb)
+            body = plant.AddRigidBody(
+                f"body{i}",
+                SpatialInertia(sb.mass, np.zeros(3), UnitInertia(kg * kg, kg * kg, kg * kg)),  # type: ignore[arg-type]
+            )
+            self.joints.append(plant.AddJoint(PlanarJoint(f"joint{i}", plant.world_frame(), body.body_frame())))
+            for j, (shape, pose) in enumerate(_geometries(sb.shape, float(params["depth"]))):
+                plant.RegisterCollisionGeometry(body, pose, shape, f"body{i}-{j}", props)
+        plant.Finalize()
+        self.plant = plant
+        self.diagram = builder.Build()
+        self.continuous = approximation == "continuous"
+        self.accuracy = float(params["accuracy"])
+        self.starts = [j.position_start() for j in self.joints]
+        self.nq = plant.num_positions()
+
+
+class _World:
+    """One replay's context on a plant: place, step, read."""
+
+    def __init__(self, plant: _Plant, dt: float, body1: int) -> None:
+        self.p = plant
+        self.dt = dt
+        self.root = plant.diagram.CreateDefaultContext()
+        self.context = plant.plant.GetMyMutableContextFromRoot(self.root)
+        self.simulator: Simulator | None = None
+        self.body1 = body1
+
+    def place(self, states: list[State]) -> None:
+        q = np.zeros(self.p.nq)
+        v = np.zeros(self.p.nq)
+        for start, (x, y, a, u, vy, w) in zip(self.p.starts, states):
+            q[start : start + 3] = (x, y, a)
+            v[start : start + 3] = (u, vy, w)
+        self.p.plant.SetPositions(self.context, q)
+        self.p.plant.SetVelocities(self.context, v)
+        if self.p.continuous:
+            self.simulator = Simulator(self.p.diagram, self.root)
+            integrator = self.simulator.get_mutable_integrator()
+            integrator.set_target_accuracy(self.p.accuracy)
+            integrator.set_maximum_step_size(self.dt)
+            self.simulator.Initialize()
+
+    def step(self) -> None:
+        if self.simulator is not None:
+            self.simulator.AdvanceTo(self.root.get_time() + self.dt)
+        else:
+            self.p.plant.ExecuteForcedEvents(self.context, publish=False)
+
+    def states(self) -> list[State]:
+        qv = self.p.plant.GetPositionsAndVelocities(self.context)
+        nq = self.p.nq
+        out: list[State] = []
+        for s in self.p.starts:
+            out.append(
+                (
+                    float(qv[s]),
+                    float(qv[s + 1]),
+                    float(qv[s + 2]),
+                    float(qv[nq + s]),
+                    float(qv[nq + s + 1]),
+                    float(qv[nq + s + 2]),
+                )
+            )
+        return out
+
+    def contact(self) -> ContactPoint | None:
+        results = self.p.plant.get_contact_results_output_port().Eval(self.context)
+        if results.num_point_pair_contacts() == 0:
+            return None
+        info = max(
+            (results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts())),
+            key=lambda c: c.point_pair().depth,
+        )
+        pair = info.point_pair()
+        px, py, _ = info.contact_point()
+        nx, ny, _ = pair.nhat_BA_W
+        x1, y1 = self.states()[self.body1][:2]
+        if nx * (x1 - px) + ny * (y1 - py) < 0.0:
+            nx, ny = -nx, -ny
+        return ContactPoint(float(px), float(py), float(nx), float(ny), float(pair.depth))
+
+
+# ---------------------------------------------------------------------------
+# Calibration of restitution
+# ---------------------------------------------------------------------------
+
+
+def _unit_bounce(approximation: str, steps: int, dissipation: float, params: Mapping[str, Any]) -> float:
+    """Bounce ratio -v'/v of a frictionless central impact on the unit plant
+    (1 kg, pair stiffness 1 N/m, 1 m/s approach, contact half-period ``steps``
+    time steps): HC ``d`` or SAP ``tau`` equal to ``dissipation`` in units of
+    1/C0 or 1/omega; 0 when the ball has not left after 50 half-periods."""
+    radius = 100.0
+    dt = math.pi / steps
+    sap = approximation == "sap"
+    law = (1.0, 0.0 if sap else dissipation, dissipation if sap else 0.0)
+    ball = Scene(
+        "unit-bounce",
+        (
+            _unit_ball(radius),
+            _ground(),
+        ),
+        e=0.0,
+        mu=0.0,
+    )
+    plant = _Plant(ball, dt, {**params, "approximation": approximation}, law)
+    world = _World(plant, dt, 0)
+    world.place([(0.0, radius + 1e-9, 0.0, 0.0, -1.0, 0.0)])
+    for _ in range(50 * steps):
+        world.step()
+        _x, y, _a, _u, v, _w = world.states()[0]
+        if y > radius and v > 0.0:
+            return v
+    return 0.0  # still in contact after 50 half-periods: no bounce
+
+
+def _unit_ball(radius: float) -> Any:
+    from impactbench.scene import SceneBody
+
+    return SceneBody(Disk(radius, "sphere"), 1.0, (0.0, radius), 0.0, (0.0, -1.0), 0.0, k=radius)
+
+
+def _ground() -> Any:
+    from impactbench.scene import SceneBody
+
+    return SceneBody(Ground())
+
+
+@functools.lru_cache(maxsize=256)
+def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accuracy: float) -> tuple[float, float]:
+    """(dimensionless dissipation, the bounce it gives): bisection to 1e-4 in e."""
+    params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
+    hi_e = _unit_bounce(approximation, steps, 0.0, params)
+    if e >= hi_e:
+        return 0.0, hi_e
+    lo, hi = 0.0, 1.0
+    while _unit_bounce(approximation, steps, hi, params) > e:
+        lo, hi = hi, 4.0 * hi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        bounce = _unit_bounce(approximation, steps, mid, params)
+        if abs(bounce - e) < 1e-4:
+            return mid, bounce
+        lo, hi = (mid, hi) if bounce > e else (lo, mid)
+    return mid, bounce
+
+
+def calibration(
+    approximation: str, steps: int, e: float, params: Mapping[str, Any] | None = None
+) -> tuple[float, float]:
+    """The dimensionless dissipation (``d C0`` for Hunt-Crossley, ``tau omega``
+    for SAP) that makes ``approximation`` bounce a frictionless central impact
+    with ratio ``e`` when the contact's half-period lasts ``steps`` time steps,
+    and the bounce it gives (less than ``e`` when even no dissipation cannot
+    reach ``e``: a discrete solver's own damping)."""
+    p = {**PARAMS, **(params or {})}
+    return _calibrate(
+        approximation, steps, round(float(e), 12), float(p["sap_near_rigid_threshold"]), float(p["accuracy"])
+    )
+
+
+def contact_law(scene: Scene, dt: float, params: Mapping[str, Any]) -> tuple[tuple[float, float, float], list[str]]:
+    """The pair's (stiffness N/m, HC dissipation s/m, SAP relaxation time s) for
+    the scene, and notes on it."""
+    if params["restitution"] == "ignored":
+        law = (
+            float(params["point_stiffness"]),
+            float(params["hunt_crossley_dissipation"]),
+            float(params["relaxation_time"]),
+        )
+        return law, [
+            f"Drake has no coefficient of restitution: e = {scene.e} ignored, Hunt-Crossley d = {law[1]:g} s/m"
+        ]
+    try:
+        where = contact(scene)
+    except ValueError as error:
+        raise EngineError(
+            f"calibrated restitution needs a scene that starts touching: {error}", category="unsupported"
+        ) from error
+    _, b, _, _ = impact_constants(where.body1, where.body2)
+    _, c0 = approach_velocities(where.body1, where.body2)
+    steps = int(params["contact_steps"])
+    omega = math.pi / (steps * dt)
+    k = omega * omega / b
+    approximation = str(params["approximation"])
+    value, reached = calibration(approximation, steps, float(scene.e), params)
+    notes = [f"e calibrated for {approximation}, {steps} steps per contact: k = {k:.3g} N/m"]
+    if reached < scene.e - 1e-4:
+        notes.append(
+            f"{approximation} with {steps} steps per contact bounces at most {reached:.3g}: e = {scene.e} not reached"
+        )
+    if approximation == "sap":
+        return (k, 0.0, value / omega), notes
+    return (k, value / c0 if c0 > 0 else 0.0, 0.0), notes
+
+
+# ---------------------------------------------------------------------------
+# The adapter
+# ---------------------------------------------------------------------------
+
+
+class DrakeEngine:
+    """Drake adapter (see the module docstring for the contact model)."""
+
+    name = "drake"
+
+    def __init__(self) -> None:
+        self._plants: dict[tuple[Any, ...], _Plant] = {}
+
+    @property
+    def version(self) -> str:
+        return _VERSION
+
+    def presets(self) -> Mapping[str, Settings]:
+        """``default``: Drake's own plant (1 ms steps, the lagged approximation,
+        stiffness 1e6 N/m, Hunt-Crossley 50 s/m: no restitution) with the bodies
+        started touching; ``accurate``: 1e-6 s steps, TAMSI, restitution
+        calibrated for 100 steps per contact, first overlap at the scene pose."""
+        return MappingProxyType(
+            {
+                "default": Settings(dt=1e-3, iterations=1, max_steps=5000, params=dict(PARAMS), preset="default"),
+                "accurate": Settings(
+                    dt=1e-6,
+                    iterations=1,
+                    max_steps=20000,
+                    params={
+                        **PARAMS,
+                        "approximation": "tamsi",
+                        "restitution": "calibrated",
+                        "contact_steps": 100,
+                        "lead_in": "exact",
+                        "slip_tolerance": 1e-3,
+                    },
+                    preset="accurate",
+                ),
+            }
+        )
+
+    def sweep(self) -> tuple[Settings, ...]:
+        """Time step x approximation (TAMSI, SAP, lagged; calibrated restitution) and the continuous plant."""
+        base = self.presets()["default"]
+        rungs = []
+        for dt in SWEEP_DTS:
+            for approximation in ("tamsi", "sap", "lagged"):
+                rungs.append(
+                    sweep_rung(base, dt=dt, approximation=approximation, restitution="calibrated", lead_in="exact")
+                )
+            rungs.append(sweep_rung(base, dt=dt, approximation="continuous", restitution="calibrated", lead_in="exact"))
+        return tuple(rungs)
+
+    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
+        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
+        if settings is None:
+            settings = self.presets()["default"]
+        params = check_params("drake", settings.params, PARAMS, _RULES)
+        law, notes = contact_law(scene, settings.dt, params)
+        t0 = time.perf_counter()
+        key = (_family(scene), law, settings.dt, tuple(sorted((k, repr(v)) for k, v in params.items())))
+        plant = self._plants.pop(key, None) or _Plant(scene, settings.dt, params, law)
+        world = _World(plant, settings.dt, _free_index(scene))
+        build_s = time.perf_counter() - t0
+        replay = replay_on(self.name, self.version, lambda: world, scene, settings, params, notes, build_s=build_s)
+        self._plants[key] = plant
+        while len(self._plants) > 8:
+            del self._plants[next(iter(self._plants))]
+        return replay
+
+
+def _family(scene: Scene) -> tuple[Any, ...]:
+    return (
+        tuple(
+            (b.shape, None if isinstance(b.shape, Ground) else (b.mass, radius_of_gyration(b))) for b in scene.bodies
+        ),
+        float(scene.mu),
+        float(scene.gravity),
+    )
+
+
+def _free_index(scene: Scene) -> int:
+    free = [i for i, b in enumerate(scene.bodies) if not isinstance(b.shape, Ground)]
+    return free.index(index1(scene))
