@@ -212,6 +212,7 @@ class _World:
             integrator = self.simulator.get_mutable_integrator()
             integrator.set_target_accuracy(self.p.accuracy)
             integrator.set_maximum_step_size(self.dt)
+            integrator.request_initial_step_size_target(self.dt)
             self.simulator.Initialize()
 
     def step(self) -> None:
@@ -279,7 +280,10 @@ def _unit_bounce(approximation: str, steps: int, dissipation: float, params: Map
     )
     plant = _Plant(ball, dt, {**params, "approximation": approximation}, law)
     world = _World(plant, dt, 0)
-    world.place([(0.0, radius + 1e-9, 0.0, 0.0, -1.0, 0.0)])
+    # Start touching: a discrete solver applies force in every step that starts
+    # with the pair in contact, so the bounce depends on where in a step the
+    # contact begins; both lead-ins of a replay start a step touching.
+    world.place([(0.0, radius, 0.0, 0.0, -1.0, 0.0)])
     for _ in range(50 * steps):
         world.step()
         _x, y, _a, _u, v, _w = world.states()[0]
