@@ -158,15 +158,25 @@ class _Plant:
     """A built diagram (plant and scene graph) for one scene family; each replay
     takes a fresh context, so a reused plant answers as a new one."""
 
-    def __init__(self, scene: Scene, dt: float, params: Mapping[str, Any], law: tuple[float, float, float]) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        dt: float,
+        params: Mapping[str, Any],
+        law: tuple[float, float, float],
+        friction: tuple[float, float] | None = None,
+    ) -> None:
+        """``law``: the pair's (k, d, tau); ``friction``: each scene body's own
+        coefficient (default: both the scene's mu)."""
         k, d, tau = law
+        mus = friction or (float(scene.mu), float(scene.mu))
         approximation = str(params["approximation"])
         builder = DiagramBuilder()
         plant, _ = AddMultibodyPlant(_config(approximation, dt, params), builder)
         plant.mutable_gravity_field().set_gravity_vector([0.0, -float(scene.gravity), 0.0])
-        props = _properties(k, d, tau, float(scene.mu))
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
+            props = _properties(k, d, tau, mus[i])
             if isinstance(sb.shape, Ground):
                 pose = HalfSpace.MakePose(np.array([0.0, 1.0, 0.0]), np.zeros(3))  # type: ignore[arg-type]
                 plant.RegisterCollisionGeometry(plant.world_body(), pose, HalfSpace(), "ground", props)

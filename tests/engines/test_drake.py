@@ -1,0 +1,131 @@
+"""Drake facts the adapter relies on or reports: combination rules, the
+calibration of restitution (Drake has none: Hunt-Crossley dissipation or SAP's
+relaxation time), and SAP's normal velocity while sliding.
+
+Plants are cached by the one adapter of this module, and the calibrations by
+the process, so each is built once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+pytest.importorskip("pydrake")
+
+from impactbench.engines import Replay, Settings
+from impactbench.engines._replay_procedure import check_params, replay_on
+from impactbench.engines.drake_engine import PARAMS, DrakeEngine, _Plant, _World, calibration
+from impactbench.scene import Disk, Ground, Scene, SceneBody
+
+ENGINE = DrakeEngine()
+DEFAULT = ENGINE.presets()["default"]
+
+
+def drop(c0: float, *, mass: float = 0.2, e: float = 0.5, mu: float = 0.0, u: float = 0.0) -> Scene:
+    """A sphere (r = 0.05 m) touching the ground, approaching at ``c0`` m/s."""
+    ball = SceneBody(Disk(0.05, "sphere"), mass, (0.0, 0.05), 0.0, (u, -c0), 0.0)
+    return Scene("drop", (ball, SceneBody(Ground())), e=e, mu=mu)
+
+
+def calibrated(approximation: str, dt: float = 1e-4, steps: int = 20) -> Settings:
+    params = {"approximation": approximation, "restitution": "calibrated", "contact_steps": steps, "lead_in": "exact"}
+    return Settings(dt=dt, iterations=1, max_steps=20000, params=params)
+
+
+def test_friction_combines_harmonically() -> None:
+    """Geometries mu = 0.1 and 0.4, a sphere sliding at 3 m/s throughout:
+    I_F / I_N = 2 (0.1)(0.4) / 0.5 = 0.16 (CoulombFriction's combination law),
+    to the regularisation of TAMSI's friction (stiction tolerance 1e-4 m/s)."""
+    scene = drop(1.0, u=3.0)
+    settings = calibrated("tamsi")
+    params = check_params("drake", settings.params, PARAMS, {})
+    plant = _Plant(scene, settings.dt, params, (1e6, 0.0, 0.0), friction=(0.1, 0.4))
+    world = _World(plant, settings.dt, 0)
+    replay: Replay = replay_on("drake", ENGINE.version, lambda: world, scene, settings, params, [])
+    assert replay.regime == "sliding"
+    assert replay.impulse_tangent / replay.impulse_normal == pytest.approx(0.16, rel=1e-6)
+
+
+def test_the_pair_gets_the_stiffness_the_adapter_sets() -> None:
+    """Each geometry gets 2k so that the pair's k1 k2 / (k1 + k2) is k: an
+    undamped contact (d = 0) of a 0.2 kg sphere with k = 1e6 N/m lasts half a
+    period, pi sqrt(m / k) = 1.405 ms = 140.5 steps of 1e-5 s."""
+    settings = Settings(
+        dt=1e-5,
+        iterations=1,
+        max_steps=20000,
+        params={"approximation": "tamsi", "point_stiffness": 1e6, "hunt_crossley_dissipation": 0.0, "lead_in": "exact"},
+    )
+    replay = ENGINE.replay(drop(1.0), settings)
+    half_period = math.pi * math.sqrt(0.2 / 1e6) / 1e-5
+    assert abs(len(replay.impulse_path) - half_period) <= 2
+
+
+@pytest.mark.parametrize("approximation", ["tamsi", "sap", "lagged", "continuous"])
+def test_the_calibration_gives_the_scene_e(approximation: str) -> None:
+    """Frictionless central drops of two spheres of different mass and speed
+    (0.2 kg at 2 m/s, 3 kg at 0.5 m/s), e = 0.7, 1e-4 s steps, 20 steps per
+    contact: each bounces at e C0 to 1e-3 (the bisection stops within 1e-4 of e
+    on the unit plant; the rest is the lead-in's 1e-9 m)."""
+    for mass, c0 in ((0.2, 2.0), (3.0, 0.5)):
+        replay = ENGINE.replay(drop(c0, mass=mass, e=0.7), calibrated(approximation))
+        assert replay.bodies[0].v / c0 == pytest.approx(0.7, abs=1e-3)
+
+
+def test_the_calibration_depends_on_solver_and_steps() -> None:
+    """The dissipation that gives e = 0.5 differs between solvers and steps per
+    contact (measured: TAMSI 1.06 / C0 at 20 steps, continuous 1.43 / C0)."""
+    tamsi_20, _ = calibration("tamsi", 20, 0.5)
+    tamsi_100, _ = calibration("tamsi", 100, 0.5)
+    continuous, _ = calibration("continuous", 20, 0.5)
+    assert continuous > 1.2 * tamsi_20
+    assert tamsi_100 > 1.2 * tamsi_20
+
+
+def test_a_discrete_solver_cannot_reach_every_e() -> None:
+    """TAMSI's implicit step damps even an undamped contact: at 20 steps per
+    contact the bounce is at most 0.80 (measured 0.8028), so e = 0.9 is out of
+    reach, and the replay says so."""
+    dissipation, reached = calibration("tamsi", 20, 0.9)
+    assert dissipation == 0.0
+    assert 0.75 < reached < 0.85
+    replay = ENGINE.replay(drop(2.0, e=0.9), calibrated("tamsi"))
+    assert any("not reached" in note for note in replay.notes)
+
+
+def test_sap_adds_normal_velocity_while_sliding_and_tamsi_does_not() -> None:
+    """Drake's defaults at 1 ms (stiffness 1e6 N/m; Hunt-Crossley 50 s/m,
+    relaxation time 0.1 s): a sphere landing at 1 m/s while sliding at 3 m/s
+    (mu = 0.3) leaves with more normal velocity than the same landing without
+    friction, by 0.41 C0 with SAP (measured 0.4116; its convex model's floating)
+    and by nothing with TAMSI or the lagged approximation. With restitution
+    calibrated for 20 steps per contact SAP's excess is small (measured 0.0032 C0)."""
+    excess = {}
+    for approximation in ("sap", "tamsi", "lagged"):
+        settings = replace(DEFAULT, params={**DEFAULT.params, "approximation": approximation})
+        frictionless = ENGINE.replay(drop(1.0, u=3.0, mu=0.0), settings).bodies[0].v
+        sliding = ENGINE.replay(drop(1.0, u=3.0, mu=0.3), settings)
+        assert sliding.regime == "sliding"
+        excess[approximation] = sliding.bodies[0].v - frictionless
+    assert excess["sap"] > 0.3
+    assert abs(excess["tamsi"]) < 1e-3
+    assert abs(excess["lagged"]) < 1e-3
+    calibrated_sap = calibrated("sap", dt=1e-3)
+    small = ENGINE.replay(drop(1.0, u=3.0, mu=0.3), calibrated_sap).bodies[0].v
+    assert 0.0 < small - ENGINE.replay(drop(1.0, u=3.0), calibrated_sap).bodies[0].v < 0.01
+
+
+def test_the_default_preset_ignores_e() -> None:
+    """Without calibration the bounce comes from Hunt-Crossley d = 50 s/m alone: e has no effect, and a note says so."""
+    low = ENGINE.replay(drop(2.0, e=0.2), DEFAULT)
+    high = ENGINE.replay(drop(2.0, e=0.8), DEFAULT)
+    assert low.bodies == high.bodies
+    assert any("no coefficient of restitution" in note for note in high.notes)
+
+
+def test_unknown_params_are_rejected_by_name() -> None:
+    with pytest.raises(ValueError, match="restitution_coefficient"):
+        ENGINE.replay(drop(2.0), replace(DEFAULT, params={"restitution_coefficient": 0.5}))
