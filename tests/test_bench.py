@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from impactbench.cli import main
+from impactbench.engines import engine_names
 
 
 def test_quick_bench_writes_results_and_diagrams(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -19,7 +20,7 @@ def test_quick_bench_writes_results_and_diagrams(tmp_path: Path, capsys: pytest.
     for kind in "abcd":
         assert (tmp_path / f"fig4{kind}.svg").read_text().lstrip().startswith("<?xml")
     engines = json.loads((tmp_path / "engines.json").read_text())
-    assert {r["engine"] for r in engines} == {"pymunk", "pybullet", "mujoco"}
+    assert {r["engine"] for r in engines} == set(engine_names())
     assert {r["preset"] for r in engines} == {"default", "accurate"}
     assert {r["regime"] for r in engines} == {"sliding", "sticking", "reversal"}
     assert {r["group"] for r in engines} == {"sliding", "sticking", "reversal", "hard"}

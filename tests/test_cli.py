@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from impactbench.cli import main
+from impactbench.engines import engine_names
 
 IMPACT = {
     "body1": {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0},
@@ -71,7 +72,7 @@ def test_compare_json_from_the_console_command_is_pure_json() -> None:
     )
     result = json.loads(done.stdout)
     assert set(result) >= {"scene", "truth", "engines"}
-    assert set(result["engines"]) == {"pymunk", "pybullet", "mujoco"}
+    assert set(result["engines"]) == set(engine_names())
     for entry in result["engines"].values():
         if "error" not in entry:
             assert len(entry["bodies"]) == 2

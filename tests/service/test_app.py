@@ -13,6 +13,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 import impactbench as ib
+from impactbench.engines import engine_names
 from impactbench.service.app import create_app
 
 ROD = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
@@ -142,6 +143,6 @@ def test_scenarios_and_engines_listings(client: TestClient) -> None:
     names = {s["name"] for s in client.get("/scenarios").json()}
     assert {"rod-drop-40deg", "hard-grazing-disk"} <= names
     engines = {e["name"]: e for e in client.get("/engines").json()}
-    assert set(engines) == {"pymunk", "pybullet", "mujoco"}
+    assert set(engines) == set(engine_names())
     for entry in engines.values():
         assert {"default", "accurate"} <= set(entry["presets"])
