@@ -116,7 +116,8 @@ def bench(scene: Scene, settings: Settings, repeat: int) -> dict[str, float]:
     engine = PybulletEngine()
     first = engine.replay(scene, settings)
     steps = first.steps
-    world = engine._world(scene, dict(settings.params))
+    world = engine.build(scene, settings, engine._params(settings))  # a twin of the cached world, for bare steps
+    engine.reset(world, scene, settings, engine._params(settings))
     states = [(b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies]
     copies = [_copy(scene) for _ in range(repeat)]
     replays, reuses, loops, bare = [], [], [], []
@@ -140,6 +141,7 @@ def bench(scene: Scene, settings: Settings, repeat: int) -> dict[str, float]:
         for _ in range(steps):
             step(physicsClientId=cid)
         bare.append(time.perf_counter() - start)
+    PybulletEngine.release(world)
     engine.close()
     b = statistics.median(bare)
     r, u, lp = statistics.median(replays), statistics.median(reuses), statistics.median(loops)

@@ -38,10 +38,10 @@ import time
 import pymunk
 from pymunk._chipmunk_cffi import lib as _cp
 
-from impactbench.engines.base import Settings
+from impactbench.engine_api import Settings, check_params
 from impactbench.engines.pymunk_engine import (
+    SCHEMA,
     PymunkEngine,
-    _check_params,
     _time_of_first_overlap,
     _World,
 )
@@ -76,7 +76,7 @@ def gap_scenes() -> list[Scene]:
 def bare_world(scene: Scene, settings: Settings) -> _World:
     """The adapter's Space for the scene with its collision handlers switched
     back to Chipmunk's defaults (no Python is called during a step)."""
-    world = _World(scene, settings, _check_params(settings.params))
+    world = _World(scene, settings, check_params("pymunk", SCHEMA, settings.params))
     world.space.on_collision(begin=pymunk.empty_callback, separate=pymunk.empty_callback)
     return world
 
@@ -84,7 +84,7 @@ def bare_world(scene: Scene, settings: Settings) -> _World:
 def bare(world: _World, scene: Scene, settings: Settings, steps: int, direct: bool) -> float:
     """Plain stepping for ``steps`` steps, s, of a used Space reset and placed as
     the adapter resets and places its cached Space for a replay."""
-    params = _check_params(settings.params)
+    params = check_params("pymunk", SCHEMA, settings.params)
     world.reset()
     if params["lead_in"] == "exact":
         t_hit = _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt)

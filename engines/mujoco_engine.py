@@ -27,23 +27,38 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
 import time
-from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from impactbench.engine_api import SWEEP_DTS, sweep_rung
+from impactbench.engine_api import (
+    SEPARATED_STEPS,
+    SWEEP_DTS,
+    BodyState,
+    EngineBase,
+    EngineError,
+    Limits,
+    Param,
+    Settings,
+    Trace,
+    check_params,
+    choice,
+    contact_pair,
+    make_param,
+    number,
+    numbers,
+    sweep_rung,
+)
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, radius_of_gyration
-
-from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
 
 __all__ = [
     "ACCEPTED_PARAMS",
+    "SCHEMA",
     "MujocoEngine",
     "calibrated_dampratio",
     "continuous_dampratio",
@@ -58,29 +73,6 @@ MAX_IMP = 0.9999
 """MuJoCo's largest constraint impedance (mjMAXIMP)."""
 _TINY_STIFFNESS = 1e-9
 """Stiffness of the one-step recipe's direct solref, 1/s**2 (mass-normalised, ~0)."""
-_SEPARATED_STEPS = 2
-"""Steps with zero contact impulse that count as separation."""
-_CACHE_SIZE = 32
-
-_DEFAULT_PARAMS: dict[str, Any] = {
-    "solver": "Newton",
-    "cone": "pyramidal",
-    "impratio": 1.0,
-    "integrator": "Euler",
-    "noslip_iterations": 0,
-    "tolerance": 1e-8,
-    "solref": None,
-    "solimp": None,
-    "solreffriction": None,
-    "margin": 0.0,
-    "restitution": "engine",
-    "timeconst": None,
-    "invweight_scale": 1.0,
-    "ccd_tolerance": 1e-6,
-    "ccd_iterations": 35,
-}
-ACCEPTED_PARAMS: tuple[str, ...] = tuple(sorted(_DEFAULT_PARAMS))
-"""Names accepted in ``Settings.params``."""
 
 _SOLVERS = {
     "PGS": mujoco.mjtSolver.mjSOL_PGS,
@@ -95,6 +87,36 @@ _INTEGRATORS = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
 }
 _RESTITUTION = ("engine", "one-step", "compliant")
+_OPTIONAL = "None, or "
+
+
+def _optional(rule: tuple[Any, str]) -> tuple[Any, str]:
+    check, text = rule
+    return (lambda value: value is None or check(value)), _OPTIONAL + text
+
+
+SCHEMA: Mapping[str, Param] = MappingProxyType(
+    {
+        "solver": make_param("Newton", choice(*_SOLVERS), "constraint solver"),
+        "cone": make_param("pyramidal", choice(*_CONES), "friction cone"),
+        "impratio": make_param(1.0, number(1.0), "frictional-to-normal impedance ratio (elliptic cone)"),
+        "integrator": make_param("Euler", choice(*_INTEGRATORS), "time integrator"),
+        "noslip_iterations": make_param(0, number(0, integer=True), "iterations of the noslip post-solver"),
+        "tolerance": make_param(1e-8, number(0.0), "solver tolerance"),
+        "solref": make_param(None, _optional(numbers(2)), "contact solref (None: from the restitution recipe)"),
+        "solimp": make_param(None, _optional(numbers(5)), "contact solimp (None: from the restitution recipe)"),
+        "solreffriction": make_param(None, _optional(numbers(2)), "friction solref, (0, 0) = follow solref"),
+        "margin": make_param(0.0, number(0.0), "contact margin, m"),
+        "restitution": make_param("engine", choice(*_RESTITUTION), "restitution recipe (module docstring)"),
+        "timeconst": make_param(None, _optional(number(0.0, open_lo=True)), "compliant recipe's time constant, s"),
+        "invweight_scale": make_param(1.0, number(0.0, 1.0, open_lo=True), "factor on body_invweight0"),
+        "ccd_tolerance": make_param(1e-6, number(0.0, open_lo=True), "convex collider tolerance"),
+        "ccd_iterations": make_param(35, number(1, integer=True), "convex collider iterations"),
+    }
+)
+"""The settings schema: MuJoCo's own defaults for its options, the adapter's recipes."""
+ACCEPTED_PARAMS: tuple[str, ...] = tuple(sorted(SCHEMA))
+"""Names accepted in ``Settings.params``."""
 _ENGINE_SOLREF = (0.02, 1.0)
 _ENGINE_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 
@@ -121,48 +143,19 @@ class _Options:
     ccd_iterations: int
 
 
-def _floats(name: str, value: Any, n: int) -> tuple[float, ...]:
-    try:
-        out = tuple(float(v) for v in value)
-    except TypeError as exc:
-        raise ValueError(f"params[{name!r}] must be a sequence of {n} numbers, got {value!r}") from exc
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise ValueError(f"params[{name!r}] must be {n} finite numbers, got {value!r}")
-    return out
+def _floats(value: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in value)
 
 
-def _options(scene: Scene, settings: Settings) -> _Options:
-    """Check ``settings.params`` and derive solref/solimp from the scene's e."""
-    unknown = sorted(set(settings.params) - set(_DEFAULT_PARAMS))
-    if unknown:
-        raise ValueError(
-            f"Settings.params: unknown key(s) {', '.join(unknown)}; accepted: {', '.join(ACCEPTED_PARAMS)}"
-        )
-    p = {**_DEFAULT_PARAMS, **settings.params}
-    for name, table in (("solver", _SOLVERS), ("cone", _CONES), ("integrator", _INTEGRATORS)):
-        if p[name] not in table:
-            raise ValueError(f"params[{name!r}] must be one of {', '.join(table)}, got {p[name]!r}")
-    if p["restitution"] not in _RESTITUTION:
-        raise ValueError(f"params['restitution'] must be one of {', '.join(_RESTITUTION)}, got {p['restitution']!r}")
-    if not float(p["impratio"]) >= 1.0:
-        raise ValueError(f"params['impratio'] must be >= 1, got {p['impratio']!r}")
-    if int(p["noslip_iterations"]) < 0:
-        raise ValueError(f"params['noslip_iterations'] must be >= 0, got {p['noslip_iterations']!r}")
-    if not float(p["margin"]) >= 0.0:
-        raise ValueError(f"params['margin'] must be >= 0 m, got {p['margin']!r}")
-    if not float(p["tolerance"]) >= 0.0:
-        raise ValueError(f"params['tolerance'] must be >= 0, got {p['tolerance']!r}")
-    if not float(p["ccd_tolerance"]) > 0.0:
-        raise ValueError(f"params['ccd_tolerance'] must be > 0, got {p['ccd_tolerance']!r}")
-    if int(p["ccd_iterations"]) < 1:
-        raise ValueError(f"params['ccd_iterations'] must be >= 1, got {p['ccd_iterations']!r}")
-    if not 0.0 < float(p["invweight_scale"]) <= 1.0:
-        raise ValueError(f"params['invweight_scale'] must be in (0, 1], got {p['invweight_scale']!r}")
+def _options(scene: Scene, settings: Settings, p: Mapping[str, Any] | None = None) -> _Options:
+    """Checked ``settings.params`` (``p`` if already checked) with solref/solimp derived from the scene's e."""
+    if p is None:
+        p = check_params("mujoco", SCHEMA, settings.params)
     dt, e = settings.dt, scene.e
-    solimp = _floats("solimp", p["solimp"], 5) if p["solimp"] is not None else None
-    srf = _floats("solreffriction", p["solreffriction"], 2) if p["solreffriction"] is not None else None
+    solimp = _floats(p["solimp"]) if p["solimp"] is not None else None
+    srf = _floats(p["solreffriction"]) if p["solreffriction"] is not None else None
     given = p["solref"] is not None
-    solref = _floats("solref", p["solref"], 2) if given else None
+    solref = _floats(p["solref"]) if given else None
     timeconst = None if p["timeconst"] is None else float(p["timeconst"])
     mode = p["restitution"]
     if mode == "engine":
@@ -228,20 +221,10 @@ def _geom(shape: Any, name: str) -> str:
     raise ValueError(f"shape must be Disk, Rod, Box or Ground, got {type(shape).__name__}")
 
 
-def _order(scene: Scene) -> tuple[int, int]:
-    """(index of body 1, index of body 2) as :func:`impactbench.scene.contact` picks
-    them: the free body is body 1 on the ground, else ``scene.bodies[0]``."""
-    if isinstance(scene.bodies[0].shape, Ground):
-        return 1, 0
-    return 0, 1
-
-
 def mjcf(scene: Scene, settings: Settings) -> str:
     """The MJCF model of the scene: only the two geoms, their joints and one contact pair."""
     o = _options(scene, settings)
-    i1, i2 = _order(scene)
-    if all(isinstance(b.shape, Ground) for b in scene.bodies):
-        raise ValueError("Scene.bodies: at most one body may be the ground")
+    i1, i2 = contact_pair(scene)
     parts = [
         '<mujoco model="impactbench">',
         '<compiler angle="radian" inertiafromgeom="false"/>',
@@ -406,97 +389,39 @@ class _Built:
     """Scene body index -> first qpos/qvel address (x, z, hinge)."""
     sadr: dict[int, int]
     """Scene body index -> first sensordata column of its (x, z, u, v, omega) block."""
-    order: tuple[int, int]
-    """Scene indices of body 1 and body 2 of the contact."""
     gid1: int
     """Geom id of body 1."""
     closest: int
     """Column of the smallest contact distance (contact 0's if there is only one contact)."""
     initial: Any
     """The integration state right after compilation (mjSTATE_INTEGRATION)."""
-    size: float
-    """Smallest half-thickness of the free bodies, m."""
-    build_s: float
+    buffer: Any = None
+    """Flat buffer of per-step sensordata rows, grown on demand."""
 
-
-_ROWS: list[Any] = [np.empty(0)]
-"""Flat buffer of per-step sensordata rows, grown on demand, shared under _MODELS_LOCK."""
-
-
-def _rows(steps: int, width: int) -> Any:
-    """A (steps, width) view of the shared row buffer (contents undefined)."""
-    need = steps * width
-    if _ROWS[0].size < need:
-        _ROWS[0] = np.empty(need)
-    return _ROWS[0][:need].reshape(steps, width)
-
-
-@functools.cache
-def _default_settings() -> Settings:
-    """The ``default`` preset, made once (Settings are frozen)."""
-    return MujocoEngine().presets()["default"]
-
-
-_PARAMS_KEYS: dict[int, tuple[Settings, tuple[Any, ...]]] = {}
-"""Hashable form of a Settings' params, by id (the Settings is kept alive with it)."""
-
-
-def _params_key(settings: Settings) -> tuple[Any, ...]:
-    hit = _PARAMS_KEYS.get(id(settings))
-    if hit is not None and hit[0] is settings:
-        return hit[1]
-    key = tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in settings.params.items()))
-    if len(_PARAMS_KEYS) > 256:
-        _PARAMS_KEYS.clear()
-    _PARAMS_KEYS[id(settings)] = (settings, key)
-    return key
-
-
-def _family_key(scene: Scene, settings: Settings) -> tuple[Any, ...]:
-    """What the compiled model depends on: not the pose, velocity or name of the scene."""
-    b0, b1 = scene.bodies
-    return (
-        b0.shape,
-        b0.mass,
-        b0.k,
-        b1.shape,
-        b1.mass,
-        b1.k,
-        scene.e,
-        scene.mu,
-        scene.gravity,
-        settings.dt,
-        settings.iterations,
-        _params_key(settings),
-    )
+    def rows(self, steps: int) -> Any:
+        """A (steps, nsensordata) view of the row buffer (contents undefined)."""
+        width = self.model.nsensordata
+        need = steps * width
+        if self.buffer is None or self.buffer.size < need:
+            self.buffer = np.empty(need)
+        return self.buffer[:need].reshape(steps, width)
 
 
 _VERSION = str(mujoco.__version__)
 
-_MODELS: OrderedDict[tuple[Any, ...], _Built] = OrderedDict()
-"""Compiled models by scene family, shared by all MujocoEngine instances of a process."""
-_MODELS_LOCK = threading.Lock()
-"""Held for a whole replay: a cached MjData serves one replay at a time."""
 
-
-class MujocoEngine:
+class MujocoEngine(EngineBase[_Built]):
     """Replays a Scene in MuJoCo (``mujoco`` Python bindings).
 
     Compiled models are cached per scene family (everything but pose and
-    velocity) in the process, so ``get_engine("mujoco")`` called per request
-    still reuses them; replays are serialised by a lock.
+    velocity) by the harness, shared by all instances of a process, so
+    ``get_engine("mujoco")`` called per request still reuses them.
     """
 
     name = "mujoco"
-
-    def __init__(self) -> None:
-        self._cache = _MODELS
-
-    @staticmethod
-    def clear_cache() -> None:
-        """Forget every compiled model."""
-        with _MODELS_LOCK:
-            _MODELS.clear()
+    PARAMS = SCHEMA
+    LIMITS = Limits(min_size=1e-4, max_size=1e3, min_mass=1e-6, max_mass=1e6, max_speed=1e3)
+    CACHE_SIZE = 32
 
     @property
     def version(self) -> str:
@@ -572,24 +497,12 @@ class MujocoEngine:
             sweep_rung(compliant, solreffriction=(0.0, 0.0)),
         )
 
-    def _build(self, scene: Scene, settings: Settings) -> _Built:
-        try:
-            key = _family_key(scene, settings)
-            built = self._cache.get(key)
-        except TypeError:
-            _options(scene, settings)  # names the bad parameter if there is one
-            raise
-        if built is not None:
-            self._cache.move_to_end(key)
-            t0 = time.perf_counter()
-            # everything mj_step reads, back to the compiled model's initial state; the
-            # divergence counters too (contacts and sensors are recomputed by every step)
-            mujoco.mj_setState(built.model, built.data, built.initial, _STATE)
-            built.data.warning.number[:] = 0
-            built.build_s = time.perf_counter() - t0
-            return built
-        t0 = time.perf_counter()
-        o = _options(scene, settings)
+    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
+        return 1e-4
+
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Built:
+        """Compile the scene's MJCF with the readout sensors."""
+        o = _options(scene, settings, params)
         xml = mjcf(scene, settings)
         multi = not _single_contact(scene)
         model = mujoco.MjModel.from_xml_string(xml.replace("</mujoco>", _sensors(scene, multi) + "\n</mujoco>"))
@@ -607,51 +520,40 @@ class MujocoEngine:
         closest = column if multi else _DIST
         if model.nsensordata != column + multi:  # pragma: no cover - fixed by _sensors()
             raise EngineError(f"sensor layout: {model.nsensordata} values, expected {column}", category="unsupported")
-        order = _order(scene)
-        gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{order[0]}")
-        size = min(_size(b.shape) for b in scene.bodies if not isinstance(b.shape, Ground))
+        gid1 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{contact_pair(scene)[0]}")
         initial = np.empty(mujoco.mj_stateSize(model, _STATE))
         mujoco.mj_getState(model, data, initial, _STATE)
-        built = _Built(model, data, o, qadr, sadr, order, gid1, closest, initial, size, time.perf_counter() - t0)
-        self._cache[key] = built
-        if len(self._cache) > _CACHE_SIZE:
-            self._cache.popitem(last=False)
-        return built
+        return _Built(model, data, o, qadr, sadr, gid1, closest, initial)
 
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact until the bodies separate.
-
-        The loop only steps and copies one row of sensor readings per step
-        (contacts, pose and velocity at the start of the step); impulses are
-        computed afterwards as the momentum change of body 1 minus the gravity
-        impulse (exact for any integrator, since contact and gravity are the
-        only forces), the slip from the post-step velocities at each step's
-        contact point, and the penetration from the recorded distances.
-        Raises EngineError on NaN, divergence, tunnelling, no contact or no
-        separation within ``settings.max_steps``.
-        """
-        settings = settings or _default_settings()
-        with _MODELS_LOCK:
-            return self._replay(scene, settings)
-
-    def _replay(self, scene: Scene, settings: Settings) -> Replay:
-        built = self._build(scene, settings)
-        model, data, o = built.model, built.data, built.options
-        for index, a in built.qadr.items():
+    def reset(self, world: _Built, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Everything mj_step reads back to the compiled model's initial state (the
+        divergence counters too), then the scene's poses and velocities."""
+        model, data = world.model, world.data
+        mujoco.mj_setState(model, data, world.initial, _STATE)
+        data.warning.number[:] = 0
+        for index, a in world.qadr.items():
             body = scene.bodies[index]
             data.qpos[a : a + 3] = (body.position[0], body.position[1], body.angle)
             data.qvel[a : a + 3] = (body.velocity[0], body.velocity[1], body.omega)
-        i1, i2 = built.order
-        a1 = built.qadr[i1]
-        c1 = built.sadr[i1]
+
+    def run(self, world: _Built, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        """Step until separation. The loop only steps and copies one row of
+        sensor readings per step (contacts, pose and velocity at the start of
+        the step); impulses are computed afterwards as the momentum change of
+        body 1 minus the gravity impulse (exact for any integrator, since
+        contact and gravity are the only forces), the slip from the post-step
+        velocities at each step's contact point, and the penetration from the
+        recorded distances. Raises EngineError when MuJoCo reports divergence."""
+        model, data = world.model, world.data
+        i1 = contact_pair(scene)[0]
+        a1 = world.qadr[i1]
+        c1 = world.sadr[i1]
         cu, cv = c1 + 2, c1 + 3  # body 1's velocity before the step
-        dt = settings.dt
-        g_dv = -scene.gravity * dt  # gravity's velocity change per step along z
+        g_dv = -scene.gravity * settings.dt  # gravity's velocity change per step along z
         speed = max(max(math.hypot(*b.velocity) for b in scene.bodies), abs(g_dv), 1e-12)
         quiet_tol = 1e-12 * speed
         max_steps = settings.max_steps
-        size = built.size
-        rows = _rows(max_steps + 1, model.nsensordata)
+        rows = world.rows(max_steps + 2)
         sd = data.sensordata
         qv = data.qvel
         contact_steps: list[int] = []
@@ -670,109 +572,29 @@ class MujocoEngine:
                     # the frame's normal points from con.geom[0] into con.geom[1]
                     con = data.contact[0]
                     frame = con.frame
-                    sign = 1.0 if int(con.geom[1]) == built.gid1 else -1.0
+                    sign = 1.0 if int(con.geom[1]) == world.gid1 else -1.0
                     normal = (sign * float(frame[0]), sign * float(frame[2]))  # into body 1
                 append(step)
                 last = step
-            elif last and step - last >= _SEPARATED_STEPS:
+            elif last and step - last >= SEPARATED_STEPS:
                 separated = True
                 break
         wall = time.perf_counter() - t0
+        if not separated:  # the row after the last step: the sensors at the state the budget ended in
+            mujoco.mj_forward(model, data)
+            rows[step + 1] = sd
         warned = data.warning.number
         for warning, what in _DIVERGED:
             if warned[warning] > 0:  # MuJoCo reset the data to the model's initial state
                 raise EngineError(f"MuJoCo diverged: bad {what} (NaN, Inf or huge) within {step} steps")
-        idx = np.array(contact_steps, dtype=np.intp)
-        now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
-        pen = -now[:, built.closest]
-        max_pen = float(pen.max()) if contact_steps else 0.0
-        if max_pen > 2.0 * size:
-            deep = np.flatnonzero(pen > 2.0 * size)
-            raise EngineError(
-                f"tunnelling: penetration {pen[deep[0]]:.3g} m exceeds the body "
-                f"thickness {2.0 * size:.3g} m at step {contact_steps[deep[0]]}",
-                category="tunnelled",
-            )
-        if not math.isfinite(sum(data.qvel.tolist()) + sum(data.qpos.tolist())):  # NaN and Inf persist
-            raise EngineError(f"MuJoCo diverged: NaN state within {step} steps", category="nan")
-        if not contact_steps or normal is None:
-            raise EngineError(f"no contact within {max_steps} steps", category="no-contact")
-        if not separated:
-            raise EngineError(f"no separation within {max_steps} steps ({wall:.3g} s)", category="no-separation")
-        after = rows[idx + 1]  # velocities after each contact step (last + 2 <= step)
-        max_ncon = int(now[:, _FOUND].max())
-        n = np.array(normal)
-        t = np.array([n[1], -n[0]])
-        dv = after[:, cu : cv + 1] - now[:, cu : cv + 1]
-        dv[:, 1] -= g_dv
-        impulse = scene.bodies[i1].mass * dv.sum(axis=0)  # world (x, z) on body 1
-        accumulated = scene.bodies[i1].mass * np.cumsum(dv, axis=0)  # the same after each contact step
-        path = np.column_stack((-(accumulated @ t), accumulated @ n))
-        i_n = float(impulse @ n)
-        i_f = -float(impulse @ t)
-        before = 0.0
-        slip = np.zeros(len(contact_steps) + 1)
-        for index, sign in ((i1, 1.0), (i2, -1.0)):
-            c = built.sadr.get(index)
-            if c is None:
-                continue
-            # S (eq. 11 sign): body 1's material point minus body 2's along the tangent, at the
-            # step's contact point, lever arms from the pose the contact was found at
-            rx = now[:, _PX] - now[:, c]
-            rz = now[:, _PZ] - now[:, c + 1]
-            u, v, w = after[:, c + 2], after[:, c + 3], after[:, c + 4]
-            slip[1:] += sign * ((u - w * rz) * t[0] + (v + w * rx) * t[1])
-            b = scene.bodies[index]
-            before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
-        slip[0] = before
-        history = slip
-        final = after[-1]  # the state when the contact let go (before gravity acts on)
-        bodies = []
-        for index in range(2):
-            c = built.sadr.get(index)
-            if c is None:
-                bodies.append(BodyState(0.0, 0.0, 0.0))
-            else:
-                bodies.append(BodyState(float(final[c + 2]), float(final[c + 3]), float(final[c + 4])))
-        scale = max(abs(history[0]), speed)
-        regime = regime_from_slip(history, tolerance=1e-4 * scale)
-        notes = self._static_notes(scene, o)
-        if contact_steps[0] > 1:
-            notes.append(
-                f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
-                f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)"
-            )
-        if o.restitution == "one-step" and abs(history[-1]) > 1e-4 * scale and scene.mu > 0:
-            notes.append(
-                f"floating while sliding: the convex contact model adds a normal velocity of about "
-                f"mu*|S_end| = {scene.mu * abs(history[-1]):.3g} m/s"
-            )
-        if max_pen > size:
-            notes.append(f"deep penetration: {max_pen:.3g} m, more than the body half-thickness {size:.3g} m")
-        if max_ncon > 1:
-            notes.append(
-                f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
-                f"impulses are the momentum change"
-            )
-        return Replay(
-            engine=self.name,
-            version=self.version,
-            settings=settings,
-            bodies=tuple(bodies),
-            impulse_normal=i_n,
-            impulse_tangent=i_f,
-            slip=history,
-            regime=regime,
-            max_penetration=max(max_pen, 0.0),
-            steps=step,
-            wall_s=wall,
-            build_s=built.build_s,
-            notes=tuple(notes),
-            impulse_path=path,
-        )
+        trace = _read_rows(world, scene, rows, contact_steps, normal or (0.0, 1.0), g_dv)
+        trace.steps, trace.wall_s, trace.separated = step, wall, separated
+        trace.notes += self._notes(scene, world.options, trace, contact_steps)
+        return trace
 
     @staticmethod
-    def _static_notes(scene: Scene, o: _Options) -> list[str]:
+    def _notes(scene: Scene, o: _Options, trace: Trace, contact_steps: list[int]) -> list[str]:
+        """MuJoCo's distortions in this replay, from its options and the trace."""
         notes = []
         if o.restitution == "engine" and not o.solref_given:
             notes.append(
@@ -781,17 +603,75 @@ class MujocoEngine:
             )
         if o.cone == "pyramidal" and o.solreffriction is not None:
             notes.append("pyramidal cone: solreffriction is ignored, friction uses solref")
-        if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(f"MuJoCo has one friction coefficient: mu_static = {scene.mu_static} ignored, mu = {scene.mu}")
+        if contact_steps and contact_steps[0] > 1:
+            notes.append(
+                f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
+                f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)"
+            )
+        slip = trace.slip
+        scale = max(abs(float(slip[0])), *(math.hypot(*b.velocity) for b in scene.bodies), 1e-12)
+        if o.restitution == "one-step" and abs(slip[-1]) > 1e-4 * scale and scene.mu > 0:
+            notes.append(
+                f"floating while sliding: the convex contact model adds a normal velocity of about "
+                f"mu*|S_end| = {scene.mu * abs(slip[-1]):.3g} m/s"
+            )
         return notes
 
 
-def _size(shape: Any) -> float:
-    """Half-thickness of a shape, m: the overlap beyond which a contact has tunnelled."""
-    if isinstance(shape, Disk):
-        return shape.radius
-    if isinstance(shape, Rod):
-        return shape.thickness / 2.0
-    if isinstance(shape, Box):
-        return min(shape.width, shape.height) / 2.0
-    return math.inf
+def _read_rows(
+    world: _Built, scene: Scene, rows: Any, contact_steps: list[int], normal: tuple[float, float], g_dv: float
+) -> Trace:
+    """The trace from the sensor rows of the contact steps (steps, timing and
+    separation are filled in by the caller)."""
+    i1, i2 = contact_pair(scene)
+    c1 = world.sadr[i1]
+    cu, cv = c1 + 2, c1 + 3
+    idx = np.array(contact_steps, dtype=np.intp)
+    now = rows[idx] if contact_steps else rows[:0]  # readings of each contact step
+    after = rows[idx + 1] if contact_steps else rows[:0]  # velocities after each contact step
+    if not contact_steps:  # the harness reports the missing contact
+        bodies = tuple(
+            BodyState(*b.velocity, b.omega) if c is not None else BodyState(0.0, 0.0, 0.0)
+            for b, c in ((b, world.sadr.get(k)) for k, b in enumerate(scene.bodies))
+        )
+        return Trace(bodies, np.zeros(1), np.zeros((0, 2)), 0.0, 0, 0.0, 0, False)
+    max_pen = float((-now[:, world.closest]).max())
+    n = np.array(normal)
+    t = np.array([n[1], -n[0]])
+    dv = after[:, cu : cv + 1] - now[:, cu : cv + 1]
+    dv[:, 1] -= g_dv
+    impulse = scene.bodies[i1].mass * dv.sum(axis=0)  # world (x, z) on body 1
+    accumulated = scene.bodies[i1].mass * np.cumsum(dv, axis=0)  # the same after each contact step
+    path = np.column_stack((-(accumulated @ t), accumulated @ n))
+    path[-1] = (-float(impulse @ t), float(impulse @ n))
+    before = 0.0
+    slip = np.zeros(len(contact_steps) + 1)
+    for index, sign in ((i1, 1.0), (i2, -1.0)):
+        c = world.sadr.get(index)
+        if c is None:
+            continue
+        # S (eq. 11 sign): body 1's material point minus body 2's along the tangent, at the
+        # step's contact point, lever arms from the pose the contact was found at
+        rx = now[:, _PX] - now[:, c]
+        rz = now[:, _PZ] - now[:, c + 1]
+        u, v, w = after[:, c + 2], after[:, c + 3], after[:, c + 4]
+        slip[1:] += sign * ((u - w * rz) * t[0] + (v + w * rx) * t[1])
+        b = scene.bodies[index]
+        before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
+    slip[0] = before
+    final = after[-1]  # the state when the contact let go (before gravity acts on)
+    states: list[BodyState] = []
+    for index in range(2):
+        c = world.sadr.get(index)
+        if c is None:
+            states.append(BodyState(0.0, 0.0, 0.0))
+        else:
+            states.append(BodyState(float(final[c + 2]), float(final[c + 3]), float(final[c + 4])))
+    notes = []
+    max_ncon = int(now[:, _FOUND].max())
+    if max_ncon > 1:
+        notes.append(
+            f"{max_ncon} coincident contacts: their force split (mj_contactForce) is ill-posed; "
+            f"impulses are the momentum change"
+        )
+    return Trace(tuple(states), slip, path, max_pen, 0, 0.0, len(contact_steps), False, notes=notes)

@@ -31,7 +31,7 @@ import importlib.metadata
 import math
 import time
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -39,29 +39,33 @@ from typing import Any
 import numpy as np
 import pybullet
 
-from impactbench.engine_api import SWEEP_DTS, sweep_rung
-from impactbench.scene import (
-    Box,
-    Disk,
-    Ground,
-    Rod,
-    Scene,
-    SceneBody,
-    bounding_radius,
-    radius_of_gyration,
-    validate_scene,
+from impactbench.engine_api import (
+    SEPARATED_STEPS,
+    SWEEP_DTS,
+    BodyState,
+    EngineBase,
+    EngineError,
+    Limits,
+    Param,
+    Settings,
+    Trace,
+    contact_pair,
+    family_of_bodies,
+    flag,
+    make_param,
+    number,
+    sweep_rung,
 )
-
-from .base import BodyState, EngineError, Replay, Settings
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, bounding_radius, radius_of_gyration
 
 __all__ = [
     "ADAPTER_PARAMS",
     "BODY_PARAMS",
     "ENGINE_PARAMS",
     "PYBULLET_DEFAULTS",
+    "SCHEMA",
     "PybulletEngine",
     "set_mass_and_inertia",
-    "slip_regime",
 ]
 
 ENGINE_PARAMS: tuple[str, ...] = (
@@ -115,17 +119,26 @@ PYBULLET_DEFAULTS: Mapping[str, float] = MappingProxyType(
 )
 """What a fresh PyBullet world uses (see docs/engines/pybullet.md for the sources)."""
 
+SCHEMA: Mapping[str, Param] = MappingProxyType(
+    {
+        **{
+            name: make_param(None, number(), "passed to setPhysicsEngineParameter (None: PyBullet's own)")
+            for name in ENGINE_PARAMS
+        },
+        **{name: make_param(None, number(), "passed to changeDynamics (None: PyBullet's own)") for name in BODY_PARAMS},
+        **{name: make_param(False, flag(), "the adapter's own knob (ADAPTER_PARAMS)") for name in ADAPTER_PARAMS},
+    }
+)
+"""The settings schema: PyBullet's knobs default to None (PyBullet's own value,
+see :data:`PYBULLET_DEFAULTS`), the adapter's own to False."""
+
 MAX_COMBINED_FRICTION = 10.0
 """Bullet clamps the combined friction coefficient to this value."""
-_SEPARATED_STEPS = 2
-"""Steps with zero normal impulse (and not approaching) that end an impact."""
 _QUIET_IMPULSE = 1e-9
 """A step's normal impulse below this fraction of the total counts as zero;
 a closing speed below this fraction of the approach speed counts as none."""
 _FAR = 1.0e3
 """Distance, m, to which bodies are moved to flush old contact manifolds."""
-_CACHE_SIZE = 4
-"""Worlds kept alive per adapter (least recently used are disconnected)."""
 _GAP_TOLERANCE = 1e-12
 """Gaps and overlaps smaller than this, m, are rounding of the scene's pose."""
 _SEARCH_DISTANCE = 1.0
@@ -149,83 +162,34 @@ class _World:
     """PyBullet body id per scene body."""
     free: tuple[bool, ...]
     """True for a movable scene body."""
-    build_s: float
-    """Wall time of the build, s."""
     applied: dict[str, Any] = field(default_factory=dict)
     """Last values sent to the engine (time step, gravity, material), to skip repeats."""
+    states: list[tuple[float, float, float, float, float, float]] = field(default_factory=list)
+    """(x, y, angle, u, v, omega) per scene body as posed by the last reset, scene frame."""
+    closest: Any = None
+    """Closest points found while advancing to contact (None: not yet known)."""
 
 
 @dataclass(frozen=True, slots=True)
 class _Prepared:
     """Checked settings and what follows from them alone."""
 
-    params: Mapping[str, Any]
     key: tuple[tuple[str, Any], ...]
-    """The parameters, sorted: part of the world cache key."""
+    """The parameters given, sorted: part of the world cache key."""
     step_key: tuple[float, int]
     """(time step s, solver iterations)."""
     threshold: float
     """restitutionVelocityThreshold in effect, m/s."""
     vmax: float
     """maxJointVelocity in effect, m/s or rad/s."""
+    breaking: float
+    """contactBreakingThreshold in effect, m."""
     substeps: int
     advance: bool
     slop_note: str | None
     """The contactSlop note, given when the scene's e > 0."""
     fixed_notes: tuple[str, ...]
     """Notes that hold for every replay with these settings (damping, sub-steps)."""
-
-
-@dataclass(frozen=True, slots=True)
-class _SceneInfo:
-    """A validated scene's family key, contact pair and initial states."""
-
-    family: tuple[Any, ...]
-    pair: tuple[int, int]
-    """Scene indices (body 1, body 2) of the contact."""
-    states: tuple[tuple[float, float, float, float, float, float], ...]
-    """(x, y, angle, u, v, omega) per scene body, scene frame."""
-    extents: tuple[float, float]
-    """Largest distance of each contact body's surface from its cg, m."""
-    disks: bool
-    """True when both contact bodies are disks."""
-
-
-def _remember(table: OrderedDict[int, Any], key: int, value: Any) -> None:
-    """Keep ``value`` under ``key``, dropping the oldest entries beyond _LOOKUP_SIZE."""
-    table[key] = value
-    while len(table) > _LOOKUP_SIZE:
-        table.popitem(last=False)
-
-
-def _family(scene: Scene) -> tuple[Any, ...]:
-    """What a built world depends on: each body's shape, mass and radius of gyration."""
-    return tuple(
-        (b.shape, b.mass, None if isinstance(b.shape, Ground) else radius_of_gyration(b)) for b in scene.bodies
-    )
-
-
-def slip_regime(slip: list[float], tolerance: float) -> str:
-    """``regime_from_slip`` for a short list of slips, m/s, without numpy
-    (the same rules: reversal, sticking within ``tolerance``, sliding)."""
-    clear = [s for s in slip if abs(s) > tolerance]
-    if not clear:
-        return "sticking"
-    positive = clear[0] > 0
-    if any((s > 0) != positive for s in clear):
-        return "reversal"
-    if abs(slip[-1]) <= tolerance:
-        return "sticking"
-    return "sliding"
-
-
-def _contact_pair(scene: Scene) -> tuple[int, int]:
-    """Scene indices (body 1, body 2) of the contact: with the ground, body 1
-    is the free body; with two free bodies, body 1 is the first one."""
-    grounds = [isinstance(b.shape, Ground) for b in scene.bodies]
-    if all(grounds):
-        raise ValueError("scene.bodies: at most one body may be the ground")
-    return (1, 0) if grounds[0] else (0, 1)
 
 
 def set_mass_and_inertia(
@@ -329,37 +293,28 @@ Closest = tuple[float, tuple[float, float], tuple[float, float]]
 """(gap m, unit normal into body 1, point on body 1), scene frame."""
 
 
-class PybulletEngine:
+class PybulletEngine(EngineBase[_World]):
     """Replays a Scene in PyBullet (DIRECT mode, no display).
 
     Worlds are built once per scene family (shapes, masses, inertias and
     engine parameters) and reused: a replay only resets poses, velocities,
-    material and time step, after flushing old contact manifolds. Checked
-    settings and scenes, with what is derived from them, are kept per object.
+    material and time step, after flushing old contact manifolds.
     """
 
     name = "pybullet"
+    PARAMS = SCHEMA
+    LIMITS = Limits(min_size=1e-3, max_size=1e2, min_mass=1e-4, max_mass=1e4, max_speed=1e2)
+    CACHE_SIZE = 4
 
     def __init__(self) -> None:
-        self._worlds: OrderedDict[tuple[Any, ...], _World] = OrderedDict()
+        super().__init__()
         self._prepared: OrderedDict[int, tuple[Settings, _Prepared]] = OrderedDict()
-        self._scenes: OrderedDict[int, tuple[Scene, _SceneInfo]] = OrderedDict()
-        self._default = self.presets()["default"]
         self._version = f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
 
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except (AttributeError, TypeError):  # interpreter shutdown: pybullet already torn down
-            pass
-
-    def close(self) -> None:
+    @classmethod
+    def close(cls) -> None:
         """Disconnect every cached PyBullet world."""
-        worlds = getattr(self, "_worlds", None)
-        while worlds:
-            _, world = worlds.popitem()
-            if pybullet.isConnected(world.client):
-                pybullet.disconnect(world.client)
+        cls.clear_cache()
 
     @property
     def version(self) -> str:
@@ -421,53 +376,39 @@ class PybulletEngine:
             *(sweep_rung(accurate, dt=dt) for dt in SWEEP_DTS),
         )
 
-    # ------------------------------------------------------------------ build
-    @staticmethod
-    def _check_params(params: Mapping[str, Any]) -> None:
-        accepted = ENGINE_PARAMS + BODY_PARAMS + ADAPTER_PARAMS
-        unknown = sorted(set(params) - set(accepted))
-        if unknown:
+    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
+        return 1e-6
+
+    def check_scene(self, scene: Scene) -> None:
+        if scene.mu > MAX_COMBINED_FRICTION:
             raise ValueError(
-                f"Settings.params: unknown PyBullet parameter(s) {', '.join(unknown)}; accepted: {', '.join(accepted)}"
+                f"scene.mu must be in [0, {MAX_COMBINED_FRICTION:g}] (Bullet clamps friction at 10), got {scene.mu!r}"
             )
-        for key, value in params.items():
-            if key in ADAPTER_PARAMS:
-                if not isinstance(value, bool):
-                    raise ValueError(f"Settings.params.{key} must be a bool, got {value!r}")
-            elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"Settings.params.{key} must be a finite number, got {value!r}")
 
-    def _world(self, scene: Scene, params: Mapping[str, Any]) -> _World:
-        """The cached world for this scene family and these parameters (built on first use)."""
-        return self._world_by_key(scene, (_family(scene), tuple(sorted(params.items()))), params)
+    def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        """Shapes, masses, inertias and the parameters: time step, gravity and
+        material are set per replay."""
+        return (family_of_bodies(scene), self._prepare(settings, params).key)
 
-    def _world_for(self, scene: Scene, family: tuple[Any, ...], prep: _Prepared) -> _World:
-        return self._world_by_key(scene, (family, prep.key), prep.params)
-
-    def _world_by_key(self, scene: Scene, key: tuple[Any, ...], params: Mapping[str, Any]) -> _World:
-        """The cached world under ``key`` (family, sorted parameters), built on first use."""
-        world = self._worlds.get(key)
-        if world is not None:
-            self._worlds.move_to_end(key)
-            return world
-        start = time.perf_counter()
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+        """A DIRECT connection holding the scene's bodies, with the parameters applied."""
         client = pybullet.connect(pybullet.DIRECT)
         if client < 0:
             raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
         try:
-            engine_kw = {k: v for k, v in params.items() if k in ENGINE_PARAMS}
+            engine_kw = {k: params[k] for k in ENGINE_PARAMS if params[k] is not None}
             if engine_kw:
                 pybullet.setPhysicsEngineParameter(physicsClientId=client, **engine_kw)
-            as_sphere = bool(params.get("diskAsSphere", False))
+            as_sphere = bool(params["diskAsSphere"])
             ids = tuple(_build_body(client, body, as_sphere) for body in scene.bodies)
             free = tuple(not isinstance(b.shape, Ground) for b in scene.bodies)
-            body_kw = {k: float(v) for k, v in params.items() if k in BODY_PARAMS and k != "jointDamping"}
+            body_kw = {k: float(params[k]) for k in BODY_PARAMS if k != "jointDamping" and params[k] is not None}
             for body_id, is_free in zip(ids, free):
                 if not is_free:
                     continue
                 if body_kw:
                     pybullet.changeDynamics(body_id, -1, physicsClientId=client, **body_kw)
-                if "jointDamping" in params:
+                if params["jointDamping"] is not None:
                     for j in range(3):
                         pybullet.changeDynamics(
                             body_id, j, jointDamping=float(params["jointDamping"]), physicsClientId=client
@@ -475,91 +416,19 @@ class PybulletEngine:
         except BaseException:
             pybullet.disconnect(client)
             raise
-        world = _World(client=client, body_ids=ids, free=free, build_s=time.perf_counter() - start)
-        self._worlds[key] = world
-        while len(self._worlds) > _CACHE_SIZE:
-            _, old = self._worlds.popitem(last=False)
-            pybullet.disconnect(old.client)
-        return world
+        return _World(client=client, body_ids=ids, free=free)
 
-    # ----------------------------------------------------------------- replay
-    def _prepare(self, settings: Settings) -> _Prepared:
-        """Checked parameters and everything derived from the settings alone (cached per Settings object)."""
-        entry = self._prepared.get(id(settings))
-        if entry is not None and entry[0] is settings:
-            return entry[1]
-        params = dict(settings.params)
-        self._check_params(params)
-        dt = settings.dt
-        slop = float(params.get("contactSlop", PYBULLET_DEFAULTS["contactSlop"]))
-        substeps = int(params.get("numSubSteps", 0))
-        fixed: list[str] = []
-        for key in ("linearDamping", "angularDamping"):
-            value = float(params.get(key, PYBULLET_DEFAULTS[key]))
-            if value > 0:
-                fixed.append(f"{key} {value:g} slows the free bodies every step")
-        if substeps > 1:
-            fixed.append(
-                f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported"
-            )
-        prepared = _Prepared(
-            params=MappingProxyType(params),
-            key=tuple(sorted(params.items())),
-            step_key=(dt, settings.iterations),
-            threshold=float(
-                params.get("restitutionVelocityThreshold", PYBULLET_DEFAULTS["restitutionVelocityThreshold"])
-            ),
-            vmax=float(params.get("maxJointVelocity", PYBULLET_DEFAULTS["maxJointVelocity"])),
-            substeps=substeps,
-            advance=bool(params.get("advanceToContact", False)),
-            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s"
-            if slop > 0
-            else None,
-            fixed_notes=tuple(fixed),
-        )
-        _remember(self._prepared, id(settings), (settings, prepared))
-        return prepared
+    @staticmethod
+    def release(world: _World) -> None:
+        if pybullet.isConnected(world.client):
+            pybullet.disconnect(world.client)
 
-    def _scene_info(self, scene: Scene) -> _SceneInfo:
-        """The validated scene's family key, contact pair and initial states (cached per Scene object)."""
-        entry = self._scenes.get(id(scene))
-        if entry is not None and entry[0] is scene:
-            return entry[1]
-        validate_scene(scene)
-        if scene.mu > MAX_COMBINED_FRICTION:
-            raise ValueError(
-                f"scene.mu must be in [0, {MAX_COMBINED_FRICTION:g}] (Bullet clamps friction at 10), got {scene.mu!r}"
-            )
-        i1, i2 = _contact_pair(scene)
-        b1, b2 = scene.bodies[i1], scene.bodies[i2]
-        info = _SceneInfo(
-            family=_family(scene),
-            pair=(i1, i2),
-            states=tuple(
-                (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
-            ),
-            extents=(bounding_radius(b1), bounding_radius(b2)),
-            disks=isinstance(b1.shape, Disk) and isinstance(b2.shape, Disk),
-        )
-        _remember(self._scenes, id(scene), (scene, info))
-        return info
-
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact until the bodies separate and return the
-        post-impact state (world frame) and the contact impulses (contact frame)."""
-        if settings is None:
-            settings = self._default
-        prep = self._prepare(settings)
-        info = self._scene_info(scene)
-        i1, _ = info.pair
-        world = self._world_for(scene, info.family, prep)
+    def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Time step, gravity and material (when changed), old contact manifolds
+        flushed, then the scene's poses and velocities (advanced to contact if asked)."""
+        prep = self._prepare(settings, params)
+        i1, i2 = contact_pair(scene)
         cid = world.client
-        notes: list[str] = []
-        if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(
-                f"mu_static {scene.mu_static:g} ignored: Bullet has one friction coefficient (mu {scene.mu:g})"
-            )
-
         applied = world.applied
         if applied.get("step") != prep.step_key:
             pybullet.setPhysicsEngineParameter(
@@ -583,7 +452,6 @@ class PybulletEngine:
                     physicsClientId=cid,
                 )
             applied["material"] = material
-
         # Flush contact manifolds left by an earlier replay, then pose the bodies.
         if applied.get("used"):
             for index, body_id in enumerate(world.body_ids):
@@ -591,12 +459,52 @@ class PybulletEngine:
                     pybullet.resetJointState(body_id, 1, _FAR * (index + 1), 0.0, physicsClientId=cid)
             pybullet.performCollisionDetection(physicsClientId=cid)
         applied["used"] = True
-        states = list(info.states)
+        states = [(b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies]
         self._set_states(world, states)
-        closest = None
+        world.closest = None
         if prep.advance:
-            states, closest = self._advance(world, scene, states, *info.pair)
-        return self._run(scene, settings, world, info, prep, states, closest, notes)
+            states, world.closest = self._advance(world, scene, states, i1, i2)
+        world.states = states
+
+    def _prepare(self, settings: Settings, params: Mapping[str, Any]) -> _Prepared:
+        """What follows from the settings alone (remembered per Settings object)."""
+        entry = self._prepared.get(id(settings))
+        if entry is not None and entry[0] is settings:
+            return entry[1]
+        dt = settings.dt
+        given = {k: v for k, v in params.items() if v is not None and (k not in ADAPTER_PARAMS or v)}
+        slop = float(params["contactSlop"] if params["contactSlop"] is not None else PYBULLET_DEFAULTS["contactSlop"])
+        substeps = int(params["numSubSteps"] or 0)
+        fixed: list[str] = []
+        for key in ("linearDamping", "angularDamping"):
+            value = float(params[key] if params[key] is not None else PYBULLET_DEFAULTS[key])
+            if value > 0:
+                fixed.append(f"{key} {value:g} slows the free bodies every step")
+        if substeps > 1:
+            fixed.append(
+                f"numSubSteps {substeps}: contact forces are those of the last sub-step only; impulses not reported"
+            )
+
+        def own(key: str) -> float:
+            return float(params[key] if params[key] is not None else PYBULLET_DEFAULTS[key])
+
+        prepared = _Prepared(
+            key=tuple(sorted(given.items())),
+            step_key=(dt, settings.iterations),
+            threshold=own("restitutionVelocityThreshold"),
+            vmax=own("maxJointVelocity"),
+            breaking=own("contactBreakingThreshold"),
+            substeps=substeps,
+            advance=bool(params["advanceToContact"]),
+            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s"
+            if slop > 0
+            else None,
+            fixed_notes=tuple(fixed),
+        )
+        self._prepared[id(settings)] = (settings, prepared)
+        while len(self._prepared) > _LOOKUP_SIZE:
+            self._prepared.popitem(last=False)
+        return prepared
 
     @staticmethod
     def _set_states(world: _World, states: list[State]) -> None:
@@ -662,31 +570,23 @@ class PybulletEngine:
         )
         return (x, y, a, u, v, w)
 
-    def _run(
-        self,
-        scene: Scene,
-        settings: Settings,
-        world: _World,
-        info: _SceneInfo,
-        prep: _Prepared,
-        states: list[State],
-        closest: Closest | None,
-        notes: list[str],
-    ) -> Replay:
+    def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         """Step until separation. Per step: the three engine calls (step, the
         pair's contact points, joint states), then sums and checks on floats
         unpacked from the returned tuples; the slip only on steps with impulse,
         the closing speed only once the impulse has stopped. Nothing is kept
-        but the sums and the slip, and errors and notes name the step they occur in."""
+        but the sums, the slip and the impulse path; notes name the step they occur in."""
+        prep = self._prepare(settings, params)
         cid = world.client
-        i1, i2 = info.pair
+        i1, i2 = contact_pair(scene)
         id1, id2 = world.body_ids[i1], world.body_ids[i2]
         free2 = world.free[i2]
         dt = settings.dt
-        threshold, vmax, substeps = prep.threshold, prep.vmax, prep.substeps
-        ext1, ext2 = info.extents
-
-        gap0, (nx, ny), point = closest if closest is not None else self._closest(world, i1, i2)
+        vmax, substeps = prep.vmax, prep.substeps
+        ext1, ext2 = bounding_radius(scene.bodies[i1]), bounding_radius(scene.bodies[i2])
+        states = world.states
+        closest = world.closest if world.closest is not None else self._closest(world, i1, i2)
+        gap0, (nx, ny), point = closest
         tx, ty = ny, -nx
         # The poses and velocities just set read back exactly (double precision).
         s1 = states[i1]
@@ -702,44 +602,21 @@ class PybulletEngine:
             return rx * tx + ry * ty, -(rx * nx + ry * ny)  # slip S, closing speed C
 
         S0, C0 = relative(s1[3], s1[4], s1[5], s2[3], s2[4], s2[5])
-        scale = max(abs(C0), abs(S0), 1e-12)
-        if info.disks:
-            cx, cy = s1[0] - s2[0], s1[1] - s2[1]
-            tilt = abs(math.atan2(cx * ny - cy * nx, cx * nx + cy * ny))
-            if tilt > 1e-9:
-                notes.append(
-                    f"contact normal {tilt:.2g} rad off the line of centres "
-                    "(GJK/EPA on two cylinders; diskAsSphere avoids it)"
-                )
-        if gap0 > _GAP_TOLERANCE:
-            # Bullet makes the contact once the gap is below contactBreakingThreshold,
-            # so that (or the starting gap, if smaller) bounds the gap it is seen at.
-            breaking = float(prep.params.get("contactBreakingThreshold", PYBULLET_DEFAULTS["contactBreakingThreshold"]))
-            seen = min(gap0, breaking)
-            notes.append(
-                f"first contact at a gap of {seen:.3g} m (bodies start {gap0:.3g} m apart, contacts are made "
-                f"within contactBreakingThreshold {breaking:g} m): the bounce loses up to gap/dt = {seen / dt:.3g} m/s"
-            )
-        elif gap0 < -_GAP_TOLERANCE:
-            notes.append(f"bodies start overlapping by {-gap0:.3g} m: the solver pushes them apart")
-        if 0.0 < C0 < threshold and scene.e > 0:
-            notes.append(f"approach speed {C0:.3g} m/s below restitutionVelocityThreshold {threshold:g}: e forced to 0")
-        if prep.slop_note is not None and scene.e > 0:
-            notes.append(prep.slop_note)
-        notes.extend(prep.fixed_notes)
+        notes = _setup_notes(scene, settings, prep, closest, (s1, s2), C0)
 
-        # ---- the stepping loop: one pass, nothing kept but sums and the slip list
+        # ---- the stepping loop: one pass, nothing kept but sums, the slip and the path
         I_N = 0.0
         I_T = 0.0  # impulse on body 1 along the tangent
         max_pen = max(0.0, -gap0)
         touched = False
-        quiet = 0
+        quiet = contact_steps = 0
         steps = 0
         max_steps = settings.max_steps
-        quiet_closing = _QUIET_IMPULSE * scale
+        quiet_closing = _QUIET_IMPULSE * max(abs(C0), abs(S0), 1e-12)
         reach = 0.25 * ext1
         # Tunnelling: body 1 moved through body 2 along the first normal.
         through = -(gap0 + ext1 + ext2)
+        passed: str | None = None
         clamp = vmax * (1 - 1e-9)
         x10, y10, x20, y20 = s1[0], s1[1], s2[0], s2[1]
         px, py = point
@@ -787,58 +664,84 @@ class PybulletEngine:
                 and -clamp < w2 < clamp
             ):
                 if not all(map(math.isfinite, (x1, y1, r1, u1, v1, w1, x2, y2, r2, u2, v2, w2))):
-                    raise EngineError(f"NaN or infinite state after {steps} steps", category="nan")
+                    break  # the harness reports the non-finite state
                 notes.append(f"a joint velocity reached maxJointVelocity {vmax:g} and was clamped")
             moved = ((x1 - x10) - (x2 - x20)) * nx + ((y1 - y10) - (y2 - y20)) * ny
             if moved < through:
-                raise EngineError(
-                    f"tunnelling: body {i1} passed through body {i2} after {steps} steps "
-                    f"(moved {-moved:.3g} m along the normal without a stopping contact)",
-                    category="tunnelled",
+                passed = (
+                    f"body {i1} passed through body {i2} after {steps} steps "
+                    f"(moved {-moved:.3g} m along the normal without a stopping contact)"
                 )
+                break
             I_N += step_N
             if abs(step_N) > _QUIET_IMPULSE * abs(I_N):
                 keep_slip(relative(u1, v1, w1, u2, v2, w2)[0])
                 keep_path((-I_T, I_N))
+                contact_steps += 1
                 touched = True
                 quiet = 0
             elif not touched and substeps > 1:
                 if relative(u1, v1, w1, u2, v2, w2)[1] <= quiet_closing:
                     touched = True  # the impact happened in an earlier sub-step
+                    contact_steps += 1
             elif touched:
                 quiet += 1
-                if quiet >= _SEPARATED_STEPS and relative(u1, v1, w1, u2, v2, w2)[1] <= quiet_closing:
+                if quiet >= SEPARATED_STEPS and relative(u1, v1, w1, u2, v2, w2)[1] <= quiet_closing:
                     separated = True
                     break
         wall = time.perf_counter() - start
-        if not separated:
-            raise EngineError(
-                f"no separation within {max_steps} steps of {dt:g} s (normal impulse so far {I_N:.6g} N*s)",
-                category="no-separation",
-            )
-        if max_pen > 0.5 * ext1:
-            raise EngineError(f"tunnelling: overlap reached {max_pen:.3g} m", category="tunnelled")
-        final = {
-            i1: BodyState(u=u1, v=v1, omega=w1),
-            i2: BodyState(u=u2, v=v2, omega=w2),
-        }
-        report = substeps <= 1
-        return Replay(
-            engine=self.name,
-            version=self._version,
-            settings=settings,
+        if path:  # the totals include the steps of rounding-level impulse after the last row
+            path[-1] = (-I_T, I_N)
+        final = {i1: BodyState(u=u1, v=v1, omega=w1), i2: BodyState(u=u2, v=v2, omega=w2)}
+        return Trace(
             bodies=(final[0], final[1]),
-            impulse_normal=I_N if report else None,
-            impulse_tangent=-I_T if report else None,
             slip=np.array(slip, dtype=np.float64),
-            regime=slip_regime(slip, 1e-6 * scale),
+            impulse_path=np.array(path, dtype=np.float64).reshape(-1, 2) if substeps <= 1 else None,
             max_penetration=max_pen,
             steps=steps,
             wall_s=wall,
-            build_s=world.build_s,
-            notes=tuple(dict.fromkeys(notes)),
-            impulse_path=np.array(path if report else [], dtype=np.float64).reshape(-1, 2),
+            contact_steps=contact_steps,
+            separated=separated,
+            passed_through=passed,
+            notes=notes,
         )
+
+
+def _setup_notes(
+    scene: Scene, settings: Settings, prep: _Prepared, closest: Closest, states: tuple[State, State], C0: float
+) -> list[str]:
+    """PyBullet's distortions known before the first step: the disks' normal,
+    the gap the contact is made at, the restitution threshold, slop, damping."""
+    notes: list[str] = []
+    gap0, (nx, ny), _ = closest
+    s1, s2 = states
+    i1, i2 = contact_pair(scene)
+    if isinstance(scene.bodies[i1].shape, Disk) and isinstance(scene.bodies[i2].shape, Disk):
+        cx, cy = s1[0] - s2[0], s1[1] - s2[1]
+        tilt = abs(math.atan2(cx * ny - cy * nx, cx * nx + cy * ny))
+        if tilt > 1e-9:
+            notes.append(
+                f"contact normal {tilt:.2g} rad off the line of centres (GJK/EPA on two cylinders; diskAsSphere avoids it)"
+            )
+    if gap0 > _GAP_TOLERANCE:
+        # Bullet makes the contact once the gap is below contactBreakingThreshold,
+        # so that (or the starting gap, if smaller) bounds the gap it is seen at.
+        seen = min(gap0, prep.breaking)
+        notes.append(
+            f"first contact at a gap of {seen:.3g} m (bodies start {gap0:.3g} m apart, contacts are made "
+            f"within contactBreakingThreshold {prep.breaking:g} m): the bounce loses up to gap/dt = "
+            f"{seen / settings.dt:.3g} m/s"
+        )
+    elif gap0 < -_GAP_TOLERANCE:
+        notes.append(f"bodies start overlapping by {-gap0:.3g} m: the solver pushes them apart")
+    if 0.0 < C0 < prep.threshold and scene.e > 0:
+        notes.append(
+            f"approach speed {C0:.3g} m/s below restitutionVelocityThreshold {prep.threshold:g}: e forced to 0"
+        )
+    if prep.slop_note is not None and scene.e > 0:
+        notes.append(prep.slop_note)
+    notes.extend(prep.fixed_notes)
+    return notes
 
 
 def _point_velocity(state: State, point: tuple[float, float]) -> tuple[float, float]:

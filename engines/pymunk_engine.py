@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
@@ -43,27 +43,49 @@ import pymunk.batch
 from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _cp
 
-from impactbench.engine_api import SWEEP_DTS, sweep_rung
+from impactbench.engine_api import (
+    SEPARATED_STEPS,
+    SWEEP_DTS,
+    BodyState,
+    EngineBase,
+    EngineError,
+    Limits,
+    Param,
+    Settings,
+    Trace,
+    choice,
+    contact_pair,
+    family_of_bodies,
+    make_param,
+    number,
+    sweep_rung,
+)
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, bounding_radius, radius_of_gyration
 
-from .base import BodyState, EngineError, Replay, Settings, regime_from_slip
+__all__ = ["PARAMS", "SCHEMA", "PymunkEngine", "material"]
 
-__all__ = ["PARAMS", "PymunkEngine", "material"]
-
-PARAMS: Mapping[str, Any] = MappingProxyType(
+SCHEMA: Mapping[str, Param] = MappingProxyType(
     {
-        "collision_slop": 0.1,
-        "collision_bias": 0.0017970074436457143,  # Chipmunk's cpfpow(1 - 0.1f, 60)
-        "collision_persistence": 3,
-        "damping": 1.0,
-        "lead_in": "touching",
-        "lead_in_depth": 1e-9,
-        "separation_steps": 2,
-        "slip_tolerance": 1e-3,
+        "collision_slop": make_param(0.1, number(0.0), "overlap left alone by position recovery, m"),
+        "collision_bias": make_param(
+            0.0017970074436457143,  # Chipmunk's cpfpow(1 - 0.1f, 60)
+            number(0.0, 1.0),
+            "fraction of overlap left after 1 s of position recovery",
+        ),
+        "collision_persistence": make_param(3, number(1, integer=True), "steps a separated contact is kept"),
+        "damping": make_param(1.0, number(0.0, 1.0), "fraction of velocity left after 1 s"),
+        "lead_in": make_param("touching", choice("touching", "exact"), "start pose (module docstring)"),
+        "lead_in_depth": make_param(1e-9, number(0.0), "overlap at which the exact lead-in sees contact, m"),
+        "separation_steps": make_param(
+            SEPARATED_STEPS, number(1, integer=True), "steps without impulse that end the impact"
+        ),
+        "slip_tolerance": make_param(1e-3, number(0.0), "fraction of the speed scale below which slip is zero"),
     }
 )
-"""Accepted ``Settings.params`` keys and their values when not given (pymunk's own
-defaults for the Space knobs, checked against ``pymunk.Space()`` in the tests)."""
+"""The settings schema: accepted ``Settings.params`` keys, pymunk's own defaults
+for the Space knobs (checked against ``pymunk.Space()`` in the tests) and rules."""
+PARAMS: Mapping[str, Any] = MappingProxyType({name: p.default for name, p in SCHEMA.items()})
+"""Accepted ``Settings.params`` keys and their values when not given."""
 
 _VERSION = f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version.split('-')[0]})"
 _LEAD_INS = ("touching", "exact")
@@ -97,37 +119,6 @@ def material(scene: Scene) -> Material:
     return Material(elasticity=(el[0], el[1]), friction=(fr[0], fr[1]))
 
 
-def _check_params(params: Mapping[str, Any]) -> dict[str, Any]:
-    unknown = sorted(set(params) - set(PARAMS))
-    if unknown:
-        raise ValueError(f"Settings.params: unknown pymunk keys {unknown}; accepted: {', '.join(PARAMS)}")
-    merged = {**PARAMS, **params}
-    for name in ("collision_slop", "lead_in_depth", "slip_tolerance"):
-        if not (isinstance(merged[name], (int, float)) and merged[name] >= 0 and math.isfinite(merged[name])):
-            raise ValueError(f"Settings.params.{name} must be a finite number >= 0, got {merged[name]!r}")
-    for name in ("collision_bias", "damping"):
-        if not (isinstance(merged[name], (int, float)) and 0.0 <= merged[name] <= 1.0):
-            raise ValueError(f"Settings.params.{name} must be in [0, 1], got {merged[name]!r}")
-    for name in ("collision_persistence", "separation_steps"):
-        if not (isinstance(merged[name], int) and merged[name] >= 1):
-            raise ValueError(f"Settings.params.{name} must be an integer >= 1, got {merged[name]!r}")
-    if merged["lead_in"] not in _LEAD_INS:
-        raise ValueError(f"Settings.params.lead_in must be one of {_LEAD_INS}, got {merged['lead_in']!r}")
-    return merged
-
-
-def _smallest_half_size(body: SceneBody) -> float:
-    """Half the thinnest size of a body's shape, m (inf for the ground)."""
-    shape = body.shape
-    if isinstance(shape, Disk):
-        return shape.radius
-    if isinstance(shape, Rod):
-        return shape.thickness / 2.0
-    if isinstance(shape, Box):
-        return min(shape.width, shape.height) / 2.0
-    return math.inf
-
-
 def _ground_half_width(scene: Scene) -> float:
     """Half-width of the static box that stands for the ground, m: 100 times the
     scene's size, at least 100 m."""
@@ -138,12 +129,8 @@ def _ground_half_width(scene: Scene) -> float:
 def _family(scene: Scene, settings: Settings, params: Mapping[str, Any]) -> tuple[Any, ...]:
     """What a Space depends on besides poses and velocities: replays with equal
     keys can share one Space."""
-    bodies = tuple(
-        (sb.shape, None if isinstance(sb.shape, Ground) else (float(sb.mass), radius_of_gyration(sb)))
-        for sb in scene.bodies
-    )
     return (
-        bodies,
+        family_of_bodies(scene),
         _ground_half_width(scene),
         float(scene.e),
         float(scene.mu),
@@ -209,8 +196,6 @@ handler, whose type A is the wildcard, so no arbiter is ever ``swapped``
 (``cpArbiterUpdate``). The distances are computed from the points as
 ``cpArbiterGetContactPointSet`` does (``cpArbiterGetDepth`` rounds differently)."""
 _ARBITER_READER = _ffi.addressof(_cp, "pmSpaceArbiterIteratorFuncBatched")
-_CACHE_SIZE = 8
-"""Spaces kept per adapter for reuse (one per scene family and settings)."""
 
 
 class _Records:
@@ -264,8 +249,6 @@ class _World:
                 body = space.static_body
             else:
                 k = radius_of_gyration(sb)
-                if not (sb.mass > 0 and math.isfinite(sb.mass)):
-                    raise ValueError(f"scene.bodies[{i}].mass must be positive and finite, got {sb.mass!r}")
                 body = pymunk.Body(sb.mass, sb.mass * k * k)
                 space.add(body)
             shape = _make_shape(body, sb.shape, ground_half_width)
@@ -279,16 +262,14 @@ class _World:
         self.free = [i for i, sb in enumerate(scene.bodies) if not isinstance(sb.shape, Ground)]
         """Indices (scene order) of the free bodies: their state is recorded each contact step."""
         self.body_ptrs = [b._body for b in self.bodies]
-        self.thinnest = min(_smallest_half_size(b) for b in scene.bodies)
-        """Half the thinnest body size, m."""
         self._pair = tuple(s._shape for s in sorted(self.shapes, key=lambda s: _SHAPE_ORDER[type(s)]))
         self.body0_id = int(_ffi.cast("uintptr_t", _cp.cpBodyGetUserData(self.body_ptrs[0])))
         """Chipmunk user data of scene body 0 (pymunk's ``Body.id``), as the batch reader writes it."""
         self.probe = _Records(_PROBE_FIELDS)
         self.arb = _Records(_ARB_FIELDS)
         self.body = _Records(_BODY_FIELDS)
-        self.key: tuple[Any, ...] = ()
-        """The scene family this Space serves (see :func:`_family`)."""
+        self.used = False
+        """True once a replay has stepped this Space (it then needs :meth:`reset`)."""
 
     def reset(self) -> None:
         """Make a used Space behave as a fresh one. Chipmunk keeps a separated
@@ -378,29 +359,23 @@ def _mean_points(arb: list[float], a: int, npts: int, nx: float, ny: float) -> t
     return ax * c, ay * c, bx * c, by * c, depth
 
 
-def _check_first_normal(nx: float, ny: float, on1: bool) -> None:
-    """Raise EngineError unless the first contact's normal into body 1 (from the
-    arbiter's normal (nx, ny) and whether its first shape is body 1's) is the
-    ground's +y."""
+def _reversed_first_normal(nx: float, ny: float, on1: bool) -> str | None:
+    """How the first contact shows tunnelling, or None: the normal into body 1
+    (from the arbiter's normal (nx, ny) and whether its first shape is body 1's)
+    must be the ground's +y."""
     sgn = 1.0 if on1 else -1.0
     n1x, n1y = -sgn * nx, -sgn * ny
     if n1y < 0.5:
-        raise EngineError(
-            f"tunnelling: first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y",
-            category="tunnelled",
-        )
+        return f"first contact normal into body 1 is ({n1x:.3g}, {n1y:.3g}), not the ground's +y"
+    return None
 
 
-class PymunkEngine:
+class PymunkEngine(EngineBase[_World]):
     """pymunk / Chipmunk2D adapter (see the module docstring for the contact model)."""
 
     name = "pymunk"
-
-    def __init__(self) -> None:
-        self._worlds: dict[tuple[Any, ...], _World] = {}
-        """Spaces of recent scene families, each free while no replay uses it."""
-        self._last_settings: tuple[Settings, dict[str, Any]] | None = None
-        self._last_scene: tuple[Scene, Settings, list[bool], tuple[Any, ...]] | None = None
+    PARAMS = SCHEMA
+    LIMITS = Limits(min_size=1e-4, max_size=1e3, min_mass=1e-6, max_mass=1e6, max_speed=1e3)
 
     @property
     def version(self) -> str:
@@ -452,67 +427,33 @@ class PymunkEngine:
             *(sweep_rung(base, dt=dt, iterations=100, **exact) for dt in (1.0 / 60.0, 1e-3, 1e-4, 1e-5)),
         )
 
-    def _params(self, settings: Settings) -> dict[str, Any]:
-        """Checked params of ``settings`` (remembered for the last Settings object)."""
-        last = self._last_settings
-        if last is not None and last[0] is settings:
-            return last[1]
-        params = _check_params(settings.params)
-        self._last_settings = (settings, params)
-        return params
+    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
+        return float(params["slip_tolerance"])
 
-    def _scene_checks(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> tuple[list[bool], Any]:
-        """Which bodies are the ground, and the scene's family key (both remembered
-        for the last scene and Settings objects, which are immutable)."""
-        last = self._last_scene
-        if last is not None and last[0] is scene and last[1] is settings:
-            return last[2], last[3]
-        kinds = _check_scene(scene)
-        key = _family(scene, settings, params)
-        self._last_scene = (scene, settings, kinds, key)
-        return kinds, key
+    def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        return _family(scene, settings, params)
 
-    def _take_world(self, scene: Scene, settings: Settings, params: Mapping[str, Any], key: Any) -> _World:
-        """A Space for the scene's family: a cached one made as good as fresh, or a new one."""
-        world = self._worlds.pop(key, None)
-        if world is None:
-            world = _World(scene, settings, params)
-            world.key = key
-        else:
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+        return _World(scene, settings, params)
+
+    def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Drop a used Space's cached arbiter, then pose the bodies (for the exact
+        lead-in, one step before the first overlap of ``lead_in_depth``)."""
+        if world.used:
             world.reset()
-        return world
-
-    def _give_back(self, world: _World) -> None:
-        """Keep a Space whose replay ended cleanly for the next replay of its family."""
-        self._worlds[world.key] = world
-        while len(self._worlds) > _CACHE_SIZE:
-            del self._worlds[next(iter(self._worlds))]
-
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
-        if settings is None:
-            settings = self.presets()["default"]
-        params = self._params(settings)
-        kinds, key = self._scene_checks(scene, settings, params)
-        index1 = _index1(scene)
-        notes: list[str] = []
-        if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(
-                f"Chipmunk has one friction coefficient: mu_static {scene.mu_static} ignored, "
-                f"mu {scene.mu} used for sticking and sliding"
-            )
-
-        t0 = time.perf_counter()
-        world = self._take_world(scene, settings, params, key)
-        dt = settings.dt
+        world.used = True
         if params["lead_in"] == "exact":
-            t_hit = _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), dt)
-            world.place(scene, t_hit - dt)
+            t_hit = _time_of_first_overlap(world, scene, float(params["lead_in_depth"]), settings.dt)
+            world.place(scene, t_hit - settings.dt)
         else:
             world.place(scene, 0.0)
-        build_s = time.perf_counter() - t0
 
-        ground = kinds[0] != kinds[1]
+    def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        """Step until separation, appending raw C records while in contact; the
+        contact frame, impulses, slip and depth are derived after the loop."""
+        index1 = contact_pair(scene)[0]
+        kinds = [isinstance(b.shape, Ground) for b in scene.bodies]
+        ground = any(kinds)
         free_ptr = world.body_ptrs[kinds.index(False)] if ground else None
         movers = [world.body_ptrs[i] for i in world.free]
         mover0 = movers[0]
@@ -530,24 +471,15 @@ class PymunkEngine:
         contact_steps = quiet = 0
         sep_steps = int(params["separation_steps"])
         max_steps = settings.max_steps
+        dt = settings.dt
         steps = 0
+        separated = False
+        through: str | None = None
         t1 = time.perf_counter()
         # The loop steps Chipmunk directly (pymunk's Space.step adds only Python
         # bookkeeping for deferred adds/removes and post-step callbacks, unused
-        # here) and, while a contact lasts, appends raw records in C; everything
-        # derived from them (contact frame, impulses, slip, depth) is computed
-        # after the loop.
-        while True:
-            if steps >= max_steps:
-                if contact_steps == 0:
-                    raise EngineError(
-                        f"no contact within max_steps {max_steps}: the bodies missed or tunnelled",
-                        category="no-contact",
-                    )
-                raise EngineError(
-                    f"no separation within max_steps {max_steps} ({contact_steps} steps with impulse)",
-                    category="no-separation",
-                )
+        # here) and, while a contact lasts, appends raw records in C.
+        while steps < max_steps:
             step(space_ptr, dt)
             steps += 1
             # Contact count of the pair's cached arbiter, if any (0: separated).
@@ -566,7 +498,9 @@ class PymunkEngine:
                 size = math.hypot(f[k], f[k + 1])
                 if records == 0 and ground:
                     first_is_0 = arb_ints.arr[_BODY_A] == world.body0_id
-                    _check_first_normal(f[_N], f[_N + 1], first_is_0 == (index1 == 0))
+                    through = _reversed_first_normal(f[_N], f[_N + 1], first_is_0 == (index1 == 0))
+                    if through is not None:
+                        break
                 records += 1
                 if size > peak:
                     peak = size
@@ -577,169 +511,136 @@ class PymunkEngine:
             elif contact_steps == 0 and free_ptr is not None:
                 y = _cp.cpBodyGetPosition(free_ptr).y
                 if y < 0.0:
-                    raise EngineError(
-                        f"tunnelling: the body passed below the ground (y = {y:.3g} m) without a contact in step {steps}",
-                        category="tunnelled",
-                    )
+                    through = f"the body passed below the ground (y = {y:.3g} m) without a contact in step {steps}"
+                    break
             if contact_steps:
                 quiet += 1
                 if quiet >= sep_steps:
+                    separated = True
                     break
         wall_s = time.perf_counter() - t1
+        trace, residual = _read_records(world, scene, records, index1)
+        if through is None and free_ptr is not None and _cp.cpBodyGetPosition(free_ptr).y < 0.0:
+            through = f"the body's centre ended below the ground (y = {_cp.cpBodyGetPosition(free_ptr).y:.3g} m)"
+        trace.steps, trace.wall_s, trace.separated, trace.passed_through = steps, wall_s, separated, through
+        trace.contact_steps = contact_steps
+        _add_notes(trace, scene, settings, params, residual)
+        return trace
 
-        # Records of the contact steps: arbiter (impulse on its first body,
-        # normal from its first shape to its second, up to two contact points on
-        # each shape and their distances) and the free bodies' state after the step.
-        arb = world.arb.values()
-        ints = _ffi.unpack(world.arb.ints.arr, records * _ARB_INTS)
-        movers_state = world.body.values()
-        per_step = len(movers) * _BODY_STRIDE
-        # Where body 1's and body 2's states sit in a step's body records (None: the ground).
-        slot = {i: j * _BODY_STRIDE for j, i in enumerate(world.free)}
-        slot1, slot2 = slot.get(index1), slot.get(1 - index1)
-        sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
-        slip: list[float] = []
-        path: list[tuple[float, float]] = []
-        jn_total = jt_total = 0.0
-        max_depth = 0.0
-        first_depth: float | None = None
-        c0 = residual = 0.0
-        most_points = 0
-        peak = 0.0
-        impulse_steps = 0
-        body0_id = world.body0_id
-        for r in range(records):
-            a = r * _ARB_STRIDE
-            first_is_0 = ints[r * _ARB_INTS + _BODY_A] == body0_id
-            npts = ints[r * _ARB_INTS + _COUNT]
-            jx, jy, nx, ny = arb[a + _J], arb[a + _J + 1], arb[a + _N], arb[a + _N + 1]
-            # Contact points (on the first body of cpArbiterGetBodies, then the
-            # second); distance = dot(point on b - point on a, normal).
-            if npts == 1:
-                ax, ay, bx, by = arb[a + _PA[0]], arb[a + _PA[0] + 1], arb[a + _PB[0]], arb[a + _PB[0] + 1]
-                distance = (bx - ax) * nx + (by - ay) * ny
-                depth = -distance if distance < 0.0 else 0.0
-            else:
-                ax, ay, bx, by, depth = _mean_points(arb, a, npts, nx, ny)
-            on1 = first_is_0 == (index1 == 0)  # the arbiter's first shape is body 1's
-            sgn = 1.0 if on1 else -1.0
-            # Normal into body 1: the arbiter's normal points from its first shape to its second.
-            n1x, n1y = -sgn * nx, -sgn * ny
-            j1x, j1y = sgn * jx, sgn * jy
-            tx, ty = n1y, -n1x
-            # Contact points on body 1 and body 2 (Chipmunk's r1, r2 ends).
-            p1x, p1y, p2x, p2y = (ax, ay, bx, by) if on1 else (bx, by, ax, ay)
-            s = r * per_step
-            s1 = None if slot1 is None else s + slot1
-            s2 = None if slot2 is None else s + slot2
-            if first_depth is None:
-                first_depth = depth
-                # Slip before the impact, at the first contact points.
-                dvx, dvy = _scene_relative(sb1, movers_state, s1, p1x, p1y, sb2, s2, p2x, p2y)
-                slip.append(dvx * tx + dvy * ty)
-                c0 = -(dvx * n1x + dvy * n1y)
-            if depth > max_depth:
-                max_depth = depth
-            if npts > most_points:
-                most_points = npts
-            size = math.hypot(jx, jy)
-            if size > peak:
-                peak = size
-            if size > _QUIET * peak:
-                jn_total += j1x * n1x + j1y * n1y
-                jt_total -= j1x * tx + j1y * ty
-                path.append((jt_total, jn_total))
-                v1 = _velocity_at(movers_state, s1, p1x, p1y)
-                v2 = _velocity_at(movers_state, s2, p2x, p2y)
-                slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
-                if impulse_steps == 0 and npts == 1:
-                    c_after = -((v1[0] - v2[0]) * n1x + (v1[1] - v2[1]) * n1y)
-                    residual = c_after + scene.e * c0
-                impulse_steps += 1
 
-        states = []
-        for sb, ptr in zip(scene.bodies, world.body_ptrs):
-            if isinstance(sb.shape, Ground):
-                states.append(BodyState(0.0, 0.0, 0.0))
-                continue
-            v, p, w = _cp.cpBodyGetVelocity(ptr), _cp.cpBodyGetPosition(ptr), _cp.cpBodyGetAngularVelocity(ptr)
-            vx, vy, py = v.x, v.y, p.y
-            if not (
-                math.isfinite(vx)
-                and math.isfinite(vy)
-                and math.isfinite(w)
-                and math.isfinite(p.x)
-                and math.isfinite(py)
-            ):
-                raise EngineError(f"non-finite state after {steps} steps: the engine diverged", category="nan")
-            if ground and py < 0.0:
-                raise EngineError(
-                    f"tunnelling: a body's centre ended below the ground (y = {py:.3g} m)", category="tunnelled"
-                )
-            states.append(BodyState(vx, vy, w))
-        if max_depth > world.thinnest:
-            notes.append(f"overlap {max_depth:.3g} m exceeds half the thinnest body size {world.thinnest:.3g} m")
-        slip_arr = np.asarray(slip, dtype=np.float64)
-        scale = max(abs(s) for s in (slip_arr[0], *_approach(scene))) if slip_arr.size else 1.0
-        regime = regime_from_slip(slip_arr, tolerance=float(params["slip_tolerance"]) * scale)
-        if params["lead_in"] == "touching" and first_depth is not None and first_depth > 0:
-            notes.append(f"first contact seen {first_depth:.3g} m deep, one step of motion past the touching pose")
-        if abs(residual) > float(params["slip_tolerance"]) * scale:
-            notes.append(
-                f"solver not converged in {settings.iterations} iterations: "
-                "normal velocity after the "
-                f"impact step misses Newton's -e*C0 by {residual:.3g} m/s"
-            )
-        if most_points > 1:
-            notes.append(f"{most_points} contact points, solved one after the other")
-        if contact_steps > 1:
-            notes.append(f"impulse spread over {contact_steps} steps")
-        if scene.gravity and contact_steps:
-            notes.append("gravity acts during the impact steps")
-        self._give_back(world)
-        return Replay(
-            engine=self.name,
-            version=self.version,
-            settings=settings,
-            bodies=tuple(states),
-            impulse_normal=jn_total,
-            impulse_tangent=jt_total,
-            slip=slip_arr,
-            regime=regime,
-            max_penetration=max_depth,
-            steps=steps,
-            wall_s=wall_s,
-            build_s=build_s,
-            notes=tuple(notes),
-            impulse_path=np.asarray(path, dtype=np.float64).reshape(-1, 2),
+def _read_records(world: _World, scene: Scene, records: int, index1: int) -> tuple[Trace, float]:
+    """The trace of a replay from the C records of its contact steps: arbiter
+    (impulse on its first body, normal from its first shape to its second, up
+    to two contact points on each shape) and the free bodies' state after the
+    step; steps, timing and separation are filled in by the caller. Also the
+    first impulse step's miss of Newton's ``-e*C0``, m/s."""
+    arb = world.arb.values()
+    ints = _ffi.unpack(world.arb.ints.arr, records * _ARB_INTS)
+    movers_state = world.body.values()
+    per_step = len(world.free) * _BODY_STRIDE
+    # Where body 1's and body 2's states sit in a step's body records (None: the ground).
+    slot = {i: j * _BODY_STRIDE for j, i in enumerate(world.free)}
+    slot1, slot2 = slot.get(index1), slot.get(1 - index1)
+    sb1, sb2 = scene.bodies[index1], scene.bodies[1 - index1]
+    slip: list[float] = []
+    path: list[tuple[float, float]] = []
+    jn_total = jt_total = 0.0
+    max_depth = 0.0
+    first_depth: float | None = None
+    c0 = residual = 0.0
+    most_points = 0
+    peak = 0.0
+    body0_id = world.body0_id
+    for r in range(records):
+        a = r * _ARB_STRIDE
+        first_is_0 = ints[r * _ARB_INTS + _BODY_A] == body0_id
+        npts = ints[r * _ARB_INTS + _COUNT]
+        jx, jy, nx, ny = arb[a + _J], arb[a + _J + 1], arb[a + _N], arb[a + _N + 1]
+        # Contact points (on the first body of cpArbiterGetBodies, then the
+        # second); distance = dot(point on b - point on a, normal).
+        if npts == 1:
+            ax, ay, bx, by = arb[a + _PA[0]], arb[a + _PA[0] + 1], arb[a + _PB[0]], arb[a + _PB[0] + 1]
+            distance = (bx - ax) * nx + (by - ay) * ny
+            depth = -distance if distance < 0.0 else 0.0
+        else:
+            ax, ay, bx, by, depth = _mean_points(arb, a, npts, nx, ny)
+        on1 = first_is_0 == (index1 == 0)  # the arbiter's first shape is body 1's
+        sgn = 1.0 if on1 else -1.0
+        # Normal into body 1: the arbiter's normal points from its first shape to its second.
+        n1x, n1y = -sgn * nx, -sgn * ny
+        j1x, j1y = sgn * jx, sgn * jy
+        tx, ty = n1y, -n1x
+        # Contact points on body 1 and body 2 (Chipmunk's r1, r2 ends).
+        p1x, p1y, p2x, p2y = (ax, ay, bx, by) if on1 else (bx, by, ax, ay)
+        s = r * per_step
+        s1 = None if slot1 is None else s + slot1
+        s2 = None if slot2 is None else s + slot2
+        if first_depth is None:
+            first_depth = depth
+            # Slip before the impact, at the first contact points.
+            dvx, dvy = _scene_relative(sb1, movers_state, s1, p1x, p1y, sb2, s2, p2x, p2y)
+            slip.append(dvx * tx + dvy * ty)
+            c0 = -(dvx * n1x + dvy * n1y)
+        if depth > max_depth:
+            max_depth = depth
+        if npts > most_points:
+            most_points = npts
+        size = math.hypot(jx, jy)
+        if size > peak:
+            peak = size
+        if size > _QUIET * peak:
+            jn_total += j1x * n1x + j1y * n1y
+            jt_total -= j1x * tx + j1y * ty
+            path.append((jt_total, jn_total))
+            v1 = _velocity_at(movers_state, s1, p1x, p1y)
+            v2 = _velocity_at(movers_state, s2, p2x, p2y)
+            slip.append((v1[0] - v2[0]) * tx + (v1[1] - v2[1]) * ty)
+            if len(path) == 1 and npts == 1:
+                c_after = -((v1[0] - v2[0]) * n1x + (v1[1] - v2[1]) * n1y)
+                residual = c_after + scene.e * c0
+    states = []
+    for sb, ptr in zip(scene.bodies, world.body_ptrs):
+        if isinstance(sb.shape, Ground):
+            states.append(BodyState(0.0, 0.0, 0.0))
+        else:
+            v, w = _cp.cpBodyGetVelocity(ptr), _cp.cpBodyGetAngularVelocity(ptr)
+            states.append(BodyState(v.x, v.y, w))
+    notes = []
+    if first_depth is not None and first_depth > 0:
+        notes.append(f"first contact seen {first_depth:.3g} m deep")
+    if most_points > 1:
+        notes.append(f"{most_points} contact points, solved one after the other")
+    return Trace(
+        bodies=tuple(states),
+        slip=np.asarray(slip, dtype=np.float64),
+        impulse_path=np.asarray(path, dtype=np.float64).reshape(-1, 2),
+        max_penetration=max_depth,
+        steps=0,
+        wall_s=0.0,
+        contact_steps=0,
+        separated=False,
+        notes=notes,
+    ), residual
+
+
+def _add_notes(trace: Trace, scene: Scene, settings: Settings, params: Mapping[str, Any], residual: float) -> None:
+    """pymunk's own distortions seen in this replay, as measured by the trace."""
+    notes = trace.notes
+    if params["lead_in"] == "touching" and notes and notes[0].startswith("first contact seen"):
+        notes[0] += ", one step of motion past the touching pose"
+    elif notes and notes[0].startswith("first contact seen"):
+        notes.pop(0)
+    slip = trace.slip
+    scale = max(abs(float(slip[0])) if slip.size else 0.0, *(math.hypot(*b.velocity) for b in scene.bodies))
+    if abs(residual) > float(params["slip_tolerance"]) * scale:
+        notes.append(
+            f"solver not converged in {settings.iterations} iterations: normal velocity after the "
+            f"impact step misses Newton's -e*C0 by {residual:.3g} m/s"
         )
-
-
-def _check_scene(scene: Scene) -> list[bool]:
-    """Validate what the adapter relies on; return which bodies are the ground."""
-    if len(scene.bodies) != 2:
-        raise ValueError(f"scene.bodies must hold two bodies, got {len(scene.bodies)}")
-    kinds = [isinstance(b.shape, Ground) for b in scene.bodies]
-    if all(kinds):
-        raise ValueError("scene.bodies: at most one body may be the ground")
-    for i, b in enumerate(scene.bodies):
-        for name in ("position", "velocity"):
-            if not all(isinstance(q, (int, float)) and math.isfinite(q) for q in getattr(b, name)):
-                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {getattr(b, name)!r}")
-        for name in ("angle", "omega"):
-            q = getattr(b, name)
-            if not (isinstance(q, (int, float)) and math.isfinite(q)):
-                raise ValueError(f"scene.bodies[{i}].{name} must be finite, got {q!r}")
-    if not (isinstance(scene.e, (int, float)) and 0.0 <= scene.e <= 1.0):
-        raise ValueError(f"scene.e must be in [0, 1], got {scene.e!r}")
-    if not (isinstance(scene.mu, (int, float)) and 0.0 <= scene.mu and math.isfinite(scene.mu)):
-        raise ValueError(f"scene.mu must be finite and >= 0, got {scene.mu!r}")
-    return kinds
-
-
-def _approach(scene: Scene) -> tuple[float, ...]:
-    """Speeds of the scene's bodies (m/s), a scale for the slip tolerance."""
-    return tuple(math.hypot(*b.velocity) for b in scene.bodies) or (1.0,)
+    if trace.contact_steps > 1:
+        notes.append(f"impulse spread over {trace.contact_steps} steps")
+    if scene.gravity and trace.contact_steps:
+        notes.append("gravity acts during the impact steps")
 
 
 def _scene_relative(
@@ -765,11 +666,3 @@ def _scene_relative(
 
     v1, v2 = vel(sb1, at1, p1x, p1y), vel(sb2, at2, p2x, p2y)
     return v1[0] - v2[0], v1[1] - v2[1]
-
-
-def _index1(scene: Scene) -> int:
-    """Index of the contact's body 1 (the body the normal points into): the free
-    body of a ground scene, else ``scene.bodies[0]`` (the rule of
-    :func:`impactbench.scene.contact`, which is not called here because it
-    rejects scenes that start apart, which the adapter can replay)."""
-    return 1 if isinstance(scene.bodies[0].shape, Ground) else 0

@@ -1,35 +1,106 @@
-"""The engine contract: settings in, a replayed impact out.
+"""The engine contract and the harness every adapter is built on.
 
 World frame: x to the right, y up (the scene's plane), angles and angular
 velocities counter-clockwise. Engine objects never leave their adapter.
 Contact-frame quantities use the seed's symbols (``S`` slip velocity, eq. 11;
-``I_N``, ``I_F`` normal and friction impulse on body 1, eq. 1).
+``C`` compression velocity, eq. 12; ``I_N``, ``I_F`` normal and friction
+impulse on body 1, eq. 1).
+
+The split follows dm_control's ``Physics`` / ``Environment``: the base class
+:class:`EngineBase` owns the procedure of a replay, the adapter the engine's
+primitives.
+
+The base owns: the settings schema (one table of defaults and validators per
+engine, :class:`Param`), scene checks including the sizes and speeds the
+engine can represent (:class:`Limits`), the cache of built worlds per scene
+family (a world is taken out of the cache while a replay uses it and is put
+back only when the replay succeeded, so a failed replay leaves no cache), the
+timing, the termination and tunnelling rules, the regime classification
+with one slip tolerance, the notes every engine shares (``mu_static``, deep
+overlap) and the :class:`Replay` record.
+
+The adapter supplies: ``build`` (a world for a scene family), ``reset`` (pose
+and velocities of a built world, as good as fresh), ``run`` (the stepping loop
+with its per-step readout, returning a :class:`Trace`), ``presets``,
+``sweep`` and ``version``. The hot loop stays in the adapter: a bare step
+costs 1-10 us, so the loop binds engine calls to locals and keeps only what
+the trace needs.
+
+How to write an adapter::
+
+    class MyEngine(EngineBase[MyWorld]):
+        name = "my-engine"
+        PARAMS = {"slop": Param(0.0, number(0.0), "contact slop, m")}
+        LIMITS = Limits(min_size=1e-4, max_size=1e3, max_speed=1e3)
+
+        @property
+        def version(self) -> str: ...
+        def presets(self) -> Mapping[str, Settings]: ...   # at least default, accurate
+        def sweep(self) -> tuple[Settings, ...]: ...       # sweep_rung(base, dt=...) per rung
+        def build(self, scene, settings, params) -> MyWorld: ...   # shapes, masses, knobs
+        def reset(self, world, scene, settings, params) -> None: ... # poses, velocities
+        def run(self, world, scene, settings, params) -> Trace: ...  # the stepping loop
+
+Rules for ``run``: step until the contact has carried no impulse for
+:data:`SEPARATED_STEPS` steps after it carried some (``Trace.separated``) or
+until ``settings.max_steps``; record the slip ``S`` before the impact and
+after each step with impulse, the accumulated ``(I_F, I_N)`` after each such
+step (or ``None`` if the engine hides them), the deepest overlap and the
+final velocities in scene order; stop early and set ``passed_through`` when
+the bodies are seen to pass through each other. Body 1 of the contact is
+:func:`contact_pair`'s. Register the class under the entry-point group
+``impactbench.engines`` (or ``IMPACTBENCH_ENGINES`` for a test) and run
+``tests/engines/test_conformance.py``, which checks every registered engine.
 """
 
 from __future__ import annotations
 
+import abc
 import math
-from collections.abc import Mapping
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Generic, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
-from impactbench.scene import BodyState
-
-if TYPE_CHECKING:
-    from impactbench.scene import Scene
+from impactbench.scene import (
+    BodyState,
+    Box,
+    Disk,
+    Ground,
+    Rod,
+    Scene,
+    SceneBody,
+    contact,
+    radius_of_gyration,
+    validate_scene,
+)
 
 __all__ = [
     "FAILURE_CATEGORIES",
+    "SEPARATED_STEPS",
+    "SLIP_TOLERANCE",
     "SWEEP_DTS",
     "BodyState",
     "EngineAdapter",
+    "EngineBase",
     "EngineError",
+    "Limits",
+    "Param",
     "Replay",
     "Settings",
+    "Trace",
+    "choice",
+    "contact_pair",
+    "flag",
+    "half_thickness",
+    "number",
+    "numbers",
     "regime_from_slip",
     "sweep_rung",
 ]
@@ -181,12 +252,12 @@ def regime_from_slip(slip: npt.ArrayLike, *, tolerance: float) -> str:
     sign, ``sticking`` if it falls within ``tolerance`` of zero (and stays
     there or never leaves it), else ``sliding``.
     """
-    values = np.asarray(slip, dtype=np.float64)
-    clear = values[np.abs(values) > tolerance]
-    if clear.size == 0:
+    values = np.asarray(slip, dtype=np.float64).tolist()
+    clear = [s for s in values if abs(s) > tolerance]  # NaN is never clear
+    if not clear:
         return "sticking"
-    first = np.sign(clear[0])
-    if np.any(np.sign(clear) == -first):
+    positive = clear[0] > 0.0
+    if any((s > 0.0) != positive for s in clear):
         return "reversal"
     if abs(values[-1]) <= tolerance:
         return "sticking"
@@ -212,3 +283,564 @@ def sweep_rung(base: Settings, *, dt: float | None = None, iterations: int | Non
         params={**base.params, **params},
         preset="sweep",
     )
+
+
+# ---------------------------------------------------------------------------
+# The settings schema: one table of defaults and validators per engine
+# ---------------------------------------------------------------------------
+
+Check = Callable[[Any], bool]
+
+
+@dataclass(frozen=True, slots=True)
+class Param:
+    """One engine knob of ``Settings.params``: its default and the rule a value must follow."""
+
+    default: Any
+    """Value when the key is not given (``None``: the engine's own, or derived)."""
+    check: Check
+    """True for an acceptable value (``None`` is always accepted when it is the default)."""
+    rule: str
+    """The rule in words, for error messages ("a finite number >= 0")."""
+    doc: str = ""
+    """What the knob does, with its unit."""
+
+
+def number(
+    lo: float = -math.inf, hi: float = math.inf, *, integer: bool = False, open_lo: bool = False
+) -> tuple[Check, str]:
+    """A finite real (or integer) in [lo, hi] ((lo, hi] with ``open_lo``); bools are refused."""
+
+    def check(value: Any) -> bool:
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            return False
+        if integer and not float(value).is_integer():
+            return False
+        v = float(value)
+        return math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi
+
+    kind = "an integer" if integer else "a finite number"
+    bounds = []
+    if lo > -math.inf:
+        bounds.append(f"{'>' if open_lo else '>='} {lo:g}")
+    if hi < math.inf:
+        bounds.append(f"<= {hi:g}")
+    return check, " ".join([kind, " and ".join(bounds)]).strip()
+
+
+def choice(*options: Any) -> tuple[Check, str]:
+    """One of ``options``."""
+    return (lambda value: any(value == o and type(value) is type(o) for o in options)), (
+        f"one of {', '.join(map(repr, options))}"
+    )
+
+
+def flag() -> tuple[Check, str]:
+    """A bool."""
+    return (lambda value: isinstance(value, bool)), "a bool"
+
+
+def numbers(n: int) -> tuple[Check, str]:
+    """A sequence of ``n`` finite numbers."""
+
+    def check(value: Any) -> bool:
+        try:
+            values = [float(v) for v in value]
+        except (TypeError, ValueError):
+            return False
+        return len(values) == n and all(math.isfinite(v) for v in values)
+
+    return check, f"a sequence of {n} finite numbers"
+
+
+def make_param(default: Any, rule: tuple[Check, str], doc: str = "") -> Param:
+    """A :class:`Param` from a default and one of the validators above."""
+    return Param(default, rule[0], rule[1], doc)
+
+
+def check_params(engine: str, schema: Mapping[str, Param], params: Mapping[str, Any]) -> dict[str, Any]:
+    """``params`` merged over the schema's defaults; ValueError naming the key
+    for an unknown key or a value that breaks its rule."""
+    unknown = sorted(set(params) - set(schema))
+    if unknown:
+        raise ValueError(
+            f"Settings.params: unknown {engine} key(s) {', '.join(map(repr, unknown))}; accepted: {', '.join(schema)}"
+        )
+    merged = {name: p.default for name, p in schema.items()}
+    for name, value in params.items():
+        param = schema[name]
+        if not ((value is None and param.default is None) or param.check(value)):
+            raise ValueError(f"Settings.params.{name} must be {param.rule}, got {value!r}")
+        merged[name] = value
+    return merged
+
+
+# ---------------------------------------------------------------------------
+# Scenes: the contact pair, sizes and the limits of an engine
+# ---------------------------------------------------------------------------
+
+
+def contact_pair(scene: Scene) -> tuple[int, int]:
+    """Scene indices (body 1, body 2) of the contact, as
+    :func:`impactbench.scene.contact` picks them: the free body is body 1 on the
+    ground (the normal +y points into it), else ``scene.bodies[0]``."""
+    return (1, 0) if isinstance(scene.bodies[0].shape, Ground) else (0, 1)
+
+
+def half_thickness(body: SceneBody) -> float:
+    """Half the thinnest size of a body's shape, m (inf for the ground): a disk's
+    radius, half a rod's thickness, half a box's smaller side."""
+    shape = body.shape
+    if isinstance(shape, Disk):
+        return shape.radius
+    if isinstance(shape, Rod):
+        return shape.thickness / 2.0
+    if isinstance(shape, Box):
+        return min(shape.width, shape.height) / 2.0
+    return math.inf
+
+
+def extent_along(body: SceneBody, normal: tuple[float, float]) -> float:
+    """Width of a body's shape along the unit vector ``normal`` at its scene pose, m
+    (inf for the ground): the overlap at which it lies wholly inside the other body."""
+    shape = body.shape
+    c, s = math.cos(body.angle), math.sin(body.angle)
+    along_x = abs(c * normal[0] + s * normal[1])  # |local x . normal|
+    along_y = abs(-s * normal[0] + c * normal[1])  # |local y . normal|
+    if isinstance(shape, Disk):
+        return 2.0 * shape.radius
+    if isinstance(shape, Rod):
+        return shape.length * along_x + shape.thickness
+    if isinstance(shape, Box):
+        return shape.width * along_x + shape.height * along_y
+    return math.inf
+
+
+def tunnel_depth(scene: Scene) -> float:
+    """The overlap, m, beyond which a replay has tunnelled: the smaller of the two
+    bodies' widths along the contact normal (the thinner body then lies wholly
+    inside the other, and no engine can tell which side it came from). The
+    normal is the scene's contact normal, or the line of centres for two free
+    bodies that start apart."""
+    if any(isinstance(b.shape, Ground) for b in scene.bodies):
+        normal = (0.0, 1.0)
+    else:
+        try:
+            normal = contact(scene).normal
+        except ValueError:
+            (x0, y0), (x1, y1) = scene.bodies[0].position, scene.bodies[1].position
+            d = math.hypot(x1 - x0, y1 - y0) or 1.0
+            normal = ((x1 - x0) / d, (y1 - y0) / d)
+    return min(extent_along(b, normal) for b in scene.bodies)
+
+
+def _sizes(body: SceneBody, path: str) -> list[tuple[str, float]]:
+    """(field path, length in m) of every length of a free body."""
+    shape = body.shape
+    out: list[tuple[str, float]] = []
+    if isinstance(shape, Disk):
+        out.append((f"{path}.shape.radius", shape.radius))
+    elif isinstance(shape, Rod):
+        out += [(f"{path}.shape.length", shape.length), (f"{path}.shape.thickness", shape.thickness)]
+    elif isinstance(shape, Box):
+        out += [(f"{path}.shape.width", shape.width), (f"{path}.shape.height", shape.height)]
+    if body.k is not None:
+        out.append((f"{path}.k", body.k))
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """The sizes, masses and speeds an engine represents faithfully (SI units).
+
+    Each bound is a measurement of the adapter at its ``accurate`` preset (see
+    the engine's document); outside them a replay raises EngineError
+    ``"unsupported"`` naming the scene field.
+    """
+
+    min_size: float = 1e-4
+    """Smallest length of a shape (radius, thickness, side, k), m."""
+    max_size: float = 1e3
+    """Largest length of a shape, m."""
+    min_mass: float = 1e-6
+    """Smallest mass of a free body, kg."""
+    max_mass: float = 1e6
+    """Largest mass of a free body, kg."""
+    max_speed: float = 1e3
+    """Largest speed of a body's cg, and of its surface about the cg (|omega| x size), m/s."""
+    min_speed: float = 0.0
+    """Smallest approach speed of the contact that the engine resolves, m/s (0: any)."""
+
+    def check(self, scene: Scene) -> None:
+        """Raise EngineError ``"unsupported"`` naming the first field outside the limits."""
+        for i, body in enumerate(scene.bodies):
+            if isinstance(body.shape, Ground):
+                continue
+            path = f"scene.bodies[{i}]"
+            for name, length in _sizes(body, path):
+                self._within(name, length, self.min_size, self.max_size, "m")
+            self._within(f"{path}.mass", body.mass, self.min_mass, self.max_mass, "kg")
+            speed = math.hypot(*body.velocity)
+            if speed > self.max_speed:
+                self._outside(f"{path}.velocity", speed, 0.0, self.max_speed, "m/s")
+            reach = max(length for _, length in _sizes(body, path))
+            if abs(body.omega) * reach > self.max_speed:
+                self._outside(f"{path}.omega", abs(body.omega) * reach, 0.0, self.max_speed, "m/s at the surface")
+
+    def _within(self, name: str, value: float, lo: float, hi: float, unit: str) -> None:
+        if not lo <= value <= hi:
+            self._outside(name, value, lo, hi, unit)
+
+    @staticmethod
+    def _outside(name: str, value: float, lo: float, hi: float, unit: str) -> None:
+        raise EngineError(
+            f"{name} = {value:.3g} {unit} is outside what the engine represents: [{lo:g}, {hi:g}] {unit}",
+            category="unsupported",
+        )
+
+
+# ---------------------------------------------------------------------------
+# What the stepping loop reports, and the base that owns the procedure
+# ---------------------------------------------------------------------------
+
+SEPARATED_STEPS = 2
+"""Steps without contact impulse, after some, that end an impact."""
+SLIP_TOLERANCE = 1e-4
+"""Slip below this fraction of the scene's speed scale counts as zero when
+classifying the engine's regime (the speed scale: the largest of |S0| and the
+bodies' speeds)."""
+DEEP_OVERLAP = 1.0
+"""Overlap, in half-thicknesses of the thinner body, above which a replay is noted as deep
+(tunnelling is :func:`tunnel_depth`)."""
+ENERGY_GAIN = 1e-6
+"""Relative kinetic-energy gain of an impact without gravity above which the replay is rejected."""
+
+
+@dataclass(slots=True)
+class Trace:
+    """What an adapter's stepping loop saw (SI units, world frame, scene body order)."""
+
+    bodies: tuple[BodyState, ...]
+    """Velocities when the loop stopped."""
+    slip: npt.NDArray[np.float64]
+    """Slip S before the impact, then after each step with contact impulse, m/s."""
+    impulse_path: npt.NDArray[np.float64] | None
+    """(n, 2) accumulated (I_F, I_N) after each step with impulse, N*s; None if hidden."""
+    max_penetration: float
+    """Deepest overlap seen, m."""
+    steps: int
+    """Steps taken."""
+    wall_s: float
+    """Wall time of the stepping loop alone, s."""
+    contact_steps: int
+    """Steps with contact impulse."""
+    separated: bool
+    """True if the loop ended on separation (not on the step budget)."""
+    passed_through: str | None = None
+    """How the bodies were seen to pass through each other, if they were."""
+    notes: list[str] = field(default_factory=list)
+    """The engine's own distortions seen in this replay."""
+
+
+W = TypeVar("W")
+
+
+class EngineBase(abc.ABC, Generic[W]):
+    """The procedure of a replay; subclasses supply the engine's primitives
+    (see the module docstring). ``W`` is the adapter's world type."""
+
+    name: ClassVar[str]
+    PARAMS: ClassVar[Mapping[str, Param]] = MappingProxyType({})
+    """The settings schema: accepted ``Settings.params`` keys, defaults and rules."""
+    LIMITS: ClassVar[Limits] = Limits()
+    """Sizes, masses and speeds the engine represents."""
+    ONE_FRICTION: ClassVar[bool] = True
+    """True if the engine has one friction coefficient (``mu_static`` is noted as ignored)."""
+    CACHE_SIZE: ClassVar[int] = 8
+    """Worlds kept per adapter class, least recently used dropped first."""
+
+    _worlds: ClassVar[OrderedDict[Hashable, Any]]
+    _lock: ClassVar[threading.Lock]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._worlds = OrderedDict()
+        cls._lock = threading.Lock()
+
+    def __init__(self) -> None:
+        self._checked: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
+        self._last: tuple[Scene, Settings, _Facts] | None = None
+
+    # ---- what the adapter supplies
+    @property
+    @abc.abstractmethod
+    def version(self) -> str:
+        """The engine's version string."""
+
+    @abc.abstractmethod
+    def presets(self) -> Mapping[str, Settings]:
+        """Named settings: at least ``default`` (out of the box) and ``accurate``."""
+
+    @abc.abstractmethod
+    def sweep(self) -> tuple[Settings, ...]:
+        """The settings ladder for the benchmark (:func:`sweep_rung` per rung)."""
+
+    @abc.abstractmethod
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> W:
+        """A new world for the scene's family (everything :meth:`family` names)."""
+
+    @abc.abstractmethod
+    def reset(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Pose the scene's bodies in a built world, which then behaves as a fresh one."""
+
+    @abc.abstractmethod
+    def run(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        """The stepping loop with its readout (rules in the module docstring)."""
+
+    def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        """What a built world depends on besides poses and velocities: replays
+        with equal keys share a world. Default: shapes, masses, k, material,
+        gravity, time step, iterations and params."""
+        return (
+            family_of_bodies(scene),
+            scene.e,
+            scene.mu,
+            scene.gravity,
+            settings.dt,
+            settings.iterations,
+            hashable(params),
+        )
+
+    def check_scene(self, scene: Scene) -> None:
+        """Engine-specific scene rules beyond :attr:`LIMITS` (raise ValueError or EngineError)."""
+
+    @staticmethod
+    def release(world: Any) -> None:
+        """Free a world's engine resources (a world dropped from the cache, or of a
+        failed replay); a static method, so that the class can clear its cache."""
+
+    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
+        """Fraction of the speed scale below which slip counts as zero."""
+        return SLIP_TOLERANCE
+
+    # ---- the procedure
+    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
+        """Play the scene's impact: velocities world frame, impulses in the contact frame."""
+        if settings is None:
+            settings = self._default()
+        params = self._params(settings)
+        facts = self._facts(scene, settings, params)
+        key = facts.family
+        t0 = time.perf_counter()
+        world = self._take(key)
+        if world is None:
+            world = self.build(scene, settings, params)
+        try:
+            self.reset(world, scene, settings, params)
+            build_s = time.perf_counter() - t0
+            trace = self.run(world, scene, settings, params)
+            replay = self._finish(scene, settings, facts, trace, build_s)
+        except BaseException:
+            self.release(world)
+            raise
+        self._give_back(key, world)
+        return replay
+
+    @classmethod
+    def clear_cache(cls) -> None:
+        """Forget (and release) every cached world of this engine."""
+        with cls._lock:
+            worlds = list(cls._worlds.values())
+            cls._worlds.clear()
+        for world in worlds:
+            cls.release(world)
+
+    @classmethod
+    def cached_families(cls) -> tuple[Hashable, ...]:
+        """Family keys of the worlds now in the cache, least recently used first."""
+        with cls._lock:
+            return tuple(cls._worlds)
+
+    def _default(self) -> Settings:
+        entry = self._checked.get(0)
+        if entry is None:
+            entry = (None, self.presets()["default"])
+            self._checked[0] = entry
+        settings: Settings = entry[1]
+        return settings
+
+    def _remember(self, key: int, value: tuple[Any, Any]) -> None:
+        self._checked[key] = value
+        while len(self._checked) > 64:
+            self._checked.popitem(last=False)
+
+    def _params(self, settings: Settings) -> dict[str, Any]:
+        """Checked params of ``settings`` (remembered per Settings object, which is immutable)."""
+        entry = self._checked.get(id(settings))
+        if entry is not None and entry[0] is settings:
+            params: dict[str, Any] = entry[1]
+            return params
+        params = check_params(self.name, self.PARAMS, settings.params)
+        self._remember(id(settings), (settings, params))
+        return params
+
+    def _facts(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Facts:
+        """Validate the scene and its limits, and what the rules need of it
+        (remembered for the last scene and settings objects, both immutable)."""
+        last = self._last
+        if last is not None and last[0] is scene and last[1] is settings:
+            return last[2]
+        validate_scene(scene)
+        self.LIMITS.check(scene)
+        self.check_scene(scene)
+        facts = _Facts(
+            family=self.family(scene, settings, params),
+            tunnel_depth=tunnel_depth(scene),
+            thinnest=min(half_thickness(b) for b in scene.bodies),
+            energy=kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
+            inertia=tuple(
+                (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
+                for b in scene.bodies
+            ),
+            speed=max(math.hypot(*b.velocity) for b in scene.bodies),
+            slip_tolerance=self.slip_tolerance(params),
+            mu_static_note=(
+                f"{self.name} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
+                f"mu {scene.mu:g} used for sticking and sliding"
+                if self.ONE_FRICTION and scene.mu_static is not None and scene.mu_static != scene.mu
+                else None
+            ),
+        )
+        self._last = (scene, settings, facts)
+        return facts
+
+    def _take(self, key: Hashable) -> W | None:
+        with self._lock:
+            world: W | None = self._worlds.pop(key, None)
+            return world
+
+    def _give_back(self, key: Hashable, world: W) -> None:
+        dropped = []
+        with self._lock:
+            if key in self._worlds:  # another replay of the family finished first
+                dropped.append(world)
+            else:
+                self._worlds[key] = world
+            while len(self._worlds) > self.CACHE_SIZE:
+                dropped.append(self._worlds.popitem(last=False)[1])
+        for old in dropped:
+            self.release(old)
+
+    def _finish(self, scene: Scene, settings: Settings, facts: _Facts, trace: Trace, build_s: float) -> Replay:
+        """The termination, tunnelling and energy rules, the regime, the common notes, the record."""
+        check_trace(scene, settings, trace, facts)
+        notes = trace.notes
+        if trace.max_penetration > DEEP_OVERLAP * facts.thinnest:
+            notes.append(
+                f"deep overlap: {trace.max_penetration:.3g} m, more than the thinner body's half-thickness "
+                f"{facts.thinnest:.3g} m"
+            )
+        if facts.mu_static_note is not None:
+            notes.append(facts.mu_static_note)
+        slip = trace.slip
+        scale = max(abs(float(slip[0])) if slip.size else 0.0, facts.speed, 1e-300)
+        path = trace.impulse_path
+        return Replay(
+            engine=self.name,
+            version=self.version,
+            settings=settings,
+            bodies=trace.bodies,
+            impulse_normal=None if path is None else (float(path[-1, 1]) if len(path) else 0.0),
+            impulse_tangent=None if path is None else (float(path[-1, 0]) if len(path) else 0.0),
+            slip=slip,
+            regime=regime_from_slip(slip, tolerance=facts.slip_tolerance * scale),
+            max_penetration=max(trace.max_penetration, 0.0),
+            steps=trace.steps,
+            wall_s=trace.wall_s,
+            build_s=build_s,
+            notes=tuple(dict.fromkeys(notes)),
+            impulse_path=_no_path() if path is None else path,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class _Facts:
+    """What the harness derives once per scene and settings."""
+
+    family: Hashable
+    tunnel_depth: float
+    """Overlap beyond which the replay has tunnelled, m (:func:`tunnel_depth`)."""
+    thinnest: float
+    """Half-thickness of the thinner body, m."""
+    energy: float
+    """Kinetic energy before the impact, J."""
+    inertia: tuple[tuple[float, float], ...]
+    """(mass kg, moment of inertia kg*m**2) per body, zeros for the ground."""
+    speed: float
+    """Largest speed of a body's cg, m/s."""
+    slip_tolerance: float
+    mu_static_note: str | None
+
+
+def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: _Facts | None = None) -> None:
+    """Raise EngineError, with its category, when a trace is no answer: NaN,
+    tunnelling (seen by the loop, or an overlap beyond the thinner body's width
+    along the normal, :func:`tunnel_depth`), no contact, no separation within
+    the budget, or a kinetic-energy gain without gravity (beyond :data:`ENERGY_GAIN`)."""
+    if not math.isfinite(sum(q for b in trace.bodies for q in (b.u, b.v, b.omega))):
+        raise EngineError(f"non-finite velocities after {trace.steps} steps", category="nan")
+    if trace.passed_through is not None:
+        raise EngineError(f"tunnelling: {trace.passed_through}", category="tunnelled")
+    depth = tunnel_depth(scene) if facts is None else facts.tunnel_depth
+    if trace.max_penetration > depth:
+        raise EngineError(
+            f"tunnelling: overlap {trace.max_penetration:.3g} m exceeds the thinner body's width "
+            f"{depth:.3g} m along the normal",
+            category="tunnelled",
+        )
+    if trace.contact_steps == 0:
+        raise EngineError(
+            f"no contact within {trace.steps} steps of {settings.dt:g} s: the bodies missed", category="no-contact"
+        )
+    if not trace.separated:
+        raise EngineError(
+            f"no separation within max_steps {settings.max_steps} ({trace.contact_steps} steps with impulse)",
+            category="no-separation",
+        )
+    if scene.gravity == 0.0:
+        if facts is None:
+            before = kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies))
+            after = kinetic_energy(scene, trace.bodies)
+        else:
+            before = facts.energy
+            after = 0.5 * sum(
+                m * (b.u * b.u + b.v * b.v) + i * b.omega * b.omega for (m, i), b in zip(facts.inertia, trace.bodies)
+            )
+        if after > before * (1.0 + ENERGY_GAIN):
+            raise EngineError(
+                f"energy gain: kinetic energy {before:.6g} J before the impact, {after:.6g} J after",
+                category="energy-gain",
+            )
+
+
+def kinetic_energy(scene: Scene, states: tuple[BodyState, ...]) -> float:
+    """Kinetic energy of the scene's free bodies in the given states, J."""
+    total = 0.0
+    for body, state in zip(scene.bodies, states):
+        if isinstance(body.shape, Ground):
+            continue
+        k = radius_of_gyration(body)
+        total += 0.5 * body.mass * (state.u**2 + state.v**2 + (k * state.omega) ** 2)
+    return total
+
+
+def family_of_bodies(scene: Scene) -> tuple[Any, ...]:
+    """Shape, mass and radius of gyration of each body (what a world's bodies are made of)."""
+    return tuple(
+        (b.shape, None if isinstance(b.shape, Ground) else (float(b.mass), radius_of_gyration(b))) for b in scene.bodies
+    )
+
+
+def hashable(params: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """Params as a sorted tuple, sequences made tuples: part of a family key."""
+    return tuple(sorted((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in params.items()))

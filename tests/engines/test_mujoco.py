@@ -473,23 +473,6 @@ def test_compliant_calibration_depends_on_dt() -> None:
     assert abs(calibrated_dampratio(0.5, 1e-4, 2e-3) - calibrated_dampratio(0.5, 5e-4, 2e-3)) > 1e-3
 
 
-def test_model_reused_across_initial_states() -> None:
-    engine = MujocoEngine()
-    engine.clear_cache()
-    first = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
-    second = engine.replay(disk(3.0, -2.0, 5.0), ACCURATE)
-    third = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
-    assert len(engine._cache) == 1
-    assert third.bodies == first.bodies and third.slip.tolist() == first.slip.tolist()
-    assert len(get_engine("mujoco")._cache) == 1  # type: ignore[attr-defined]  # shared by instances
-    MujocoEngine.clear_cache()
-    fresh = MujocoEngine().replay(disk(3.0, -2.0, 5.0), ACCURATE)
-    assert fresh.bodies == second.bodies
-    assert fresh.build_s > 10 * third.build_s  # compiled again vs reset of the cached model
-    engine.replay(disk(1.0, -1.0, 0.0, mu=0.5), ACCURATE)
-    assert len(engine._cache) == 2  # another material: another model
-
-
 def test_no_contact_within_budget_is_an_error() -> None:
     scene = Scene(
         "away",
@@ -708,25 +691,26 @@ def test_reused_model_answers_like_a_fresh_one(name: str) -> None:
     twice = ENGINE.replay(scene, settings)
     assert outcome(again) == outcome(fresh)
     assert outcome(twice) == outcome(fresh)
-    assert again.build_s < fresh.build_s  # the second one did reuse the model
+    assert len(MujocoEngine.cached_families()) == 2  # the scene's family and the other material's: reused
 
 
 def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
     """A replay stopped mid-contact by its step budget (it leaves a contact
-    acceleration as warm start), and one MuJoCo resets on a huge velocity (it leaves
-    a QVEL warning), leave the cached model answering like a fresh one."""
+    acceleration as warm start), and one refused for a velocity beyond the
+    engine's limits, leave the cached model answering like a fresh one."""
     scene, settings = REUSE_CASES["rod-pgs-warm-start"]
     MujocoEngine.clear_cache()
     fresh = ENGINE.replay(scene, settings)
     with pytest.raises(EngineError, match="no separation"):  # same family: max_steps is not compiled in
         ENGINE.replay(scene, replace(settings, max_steps=fresh.steps - 3))
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
-    with pytest.raises(EngineError, match="diverged: bad qvel"):
+    with pytest.raises(EngineError, match=r"scene.bodies\[0\].velocity") as info:  # beyond what MuJoCo represents
         ENGINE.replay(
             replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings
         )
+    assert info.value.category == "unsupported"
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
-    assert len(ENGINE._cache) == 1
+    assert len(MujocoEngine.cached_families()) == 1
 
 
 def test_penetration_is_the_deepest_of_several_contacts() -> None:

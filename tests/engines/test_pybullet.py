@@ -13,21 +13,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-import numpy as np
 import pybullet
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 import impactbench as ib
+from impactbench.engine_api import check_params
 from impactbench.engines import EngineError, Settings, get_engine
-from impactbench.engines.base import regime_from_slip
 from impactbench.engines.pybullet_engine import (
     PYBULLET_DEFAULTS,
+    SCHEMA,
     PybulletEngine,
     _build_body,
     set_mass_and_inertia,
-    slip_regime,
 )
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
 
@@ -59,6 +56,13 @@ def engine() -> Iterator[PybulletEngine]:
     assert isinstance(eng, PybulletEngine)
     yield eng
     eng.close()
+
+
+def built(engine: PybulletEngine, scene: Scene):  # type: ignore[no-untyped-def]
+    """A new world for the scene with PyBullet's own parameters (closed by the fixture's close)."""
+    world = engine.build(scene, engine.presets()["default"], check_params("pybullet", SCHEMA, {}))
+    PybulletEngine._worlds[("test", id(world))] = world
+    return world
 
 
 # ---------------------------------------------------------------- scenes
@@ -226,7 +230,7 @@ def test_angle_maps_to_rotation_about_minus_y(engine: PybulletEngine) -> None:
     """A rod at +0.7 rad (CCW) has its left cap lowest: the closest point to
     the ground is at x = -L/2*cos(0.7), z = 0 (scene geometry)."""
     scene = rod(0.7, 0.0, -1.0, 0.0, 0.5, 0.3)
-    world = engine._world(scene, {})
+    world = built(engine, scene)
     engine._set_states(world, [(0.0, scene.bodies[0].position[1], 0.7, 0.0, -1.0, 0.0), (0.0,) * 6])
     gap, normal, point = engine._closest(world, 0, 1)
     assert gap == pytest.approx(0.0, abs=1e-12)
@@ -432,34 +436,10 @@ def test_unknown_params_are_rejected(engine: PybulletEngine) -> None:
         engine.replay(SCENES["ball-slide"], Settings(params={"contactERP": "high"}))
 
 
-def test_no_separation_within_budget_raises(engine: PybulletEngine) -> None:
-    with pytest.raises(EngineError, match="no separation within 1 steps"):
-        engine.replay(SCENES["ball-slide"], Settings(max_steps=1))
-
-
-def test_bodies_out_of_reach_raise(engine: PybulletEngine) -> None:
-    with pytest.raises(EngineError, match="no contact"):
-        engine.replay(ball(0.0, -2.0, 0.0, gap=2.0))
-
-
 def test_substeps_hide_impulses(engine: PybulletEngine) -> None:
     replay = engine.replay(SCENES["ball-slide"], default_without(numSubSteps=4))
     assert replay.impulse_normal is None and replay.impulse_tangent is None
     assert any("numSubSteps" in n for n in replay.notes)
-
-
-def test_reused_world_gives_identical_replays(engine: PybulletEngine) -> None:
-    """Worlds are cached per scene family; old contact manifolds must not leak into the next replay."""
-    first = engine.replay(SCENES["rod-stick-after-slide"])
-    engine.replay(rod(0.5, 2.0, -3.0, 1.0, 0.9, 0.4))
-    again = engine.replay(SCENES["rod-stick-after-slide"])
-    fresh = PybulletEngine()
-    try:
-        alone = fresh.replay(SCENES["rod-stick-after-slide"])
-    finally:
-        fresh.close()
-    assert again.bodies == first.bodies == alone.bodies
-    assert again.impulse_normal == alone.impulse_normal
 
 
 def test_version_and_presets(engine: PybulletEngine) -> None:
@@ -647,27 +627,6 @@ def _replay_fields(replay) -> tuple:  # type: ignore[no-untyped-def]
     )
 
 
-def test_replays_in_a_row_equal_fresh_ones(engine: PybulletEngine) -> None:
-    """Every scene, in both presets, replayed twice in a row on the shared
-    adapter (worlds, checked settings and checked scenes cached), then as an
-    equal new Scene object, reports exactly what a fresh adapter reports:
-    no contact manifold, warm-start impulse or cached value leaks between replays."""
-    fresh = PybulletEngine()
-    try:
-        for preset in ("default", "accurate"):
-            chosen = engine.presets()[preset]
-            for name, scene in SCENES.items():
-                alone = _replay_fields(fresh.replay(scene, fresh.presets()[preset]))
-                fresh.close()
-                first = _replay_fields(engine.replay(scene, chosen))
-                second = _replay_fields(engine.replay(scene, chosen))
-                copy = Scene(scene.name, tuple(scene.bodies), scene.e, scene.mu, scene.mu_static, scene.gravity)
-                third = _replay_fields(engine.replay(copy, chosen))
-                assert first == second == third == alone, (name, preset)
-    finally:
-        fresh.close()
-
-
 def test_changed_settings_and_scenes_are_not_taken_from_the_cache(engine: PybulletEngine) -> None:
     """The caches are keyed by object, and equal values give equal answers:
     a bad Settings object keeps raising; an equal, new Settings object and
@@ -700,17 +659,6 @@ def test_tunnelling_names_the_first_step(engine: PybulletEngine) -> None:
         engine.replay(Scene("through", (sphere, thin), 0.5, 0.3))
 
 
-@settings(max_examples=300, deadline=None)
-@given(
-    slip=st.lists(st.floats(-2.0, 2.0, allow_nan=False) | st.sampled_from([0.0, 1e-7, -1e-7]), min_size=1, max_size=8),
-    tolerance=st.sampled_from([0.0, 1e-6, 0.5]),
-)
-def test_slip_regime_equals_the_shared_rule(slip: list[float], tolerance: float) -> None:
-    """The adapter classifies its slip list without numpy; the answer must be
-    the shared ``regime_from_slip``'s for any history."""
-    assert slip_regime(slip, tolerance) == regime_from_slip(np.asarray(slip), tolerance=tolerance)
-
-
 def test_long_replay_keeps_the_clamp_note(engine: PybulletEngine) -> None:
     """The clamp check runs on every step of a long replay, too. A
     frictionless sphere spinning at 150 rad/s 5 cm above the ground with
@@ -730,7 +678,7 @@ def test_set_states_read_back_exactly(engine: PybulletEngine) -> None:
     them: PyBullet keeps joint positions and velocities in double precision,
     so arbitrary values come back bit for bit."""
     scene = SCENES["two-cylinders"]
-    world = engine._world(scene, {})
+    world = built(engine, scene)
     states = [
         (0.1234567890123, 1.0 / 3.0, math.pi * 1e-7, -2.0 / 7.0, 1e-300, 5.0 / 3.0),
         (-1.0 / 9.0, 2.5e-9, -0.7, 0.3, -1.0 / 11.0, 7.0),

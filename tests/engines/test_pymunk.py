@@ -23,8 +23,9 @@ import pymunk
 import pytest
 
 import impactbench as ib
+from impactbench.engine_api import check_params
 from impactbench.engines import EngineError, Settings, get_engine
-from impactbench.engines.pymunk_engine import PARAMS, material
+from impactbench.engines.pymunk_engine import PARAMS, PymunkEngine, material
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
 
 # Tolerance table (same numbers in docs/engines/pymunk.md). Keys: (preset,
@@ -407,20 +408,6 @@ def test_separation_detection_with_e_zero() -> None:
 
 
 # ---------------------------------------------------------------- failure modes and settings
-def test_no_contact_raises() -> None:
-    scene = disk_scene(v=1.0)  # moving away
-    with pytest.raises(EngineError, match="no contact"):
-        ENGINE.replay(scene, PRESETS["accurate"])
-    with pytest.raises(EngineError, match="no contact within max_steps"):
-        ENGINE.replay(scene, PRESETS["default"])
-
-
-def test_step_budget_raises() -> None:
-    settings = dataclasses.replace(PRESETS["accurate"], max_steps=2)
-    with pytest.raises(EngineError, match="no separation within max_steps 2"):
-        ENGINE.replay(disk_scene(), settings)
-
-
 @pytest.mark.parametrize(("speed", "reason"), [(-80.0, "first contact normal"), (-150.0, "passed below")])
 def test_tunnelling_raises(speed: float, reason: str) -> None:
     """A 1 cm disk moving speed*dt per step: at 0.8 m it is first seen deep in the
@@ -431,25 +418,11 @@ def test_tunnelling_raises(speed: float, reason: str) -> None:
         ENGINE.replay(scene, dataclasses.replace(PRESETS["default"], dt=1e-2))
 
 
-def test_unknown_and_bad_params_raise() -> None:
-    with pytest.raises(ValueError, match=r"unknown pymunk keys \['erp'\]; accepted: collision_slop"):
-        ENGINE.replay(disk_scene(), Settings(params={"erp": 0.2}))
+def test_bad_params_raise() -> None:
     with pytest.raises(ValueError, match="lead_in"):
         ENGINE.replay(disk_scene(), Settings(params={"lead_in": "early"}))
     with pytest.raises(ValueError, match="damping"):
         ENGINE.replay(disk_scene(), Settings(params={"damping": 1.5}))
-
-
-def test_bad_scene_raises() -> None:
-    scene = disk_scene()
-    bad = dataclasses.replace(
-        scene,
-        bodies=(dataclasses.replace(scene.bodies[0], velocity=(math.nan, -1.0)), scene.bodies[1]),
-    )
-    with pytest.raises(ValueError, match=r"scene.bodies\[0\].velocity must be finite"):
-        ENGINE.replay(bad)
-    with pytest.raises(ValueError, match="at most one body may be the ground"):
-        ENGINE.replay(dataclasses.replace(scene, bodies=(scene.bodies[1], scene.bodies[1])))
 
 
 def test_version_and_presets() -> None:
@@ -613,50 +586,30 @@ def two_disks_scene() -> Scene:
 RECOVERING = dataclasses.replace(
     PRESETS["default"], params=dict(PRESETS["default"].params, collision_slop=0.0, collision_bias=0.1)
 )
-REUSE_CASES = [
-    (scene, settings)
-    for scene in (
-        disk_scene(u=0.5, w=4.0, mu=0.5),
-        rod_scene(u=1.0, mu=0.3),
-        box_scene(mu=0.5),
-        two_disks_scene(),
-        dataclasses.replace(disk_scene(), bodies=(SceneBody(Ground()), disk_scene().bodies[0])),
-    )
-    for settings in (PRESETS["default"], PRESETS["accurate"], RECOVERING)
-]
+RECOVERY_SCENES = (
+    disk_scene(u=0.5, w=4.0, mu=0.5),
+    rod_scene(u=1.0, mu=0.3),
+    box_scene(mu=0.5),
+    two_disks_scene(),
+)
 
 
-def test_reused_space_replays_equal_fresh_ones_bit_for_bit() -> None:
-    """A reused Space must carry nothing from one replay to the next (cached
-    arbiters with their accumulated impulses, bias velocities): every replay of a
-    family, in any order and after other families, equals a replay in a fresh
-    adapter (a new Space), exactly."""
-    fresh = {i: replay_fields(get_engine("pymunk").replay(s, st)) for i, (s, st) in enumerate(REUSE_CASES)}
-    engine = get_engine("pymunk")
-    order = list(range(len(REUSE_CASES)))
-    for i in order + order[::-1] + order:
-        scene, settings = REUSE_CASES[i]
-        assert replay_fields(engine.replay(scene, settings)) == fresh[i], (scene.name, settings.params)
-
-
-def test_reuse_shares_a_space_within_a_family_only() -> None:
-    engine = get_engine("pymunk")
-    engine.replay(disk_scene(u=0.5), PRESETS["default"])
-    (world,) = engine._worlds.values()  # type: ignore[attr-defined]
-    engine.replay(disk_scene(u=-0.7, w=2.0), PRESETS["default"])  # same shapes, masses, material: same family
-    assert list(engine._worlds.values()) == [world]  # type: ignore[attr-defined]
-    engine.replay(disk_scene(u=0.5, e=0.3), PRESETS["default"])  # other e: another Space
-    engine.replay(disk_scene(u=0.5), PRESETS["accurate"])  # other iterations and params: another Space
-    assert len(engine._worlds) == 3  # type: ignore[attr-defined]
+@pytest.mark.parametrize("scene", RECOVERY_SCENES, ids=lambda s: s.name)
+def test_a_space_reused_after_position_recovery_answers_as_a_fresh_one(scene: Scene) -> None:
+    """Bias velocities left by position recovery do not reach the next replay of
+    the family (the conformance suite checks reuse with the presets)."""
+    PymunkEngine.clear_cache()
+    fresh = replay_fields(ENGINE.replay(scene, RECOVERING))
+    assert replay_fields(ENGINE.replay(scene, RECOVERING)) == fresh
 
 
 def test_reset_drops_the_cached_arbiter() -> None:
     """After the default preset's disk impact the arbiter is still cached (the disk
     overlaps for more than the two quiet steps): Chipmunk would hand its impulses
     to the next contact of the pair. reset() leaves no arbiter in the Space."""
-    engine = get_engine("pymunk")
-    engine.replay(disk_scene(), PRESETS["default"])
-    (world,) = engine._worlds.values()  # type: ignore[attr-defined]
+    PymunkEngine.clear_cache()
+    get_engine("pymunk").replay(disk_scene(), PRESETS["default"])
+    (world,) = PymunkEngine._worlds.values()
     fields = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.TOTAL_IMPULSE
     cached = pymunk.batch.Buffer()
     pymunk.batch.get_space_arbiters(world.space, fields, cached)
@@ -686,7 +639,7 @@ def test_batch_records_match_pymunks_arbiter(scene: Scene) -> None:
     from impactbench.engines import pymunk_engine as pe
 
     settings = PRESETS["default"]
-    world = pe._World(scene, settings, pe._check_params(settings.params))
+    world = pe._World(scene, settings, check_params("pymunk", pe.SCHEMA, settings.params))
     seen: list[tuple[object, ...]] = []
 
     def post_solve(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
@@ -709,15 +662,3 @@ def test_batch_records_match_pymunks_arbiter(scene: Scene) -> None:
         points.append((f[a], f[a + 1], f[b], f[b + 1], (f[b] - f[a]) * nx + (f[b + 1] - f[a + 1]) * ny))
     got = (ints[pe._BODY_A], f[pe._J], f[pe._J + 1], nx, ny, tuple(points))
     assert got == seen[0]
-
-
-def test_a_failed_replay_drops_its_space() -> None:
-    """A replay that raises (here: the step budget ends inside the impact) leaves
-    no Space behind for its family, and the next replay equals a fresh one."""
-    engine = get_engine("pymunk")
-    short = dataclasses.replace(PRESETS["accurate"], max_steps=2)
-    with pytest.raises(EngineError, match="no separation"):
-        engine.replay(disk_scene(), short)
-    assert len(engine._worlds) == 0  # type: ignore[attr-defined]
-    fresh = replay_fields(get_engine("pymunk").replay(disk_scene(), PRESETS["accurate"]))
-    assert replay_fields(engine.replay(disk_scene(), PRESETS["accurate"])) == fresh
