@@ -497,9 +497,6 @@ class MujocoEngine(EngineBase[_Built]):
             sweep_rung(compliant, solreffriction=(0.0, 0.0)),
         )
 
-    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
-        return 1e-4
-
     def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Built:
         """Compile the scene's MJCF with the readout sensors."""
         o = _options(scene, settings, params)

@@ -376,9 +376,6 @@ class PybulletEngine(EngineBase[_World]):
             *(sweep_rung(accurate, dt=dt) for dt in SWEEP_DTS),
         )
 
-    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
-        return 1e-6
-
     def check_scene(self, scene: Scene) -> None:
         if scene.mu > MAX_COMBINED_FRICTION:
             raise ValueError(

@@ -23,9 +23,9 @@ Settings ``params`` accepted (see :data:`PARAMS`): ``collision_slop`` (m),
 (``"touching"``: start at the scene pose as a user would, so the first contact
 is seen one step of motion later, overlapping; ``"exact"``: start so that the
 first overlap is seen at the scene pose, ``lead_in_depth`` m deep),
-``lead_in_depth`` (m), ``separation_steps`` (steps without contact impulse
-that end the impact) and ``slip_tolerance`` (fraction of the approach speed
-below which slip counts as zero when classifying the regime).
+``lead_in_depth`` (m) and ``separation_steps`` (steps without contact impulse
+that end the impact). The regime is classified by the harness, with its one
+slip tolerance (:data:`~impactbench.engine_api.SLIP_TOLERANCE`).
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ from pymunk._chipmunk_cffi import lib as _cp
 
 from impactbench.engine_api import (
     SEPARATED_STEPS,
+    SLIP_TOLERANCE,
     SWEEP_DTS,
     BodyState,
     EngineBase,
@@ -79,7 +80,6 @@ SCHEMA: Mapping[str, Param] = MappingProxyType(
         "separation_steps": make_param(
             SEPARATED_STEPS, number(1, integer=True), "steps without impulse that end the impact"
         ),
-        "slip_tolerance": make_param(1e-3, number(0.0), "fraction of the speed scale below which slip is zero"),
     }
 )
 """The settings schema: accepted ``Settings.params`` keys, pymunk's own defaults
@@ -405,7 +405,6 @@ class PymunkEngine(EngineBase[_World]):
                         "collision_bias": 1.0,
                         "lead_in": "exact",
                         "lead_in_depth": 1e-12,
-                        "slip_tolerance": 1e-6,
                     },
                     preset="accurate",
                 ),
@@ -426,9 +425,6 @@ class PymunkEngine(EngineBase[_World]):
             *(sweep_rung(base, dt=1e-3, collision_bias=bias) for bias in (0.1, 1.0)),
             *(sweep_rung(base, dt=dt, iterations=100, **exact) for dt in (1.0 / 60.0, 1e-3, 1e-4, 1e-5)),
         )
-
-    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
-        return float(params["slip_tolerance"])
 
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
         return _family(scene, settings, params)
@@ -632,7 +628,7 @@ def _add_notes(trace: Trace, scene: Scene, settings: Settings, params: Mapping[s
         notes.pop(0)
     slip = trace.slip
     scale = max(abs(float(slip[0])) if slip.size else 0.0, *(math.hypot(*b.velocity) for b in scene.bodies))
-    if abs(residual) > float(params["slip_tolerance"]) * scale:
+    if abs(residual) > SLIP_TOLERANCE * scale:
         notes.append(
             f"solver not converged in {settings.iterations} iterations: normal velocity after the "
             f"impact step misses Newton's -e*C0 by {residual:.3g} m/s"

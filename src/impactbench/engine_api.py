@@ -619,10 +619,6 @@ class EngineBase(abc.ABC, Generic[W]):
         """Free a world's engine resources (a world dropped from the cache, or of a
         failed replay); a static method, so that the class can clear its cache."""
 
-    def slip_tolerance(self, params: Mapping[str, Any]) -> float:
-        """Fraction of the speed scale below which slip counts as zero."""
-        return SLIP_TOLERANCE
-
     # ---- the procedure
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
         """Play the scene's impact: velocities world frame, impulses in the contact frame."""
@@ -703,7 +699,6 @@ class EngineBase(abc.ABC, Generic[W]):
                 for b in scene.bodies
             ),
             speed=max(math.hypot(*b.velocity) for b in scene.bodies),
-            slip_tolerance=self.slip_tolerance(params),
             mu_static_note=(
                 f"{self.name} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
                 f"mu {scene.mu:g} used for sticking and sliding"
@@ -753,7 +748,7 @@ class EngineBase(abc.ABC, Generic[W]):
             impulse_normal=None if path is None else (float(path[-1, 1]) if len(path) else 0.0),
             impulse_tangent=None if path is None else (float(path[-1, 0]) if len(path) else 0.0),
             slip=slip,
-            regime=regime_from_slip(slip, tolerance=facts.slip_tolerance * scale),
+            regime=regime_from_slip(slip, tolerance=SLIP_TOLERANCE * scale),
             max_penetration=max(trace.max_penetration, 0.0),
             steps=trace.steps,
             wall_s=trace.wall_s,
@@ -778,7 +773,6 @@ class _Facts:
     """(mass kg, moment of inertia kg*m**2) per body, zeros for the ground."""
     speed: float
     """Largest speed of a body's cg, m/s."""
-    slip_tolerance: float
     mu_static_note: str | None
 
 
