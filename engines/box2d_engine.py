@@ -30,14 +30,13 @@ Settings ``params`` (see :data:`PARAMS`): ``polygon_radius`` (m, the skin of
 boxes and of the ground, Box2D's 0.01 by default), ``time_scale``,
 ``position_iterations``, ``warm_starting``, ``continuous`` (Box2D's
 time-of-impact sub-steps) and the procedure's ``lead_in``, ``lead_in_depth``,
-``separation_steps``, ``slip_tolerance``. ``iterations`` is Box2D's velocity
+``separation_steps``. ``iterations`` is Box2D's velocity
 iteration count.
 """
 
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -51,23 +50,38 @@ with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message="builtin type [Ss]wig", category=DeprecationWarning)
     import Box2D as b2
 
-from impactbench.engine_api import SWEEP_DTS, EngineError, Replay, Settings, sweep_rung
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, radius_of_gyration
+from impactbench.engine_api import (
+    SWEEP_DTS,
+    EngineBase,
+    EngineError,
+    Limits,
+    Param,
+    Settings,
+    Trace,
+    contact_pair,
+    flag,
+    number,
+    sweep_rung,
+)
+from impactbench.routh import approach_velocities
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, contact, radius_of_gyration
 
-from ._replay_procedure import COMMON_PARAMS, ContactPoint, State, check_params, index1, replay_on
+from ._planar_loop import LOOP_PARAMS, ContactPoint, State, run_world, start_states
 
 __all__ = ["PARAMS", "Box2dEngine", "Material", "material"]
 
-PARAMS: Mapping[str, Any] = MappingProxyType(
+SCHEMA: Mapping[str, Param] = MappingProxyType(
     {
-        "polygon_radius": float(b2.b2_polygonRadius),
-        "time_scale": 1.0,
-        "position_iterations": 3,
-        "warm_starting": True,
-        "continuous": True,
-        **COMMON_PARAMS,
+        "polygon_radius": Param(float(b2.b2_polygonRadius), *number(0.0), "skin of boxes and the ground, m"),
+        "time_scale": Param(1.0, *number(0.0, open_lo=True), "engine velocities over the scene's (module docstring)"),
+        "position_iterations": Param(3, *number(0, integer=True), "Box2D's position iterations"),
+        "warm_starting": Param(True, *flag(), "Box2D's warm starting"),
+        "continuous": Param(True, *flag(), "Box2D's time-of-impact sub-steps"),
+        **LOOP_PARAMS,
     }
 )
+"""The settings schema: accepted ``Settings.params`` keys, Box2D's own defaults, rules."""
+PARAMS: Mapping[str, Any] = MappingProxyType({name: p.default for name, p in SCHEMA.items()})
 """Accepted ``Settings.params`` keys and their values when not given (Box2D's own)."""
 
 VELOCITY_THRESHOLD = float(b2.b2_velocityThreshold)
@@ -93,27 +107,21 @@ def material(scene: Scene) -> Material:
     return Material(restitution=(e, e), friction=(mu, mu))
 
 
-def _positive(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-
-
-_RULES = {
-    "polygon_radius": (lambda v: _positive(v) or v == 0, "a finite number >= 0"),
-    "time_scale": (_positive, "a finite number > 0"),
-    "position_iterations": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0, "an integer >= 0"),
-    "warm_starting": (lambda v: isinstance(v, bool), "true or false"),
-    "continuous": (lambda v: isinstance(v, bool), "true or false"),
-}
-
-
 class _World:
-    """A b2World holding the scene's bodies; built fresh for each replay (about
-    30 us: Box2D keeps contacts and their warm-start impulses between steps, so
-    a new world is the simplest world that answers like a fresh one)."""
+    """A b2World holding the scene's bodies, in scene units outside (velocities
+    are multiplied by ``time_scale`` on the way in and divided on the way out).
+    Box2D keeps contacts and their warm-start impulses between steps, so a used
+    world is rebuilt (about 50 us) rather than reset."""
 
     def __init__(
         self, scene: Scene, settings: Settings, params: Mapping[str, Any], mat: Material | None = None
     ) -> None:
+        self._recipe = (scene, settings, params, mat)
+        self.rebuild()
+
+    def rebuild(self) -> None:
+        """Make the b2World anew (a used one keeps contacts and warm-start impulses)."""
+        scene, settings, params, mat = self._recipe
         mat = mat or material(scene)
         self.k = float(params["time_scale"])
         self.dt = settings.dt / self.k
@@ -144,22 +152,25 @@ class _World:
             self.bodies.append(body)
         self.world = world
         self.free = [b for b, sb in zip(self.bodies, scene.bodies) if not isinstance(sb.shape, Ground)]
-        self.body1 = self.bodies[index1(scene)]
+        self.body1 = self.bodies[contact_pair(scene)[0]]
+        self.used = False
 
     def place(self, states: list[State]) -> None:
+        k = self.k
         for body, (x, y, a, u, v, w) in zip(self.free, states):
             body.transform = ((x, y), a)
-            body.linearVelocity = (u, v)
-            body.angularVelocity = w
+            body.linearVelocity = (u * k, v * k)
+            body.angularVelocity = w * k
 
     def step(self) -> None:
         self.world.Step(self.dt, self.iterations, self.position_iterations)
 
     def states(self) -> list[State]:
         out: list[State] = []
+        k = self.k
         for body in self.free:
             p, v = body.position, body.linearVelocity
-            out.append((p.x, p.y, body.angle, v.x, v.y, body.angularVelocity))
+            out.append((p.x, p.y, body.angle, v.x / k, v.y / k, body.angularVelocity / k))
         return out
 
     def contact(self) -> ContactPoint | None:
@@ -229,7 +240,7 @@ def _manifold_depth(c: Any) -> float:
     return deepest
 
 
-def _check_scene(scene: Scene, skin: float) -> None:
+def _check_rods(scene: Scene, skin: float) -> None:
     """EngineError ``unsupported`` for two rods that would both be edges (edges do not collide with edges)."""
     edges = [
         b for b in scene.bodies if isinstance(b.shape, Rod) and b.shape.thickness / 2.0 - skin < float(b2.b2_linearSlop)
@@ -242,10 +253,13 @@ def _check_scene(scene: Scene, skin: float) -> None:
         )
 
 
-class Box2dEngine:
+class Box2dEngine(EngineBase[_World]):
     """Box2D adapter (see the module docstring for the contact model)."""
 
     name = "box2d"
+    PARAMS = SCHEMA
+    LIMITS = Limits(max_speed=100.0)
+    """Box2D clamps a body's motion to ``b2_maxTranslation`` = 2 m per step: 120 m/s at 60 Hz."""
 
     @property
     def version(self) -> str:
@@ -256,7 +270,8 @@ class Box2dEngine:
         iterations, 0.01 m skins, warm starting, time-of-impact sub-steps) with
         the bodies started touching; ``accurate``: 1e-4 s steps, 500
         iterations, no skins, no warm starting or sub-steps, time scaled by
-        1e4 (bounce threshold 1e-4 m/s), first overlap seen at the scene pose."""
+        1e7 (bounce threshold 1e-7 m/s), first overlap seen 1e-6 m deep at the
+        scene pose (less is lost in single precision)."""
         return MappingProxyType(
             {
                 "default": Settings(dt=1.0 / 60.0, iterations=8, max_steps=2000, params=dict(PARAMS), preset="default"),
@@ -272,7 +287,6 @@ class Box2dEngine:
                         "continuous": False,
                         "lead_in": "exact",
                         "lead_in_depth": 1e-6,
-                        "slip_tolerance": 1e-5,
                     },
                     preset="accurate",
                 ),
@@ -280,30 +294,44 @@ class Box2dEngine:
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x velocity iterations x skin and time scale (threshold 1 or 1e-3 m/s)."""
+        """Time step x velocity iterations (8, 50) x (0.01 m skin, threshold 1 m/s)
+        or (no skin, time scale 1e3): 20 settings, exact lead-in."""
         base = self.presets()["default"]
-        rungs = []
-        for dt in SWEEP_DTS:
-            for iterations in (8, 50):
-                for skin, scale in ((float(b2.b2_polygonRadius), 1.0), (0.0, 1e3)):
-                    rungs.append(
-                        sweep_rung(
-                            base, dt=dt, iterations=iterations, polygon_radius=skin, time_scale=scale, lead_in="exact"
-                        )
-                    )
-        return tuple(rungs)
-
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
-        if settings is None:
-            settings = self.presets()["default"]
-        params = check_params("box2d", settings.params, PARAMS, _RULES)
-        _check_scene(scene, float(params["polygon_radius"]))
-        notes: list[str] = []
-        t0 = time.perf_counter()
-        world = _World(scene, settings, params)
-        build_s = time.perf_counter() - t0
-        replay = replay_on(
-            self.name, self.version, lambda: world, scene, settings, params, notes, build_s=build_s, time_scale=world.k
+        return tuple(
+            sweep_rung(
+                base, dt=dt, iterations=n, polygon_radius=skin, time_scale=k, lead_in="exact", lead_in_depth=1e-6
+            )
+            for dt in SWEEP_DTS
+            for n in (8, 50)
+            for skin, k in ((float(b2.b2_polygonRadius), 1.0), (0.0, 1e3))
         )
-        return replay
+
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+        _check_rods(scene, float(params["polygon_radius"]))
+        return _World(scene, settings, params)
+
+    def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Rebuild a used world (Box2D keeps contacts), then pose the bodies for the lead-in."""
+        if world.used:
+            world.rebuild()
+        world.used = True
+        world.place(start_states(scene, params, settings.dt))
+
+    def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        trace = run_world(world, scene, settings, params)
+        trace.notes += _threshold_notes(scene, world.k)
+        return trace
+
+
+def _threshold_notes(scene: Scene, k: float) -> list[str]:
+    """A note when the approach is below Box2D's velocity threshold (in scene units)."""
+    try:
+        where = contact(scene)
+    except ValueError:
+        return []
+    c0 = approach_velocities(where.body1, where.body2)[1]
+    if scene.e > 0 and c0 * k <= VELOCITY_THRESHOLD:
+        return [
+            f"C0 = {c0:.3g} m/s is not above Box2D's velocity threshold {VELOCITY_THRESHOLD / k:.3g} m/s: no bounce"
+        ]
+    return []

@@ -30,14 +30,12 @@ Settings ``params`` (see :data:`PARAMS`): ``collision_detector`` (``fcl``,
 ``dart``, ``bullet``, ``ode``), ``lcp_solver`` (``dantzig`` or ``pgs``, whose
 iteration count is ``Settings.iterations``), ``split_impulse``, ``time_scale``,
 ``depth`` (extent along z of boxes, m) and the procedure's ``lead_in``,
-``lead_in_depth``, ``separation_steps``, ``slip_tolerance``.
+``lead_in_depth``, ``separation_steps``.
 """
 
 from __future__ import annotations
 
-import math
-import time
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
@@ -45,23 +43,43 @@ from typing import Any
 import dartpy
 import numpy as np
 
-from impactbench.engine_api import SWEEP_DTS, Replay, Settings, sweep_rung
+from impactbench.engine_api import (
+    SWEEP_DTS,
+    EngineBase,
+    Param,
+    Settings,
+    Trace,
+    choice,
+    contact_pair,
+    flag,
+    number,
+    sweep_rung,
+)
+from impactbench.routh import approach_velocities
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, contact, radius_of_gyration
 
-from ._replay_procedure import COMMON_PARAMS, ContactPoint, State, check_params, index1, replay_on
+from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
 
 __all__ = ["BOUNCE_THRESHOLD", "PARAMS", "DartEngine", "Material", "material"]
 
-PARAMS: Mapping[str, Any] = MappingProxyType(
+_DETECTORS = {
+    "fcl": dartpy.collision.FCLCollisionDetector,
+    "dart": dartpy.collision.DARTCollisionDetector,
+    "bullet": dartpy.collision.BulletCollisionDetector,
+    "ode": dartpy.collision.OdeCollisionDetector,
+}
+SCHEMA: Mapping[str, Param] = MappingProxyType(
     {
-        "collision_detector": "fcl",
-        "lcp_solver": "dantzig",
-        "split_impulse": False,
-        "time_scale": 1.0,
-        "depth": 0.1,
-        **COMMON_PARAMS,
+        "collision_detector": Param("fcl", *choice(*_DETECTORS), "DART's collision detector"),
+        "lcp_solver": Param("dantzig", *choice("dantzig", "pgs"), "boxed LCP solver (pgs: Settings.iterations)"),
+        "split_impulse": Param(False, *flag(), "overlap correction on positions only"),
+        "time_scale": Param(1.0, *number(0.0, open_lo=True), "engine velocities over the scene's (module docstring)"),
+        "depth": Param(0.1, *number(0.0, open_lo=True), "extent of boxes along z, m"),
+        **LOOP_PARAMS,
     }
 )
+"""The settings schema: accepted ``Settings.params`` keys, DART's own defaults, rules."""
+PARAMS: Mapping[str, Any] = MappingProxyType({name: p.default for name, p in SCHEMA.items()})
 """Accepted ``Settings.params`` keys and their values when not given (DART's own)."""
 
 BOUNCE_THRESHOLD = 0.1
@@ -69,12 +87,6 @@ BOUNCE_THRESHOLD = 0.1
 MAX_BOUNCE = 100.0
 """``DART_MAX_BOUNCING_VELOCITY``, m/s in engine units."""
 _VERSION = f"DART {dartpy.__version__} (dartpy)"
-_DETECTORS = {
-    "fcl": dartpy.collision.FCLCollisionDetector,
-    "dart": dartpy.collision.DARTCollisionDetector,
-    "bullet": dartpy.collision.BulletCollisionDetector,
-    "ode": dartpy.collision.OdeCollisionDetector,
-}
 _GROUND_DEPTH = 1.0
 """Depth of the static box that stands for the half-space y <= 0, m."""
 
@@ -97,39 +109,15 @@ def material(scene: Scene) -> Material:
     return Material(restitution=(e[0], e[1]), friction=(mu, mu))
 
 
-def _positive(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-
-
-_RULES = {
-    "collision_detector": (lambda v: v in _DETECTORS, f"one of {', '.join(_DETECTORS)}"),
-    "lcp_solver": (lambda v: v in ("dantzig", "pgs"), "'dantzig' or 'pgs'"),
-    "split_impulse": (lambda v: isinstance(v, bool), "true or false"),
-    "time_scale": (_positive, "a finite number > 0"),
-    "depth": (_positive, "a finite number > 0"),
-}
-
-
-def _family(scene: Scene, settings: Settings, params: Mapping[str, Any]) -> tuple[Any, ...]:
-    """What a world depends on besides poses and velocities: replays with equal keys share one."""
-    bodies = tuple(
-        (b.shape, None if isinstance(b.shape, Ground) else (b.mass, radius_of_gyration(b))) for b in scene.bodies
-    )
+def _ground_width(scene: Scene) -> float:
+    """Half-width of the ground box, m: 100 times the scene's size, at least 100 m."""
     span = max(abs(c) for b in scene.bodies for c in b.position) + sum(bounding_radius(b) for b in scene.bodies)
-    knobs = tuple(params[k] for k in ("collision_detector", "lcp_solver", "split_impulse", "time_scale", "depth"))
-    return (
-        bodies,
-        material(scene),
-        float(scene.gravity),
-        settings.dt,
-        settings.iterations,
-        knobs,
-        max(100.0, 100.0 * span),
-    )
+    return max(100.0, 100.0 * span)
 
 
 class _World:
-    """A DART world holding the scene's bodies, reused for every replay of its
+    """A DART world holding the scene's bodies, in scene units outside
+    (velocities times ``time_scale`` inside), reused for every replay of its
     family: DART keeps no contact state between steps (no warm start), so
     setting poses, velocities and the clock makes it answer as a fresh one."""
 
@@ -147,13 +135,12 @@ class _World:
         if params["lcp_solver"] == "pgs":
             option = dartpy.constraint.PgsBoxedLcpSolverOption(settings.iterations, 0.0, 0.0)
             solver.setBoxedLcpSolver(dartpy.constraint.PgsBoxedLcpSolver(option))
-        span = max(abs(c) for b in scene.bodies for c in b.position) + sum(bounding_radius(b) for b in scene.bodies)
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
             skeleton = dartpy.dynamics.Skeleton(f"body{i}")
             if isinstance(sb.shape, Ground):
                 joint, node = skeleton.createWeldJointAndBodyNodePair()
-                W = max(100.0, 100.0 * span)
+                W = _ground_width(scene)
                 _add_shape(
                     node, dartpy.dynamics.BoxShape([2 * W, _GROUND_DEPTH, 2 * W]), (0.0, -_GROUND_DEPTH / 2), mat, i
                 )
@@ -168,13 +155,13 @@ class _World:
                 self.joints.append(joint)
             world.addSkeleton(skeleton)
         self.world = world
-        self.key: tuple[Any, ...] = ()
-        self.body1 = free_index(scene)
+        self.body1 = free_bodies(scene).index(contact_pair(scene)[0])
 
     def place(self, states: list[State]) -> None:
+        k = self.k
         for joint, (x, y, a, u, v, w) in zip(self.joints, states):
             joint.setPositions([x, y, a])
-            joint.setVelocities([u, v, w])
+            joint.setVelocities([u * k, v * k, w * k])
         self.world.setTime(0.0)
 
     def step(self) -> None:
@@ -184,7 +171,7 @@ class _World:
         out: list[State] = []
         for joint in self.joints:
             x, y, a = joint.getPositions()
-            u, v, w = joint.getVelocities()
+            u, v, w = joint.getVelocities() / self.k
             out.append((float(x), float(y), float(a), float(u), float(v), float(w)))
         return out
 
@@ -200,12 +187,6 @@ class _World:
         if nx * (x1 - px) + ny * (y1 - py) < 0.0:  # orient the normal into body 1
             nx, ny = -nx, -ny
         return ContactPoint(float(px), float(py), float(nx), float(ny), float(deepest.penetrationDepth))
-
-
-def free_index(scene: Scene) -> int:
-    """Position of the contact's body 1 among the scene's free bodies."""
-    free = [i for i, b in enumerate(scene.bodies) if not isinstance(b.shape, Ground)]
-    return free.index(index1(scene))
 
 
 def _add_shape(node: Any, shape: Any, offset: tuple[float, float], mat: Material, i: int) -> None:
@@ -244,17 +225,14 @@ def _approach(scene: Scene) -> float | None:
         where = contact(scene)
     except ValueError:
         return None
-    b1, b2 = where.body1, where.body2
-    return b2.v - b2.omega * b2.x - b1.v + b1.omega * b1.x
+    return approach_velocities(where.body1, where.body2)[1]
 
 
-class DartEngine:
+class DartEngine(EngineBase[_World]):
     """DART adapter (see the module docstring for the contact model)."""
 
     name = "dart"
-
-    def __init__(self) -> None:
-        self._worlds: dict[tuple[Any, ...], _World] = {}
+    PARAMS = SCHEMA
 
     @property
     def version(self) -> str:
@@ -264,8 +242,7 @@ class DartEngine:
         """``default``: DART's own world (1 ms steps, FCL, Dantzig, no split
         impulse) with the bodies started touching; ``accurate``: 1e-4 s steps,
         split impulses, time scaled by 20 (bounce threshold 5 mm/s, cap 5 m/s),
-        first overlap seen at the scene pose, slip below 1e-4 of the approach
-        speed counted as zero (the constraint force mixing leaves up to 3e-5 m/s)."""
+        first overlap seen at the scene pose."""
         return MappingProxyType(
             {
                 "default": Settings(dt=1e-3, iterations=10, max_steps=5000, params=dict(PARAMS), preset="default"),
@@ -273,20 +250,15 @@ class DartEngine:
                     dt=1e-4,
                     iterations=100,
                     max_steps=20000,
-                    params={
-                        **PARAMS,
-                        "split_impulse": True,
-                        "time_scale": 20.0,
-                        "lead_in": "exact",
-                        "slip_tolerance": 1e-4,
-                    },
+                    params={**PARAMS, "split_impulse": True, "time_scale": 20.0, "lead_in": "exact"},
                     preset="accurate",
                 ),
             }
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x LCP solver (Dantzig, PGS with 10 or 100 iterations) x split impulse."""
+        """Time step x (Dantzig; PGS with 10 or 100 iterations; Dantzig with split
+        impulses and time scale 20): 20 settings, exact lead-in."""
         base = self.presets()["default"]
         rungs = []
         for dt in SWEEP_DTS:
@@ -295,26 +267,20 @@ class DartEngine:
             rungs.append(sweep_rung(base, dt=dt, split_impulse=True, time_scale=20.0, lead_in="exact"))
         return tuple(rungs)
 
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
-        if settings is None:
-            settings = self.presets()["default"]
-        params = check_params("dart", settings.params, PARAMS, _RULES)
-        notes = _threshold_notes(scene, float(params["time_scale"]))
-        t0 = time.perf_counter()
-        key = _family(scene, settings, params)
-        world = self._worlds.pop(key, None)
-        if world is None:
-            world = _World(scene, settings, params)
-            world.key = key
-        build_s = time.perf_counter() - t0
-        replay = replay_on(
-            self.name, self.version, lambda: world, scene, settings, params, notes, build_s=build_s, time_scale=world.k
-        )
-        self._worlds[key] = world
-        while len(self._worlds) > 8:
-            del self._worlds[next(iter(self._worlds))]
-        return replay
+    def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        return (super().family(scene, settings, params), _ground_width(scene))
+
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+        return _World(scene, settings, params)
+
+    def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Pose the bodies for the lead-in (DART keeps no contact state between steps)."""
+        world.place(start_states(scene, params, settings.dt))
+
+    def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        trace = run_world(world, scene, settings, params)
+        trace.notes += _threshold_notes(scene, world.k)
+        return trace
 
 
 def _threshold_notes(scene: Scene, k: float) -> list[str]:

@@ -40,15 +40,14 @@ Settings ``params`` (see :data:`PARAMS`): ``approximation``, ``restitution``,
 ``contact_steps``, ``point_stiffness``, ``hunt_crossley_dissipation``,
 ``relaxation_time``, ``sap_near_rigid_threshold``, ``stiction_tolerance``,
 ``accuracy`` (the continuous integrator's), ``depth`` and the procedure's
-``lead_in``, ``lead_in_depth``, ``separation_steps``, ``slip_tolerance``.
+``lead_in``, ``lead_in_depth``, ``separation_steps``.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import time
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from importlib.metadata import version as _package_version
 from types import MappingProxyType
 from typing import Any
@@ -62,58 +61,48 @@ from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from impactbench.engine_api import SWEEP_DTS, EngineError, Replay, Settings, sweep_rung
+from impactbench.engine_api import (
+    SWEEP_DTS,
+    EngineBase,
+    EngineError,
+    Param,
+    Settings,
+    Trace,
+    choice,
+    contact_pair,
+    number,
+    sweep_rung,
+)
 from impactbench.routh import approach_velocities, impact_constants
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, contact, radius_of_gyration
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, contact, radius_of_gyration
 
-from ._replay_procedure import COMMON_PARAMS, ContactPoint, State, check_params, index1, replay_on
+from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
 
 __all__ = ["APPROXIMATIONS", "PARAMS", "DrakeEngine", "calibration", "contact_law"]
 
 APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged", "continuous")
 """Drake's discrete contact approximations, and ``continuous`` (no time step)."""
 
-PARAMS: Mapping[str, Any] = MappingProxyType(
+SCHEMA: Mapping[str, Param] = MappingProxyType(
     {
-        "approximation": "lagged",
-        "restitution": "ignored",
-        "contact_steps": 20,
-        "point_stiffness": 1e6,
-        "hunt_crossley_dissipation": 50.0,
-        "relaxation_time": 0.1,
-        "sap_near_rigid_threshold": 1.0,
-        "stiction_tolerance": 1e-4,
-        "accuracy": 1e-8,
-        "depth": 0.1,
-        **COMMON_PARAMS,
+        "approximation": Param("lagged", *choice(*APPROXIMATIONS), "discrete contact approximation, or continuous"),
+        "restitution": Param("ignored", *choice("ignored", "calibrated"), "how the scene's e is used"),
+        "contact_steps": Param(20, *number(2, integer=True), "steps per undamped contact half-period (calibrated)"),
+        "point_stiffness": Param(1e6, *number(0.0, open_lo=True), "pair stiffness when e is ignored, N/m"),
+        "hunt_crossley_dissipation": Param(50.0, *number(0.0), "pair dissipation when e is ignored, s/m"),
+        "relaxation_time": Param(0.1, *number(0.0), "SAP's relaxation time when e is ignored, s"),
+        "sap_near_rigid_threshold": Param(1.0, *number(0.0), "SAP's near-rigid regime parameter"),
+        "stiction_tolerance": Param(1e-4, *number(0.0, open_lo=True), "TAMSI's friction regularisation, m/s"),
+        "accuracy": Param(1e-8, *number(0.0, open_lo=True), "the continuous integrator's target accuracy"),
+        "depth": Param(0.1, *number(0.0, open_lo=True), "extent of boxes along z, m"),
+        **LOOP_PARAMS,
     }
 )
-"""Accepted ``Settings.params`` keys and their values when not given (Drake's own
-defaults for the plant and ``DefaultProximityProperties``)."""
+"""The settings schema: accepted ``Settings.params`` keys, Drake's own defaults
+(the plant's and ``DefaultProximityProperties``), rules."""
+PARAMS: Mapping[str, Any] = MappingProxyType({name: p.default for name, p in SCHEMA.items()})
 
 _VERSION = f"Drake {_package_version('drake')} (pydrake)"
-
-
-def _positive(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-
-
-def _non_negative(value: Any) -> bool:
-    return _positive(value) or value == 0
-
-
-_RULES = {
-    "approximation": (lambda v: v in APPROXIMATIONS, f"one of {', '.join(APPROXIMATIONS)}"),
-    "restitution": (lambda v: v in ("ignored", "calibrated"), "'ignored' or 'calibrated'"),
-    "contact_steps": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 2, "an integer >= 2"),
-    "point_stiffness": (_positive, "a finite number > 0"),
-    "hunt_crossley_dissipation": (_non_negative, "a finite number >= 0"),
-    "relaxation_time": (_non_negative, "a finite number >= 0"),
-    "sap_near_rigid_threshold": (_non_negative, "a finite number >= 0"),
-    "stiction_tolerance": (_positive, "a finite number > 0"),
-    "accuracy": (_positive, "a finite number > 0"),
-    "depth": (_positive, "a finite number > 0"),
-}
 
 
 # ---------------------------------------------------------------------------
@@ -196,6 +185,8 @@ class _Plant:
         self.accuracy = float(params["accuracy"])
         self.starts = [j.position_start() for j in self.joints]
         self.nq = plant.num_positions()
+        self.world: _World | None = None
+        """The context of the replay in progress."""
 
 
 class _World:
@@ -302,15 +293,11 @@ def _unit_bounce(approximation: str, steps: int, dissipation: float, params: Map
     return 0.0  # still in contact after 50 half-periods: no bounce
 
 
-def _unit_ball(radius: float) -> Any:
-    from impactbench.scene import SceneBody
-
+def _unit_ball(radius: float) -> SceneBody:
     return SceneBody(Disk(radius, "sphere"), 1.0, (0.0, radius), 0.0, (0.0, -1.0), 0.0, k=radius)
 
 
-def _ground() -> Any:
-    from impactbench.scene import SceneBody
-
+def _ground() -> SceneBody:
     return SceneBody(Ground())
 
 
@@ -387,13 +374,11 @@ def contact_law(scene: Scene, dt: float, params: Mapping[str, Any]) -> tuple[tup
 # ---------------------------------------------------------------------------
 
 
-class DrakeEngine:
+class DrakeEngine(EngineBase[_Plant]):
     """Drake adapter (see the module docstring for the contact model)."""
 
     name = "drake"
-
-    def __init__(self) -> None:
-        self._plants: dict[tuple[Any, ...], _Plant] = {}
+    PARAMS = SCHEMA
 
     @property
     def version(self) -> str:
@@ -404,66 +389,43 @@ class DrakeEngine:
         stiffness 1e6 N/m, Hunt-Crossley 50 s/m: no restitution) with the bodies
         started touching; ``accurate``: 1e-6 s steps, TAMSI, restitution
         calibrated for 100 steps per contact, first overlap at the scene pose."""
+        accurate = {"approximation": "tamsi", "restitution": "calibrated", "contact_steps": 100, "lead_in": "exact"}
         return MappingProxyType(
             {
                 "default": Settings(dt=1e-3, iterations=1, max_steps=5000, params=dict(PARAMS), preset="default"),
                 "accurate": Settings(
-                    dt=1e-6,
-                    iterations=1,
-                    max_steps=20000,
-                    params={
-                        **PARAMS,
-                        "approximation": "tamsi",
-                        "restitution": "calibrated",
-                        "contact_steps": 100,
-                        "lead_in": "exact",
-                        "slip_tolerance": 1e-3,
-                    },
-                    preset="accurate",
+                    dt=1e-6, iterations=1, max_steps=20000, params={**PARAMS, **accurate}, preset="accurate"
                 ),
             }
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x approximation (TAMSI, SAP, lagged; calibrated restitution) and the continuous plant."""
+        """Time step x (TAMSI, SAP, lagged, continuous), restitution calibrated
+        for 20 steps per contact: 20 settings, exact lead-in."""
         base = self.presets()["default"]
-        rungs = []
-        for dt in SWEEP_DTS:
-            for approximation in ("tamsi", "sap", "lagged"):
-                rungs.append(
-                    sweep_rung(base, dt=dt, approximation=approximation, restitution="calibrated", lead_in="exact")
-                )
-            rungs.append(sweep_rung(base, dt=dt, approximation="continuous", restitution="calibrated", lead_in="exact"))
-        return tuple(rungs)
+        return tuple(
+            sweep_rung(base, dt=dt, approximation=a, restitution="calibrated", lead_in="exact")
+            for dt in SWEEP_DTS
+            for a in ("tamsi", "sap", "lagged", "continuous")
+        )
 
-    def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        """Play the scene's impact; velocities world frame, impulses in the contact frame."""
-        if settings is None:
-            settings = self.presets()["default"]
-        params = check_params("drake", settings.params, PARAMS, _RULES)
-        law, notes = contact_law(scene, settings.dt, params)
-        t0 = time.perf_counter()
-        key = (_family(scene), law, settings.dt, tuple(sorted((k, repr(v)) for k, v in params.items())))
-        plant = self._plants.pop(key, None) or _Plant(scene, settings.dt, params, law)
-        world = _World(plant, settings.dt, _free_index(scene))
-        build_s = time.perf_counter() - t0
-        replay = replay_on(self.name, self.version, lambda: world, scene, settings, params, notes, build_s=build_s)
-        self._plants[key] = plant
-        while len(self._plants) > 8:
-            del self._plants[next(iter(self._plants))]
-        return replay
+    def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        """The base's key and the contact law (per scene when e is calibrated)."""
+        return (super().family(scene, settings, params), contact_law(scene, settings.dt, params)[0])
 
+    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Plant:
+        return _Plant(scene, settings.dt, params, contact_law(scene, settings.dt, params)[0])
 
-def _family(scene: Scene) -> tuple[Any, ...]:
-    return (
-        tuple(
-            (b.shape, None if isinstance(b.shape, Ground) else (b.mass, radius_of_gyration(b))) for b in scene.bodies
-        ),
-        float(scene.mu),
-        float(scene.gravity),
-    )
+    def reset(self, world: _Plant, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        """A fresh context on the plant, posed for the lead-in."""
+        world.world = _World(world, settings.dt, free_bodies(scene).index(contact_pair(scene)[0]))
+        world.world.place(start_states(scene, params, settings.dt))
 
-
-def _free_index(scene: Scene) -> int:
-    free = [i for i, b in enumerate(scene.bodies) if not isinstance(b.shape, Ground)]
-    return free.index(index1(scene))
+    def run(self, world: _Plant, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
+        context = world.world
+        if context is None:
+            raise EngineError("drake: run() without reset()", category="crashed")
+        trace = run_world(context, scene, settings, params)
+        trace.notes += contact_law(scene, settings.dt, params)[1]
+        world.world = None
+        return trace

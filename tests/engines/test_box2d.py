@@ -4,7 +4,9 @@ unless a test says otherwise (constants from Box2D 2.3's ``b2Settings.h``)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
+from typing import Any
 
 import pytest
 
@@ -14,7 +16,6 @@ import Box2D
 
 import impactbench as ib
 from impactbench.engines import EngineError, Replay, Settings
-from impactbench.engines._replay_procedure import check_params, replay_on
 from impactbench.engines.box2d_engine import PARAMS, Box2dEngine, Material, _World, material
 from impactbench.registry import scenario
 from impactbench.scene import Disk, Ground, Rod, Scene, SceneBody, analytic
@@ -33,10 +34,13 @@ def drop(c0: float, *, e: float = 0.5, mu: float = 0.0, u: float = 0.0, omega: f
 
 
 def replay_with(scene: Scene, settings: Settings, mat: Material) -> Replay:
-    """Replay with chosen fixture coefficients (scene body order)."""
-    params = check_params("box2d", settings.params, PARAMS, {})
-    world = _World(scene, settings, params, mat)
-    return replay_on("box2d", ENGINE.version, lambda: world, scene, settings, params, [], time_scale=world.k)
+    """Replay with chosen fixture coefficients (scene body order), on an adapter of its own."""
+
+    class Chosen(Box2dEngine):
+        def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+            return _World(scene, settings, params, mat)
+
+    return Chosen().replay(scene, settings)
 
 
 def test_the_constants_are_box2ds() -> None:

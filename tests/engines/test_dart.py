@@ -3,15 +3,16 @@ unless a test says otherwise (constants from DART's ``ContactConstraint.cpp``)."
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import replace
+from typing import Any
 
 import pytest
 
 pytest.importorskip("dartpy")
 
 from impactbench.engines import Replay, Settings
-from impactbench.engines._replay_procedure import check_params, replay_on
-from impactbench.engines.dart_engine import BOUNCE_THRESHOLD, PARAMS, DartEngine, Material, _World, material
+from impactbench.engines.dart_engine import BOUNCE_THRESHOLD, DartEngine, Material, _World, material
 from impactbench.registry import scenario
 from impactbench.scene import Disk, Ground, Scene, SceneBody, analytic
 
@@ -32,10 +33,13 @@ def drop(c0: float, *, e: float = 0.5, mu: float = 0.0, u: float = 0.0) -> Scene
 
 
 def replay_with(scene: Scene, settings: Settings, mat: Material) -> Replay:
-    """Replay with chosen shape coefficients (scene body order)."""
-    params = check_params("dart", settings.params, PARAMS, {})
-    world = _World(scene, settings, params, mat)
-    return replay_on("dart", ENGINE.version, lambda: world, scene, settings, params, [], time_scale=world.k)
+    """Replay with chosen shape coefficients (scene body order), on an adapter of its own."""
+
+    class Chosen(DartEngine):
+        def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
+            return _World(scene, settings, params, mat)
+
+    return Chosen().replay(scene, settings)
 
 
 def test_material_puts_e_on_the_free_body_and_mu_on_both() -> None:

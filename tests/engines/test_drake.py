@@ -9,15 +9,16 @@ the process, so each is built once.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import replace
+from typing import Any
 
 import pytest
 
 pytest.importorskip("pydrake")
 
 from impactbench.engines import Replay, Settings
-from impactbench.engines._replay_procedure import check_params, replay_on
-from impactbench.engines.drake_engine import PARAMS, DrakeEngine, _Plant, _World, calibration
+from impactbench.engines.drake_engine import DrakeEngine, _Plant, calibration
 from impactbench.scene import Disk, Ground, Scene, SceneBody
 
 ENGINE = DrakeEngine()
@@ -40,11 +41,12 @@ def test_friction_combines_harmonically() -> None:
     I_F / I_N = 2 (0.1)(0.4) / 0.5 = 0.16 (CoulombFriction's combination law),
     to the regularisation of TAMSI's friction (stiction tolerance 1e-4 m/s)."""
     scene = drop(1.0, u=3.0)
-    settings = calibrated("tamsi")
-    params = check_params("drake", settings.params, PARAMS, {})
-    plant = _Plant(scene, settings.dt, params, (1e6, 0.0, 0.0), friction=(0.1, 0.4))
-    world = _World(plant, settings.dt, 0)
-    replay: Replay = replay_on("drake", ENGINE.version, lambda: world, scene, settings, params, [])
+
+    class Chosen(DrakeEngine):
+        def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Plant:
+            return _Plant(scene, settings.dt, params, (1e6, 0.0, 0.0), friction=(0.1, 0.4))
+
+    replay: Replay = Chosen().replay(scene, calibrated("tamsi"))
     assert replay.regime == "sliding"
     assert replay.impulse_tangent / replay.impulse_normal == pytest.approx(0.16, rel=1e-6)
 
