@@ -158,6 +158,12 @@ def _options(scene: Scene, settings: Settings, p: Mapping[str, Any] | None = Non
     solref = _floats(p["solref"]) if given else None
     timeconst = None if p["timeconst"] is None else float(p["timeconst"])
     mode = p["restitution"]
+    if float(p["invweight_scale"]) != 1.0 and p["solver"] == "PGS":
+        raise ValueError(
+            "Settings.params.invweight_scale must be 1 with the PGS solver: with scaled body weights, "
+            "an elliptic cone and impratio 100 PGS applies no friction to a sliding sphere "
+            "(u' = 3.000000 instead of 2.4525 with MuJoCo's own weights)"
+        )
     if mode == "engine":
         solref = solref or _ENGINE_SOLREF
         solimp = solimp or _ENGINE_SOLIMP
@@ -408,6 +414,20 @@ class _Built:
 
 
 _VERSION = str(mujoco.__version__)
+_MINVAL = 1e-15
+"""MuJoCo's mjMINVAL: the smallest mass and moment of inertia of a moving body."""
+_COMPLIANT: Mapping[str, Any] = MappingProxyType(
+    {
+        "restitution": "compliant",
+        "timeconst": 2e-3,
+        "cone": "elliptic",
+        "tolerance": 1e-12,
+        "invweight_scale": 1e-3,
+        "ccd_tolerance": 1e-12,
+        "ccd_iterations": 1000,
+    }
+)
+"""The compliant recipe's params (the presets ``compliant`` and ``compliant-soft-friction``)."""
 
 
 class MujocoEngine(EngineBase[_Built]):
@@ -420,7 +440,33 @@ class MujocoEngine(EngineBase[_Built]):
 
     name = "mujoco"
     PARAMS = SCHEMA
-    LIMITS = Limits(min_size=1e-4, max_size=1e3, min_mass=1e-6, max_mass=1e6, max_speed=1e3)
+    LIMITS = Limits(min_size=1e-5, max_size=1e4, min_mass=1e-12, max_mass=1e12, max_speed=1e4)
+    """Measured with the accurate preset (docs/engines/mujoco.md): a sliding sphere of
+    radius 1e-5..1e5 m, 1e-12..1e12 kg and 1e-6..1e4 m/s gives the same answer
+    (its floating, 0.325 C0 from newton-lcp) at every scale; radius 1e-6 m and
+    1e5 m/s diverge; a rod 2e-6 m thick is off by 0.65, one 2e-5 m thick by 5e-8.
+    A moment of inertia below mjMINVAL is refused too (:meth:`check_scene`)."""
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 0.2, "sticking": 5e-7},  # measured 0.10 (floating), 2.9e-7
+            "default": {"sliding": 0.5, "sticking": 0.5},  # measured 0.46, 0.43
+        }
+    )
+
+    def check_scene(self, scene: Scene) -> None:
+        """MuJoCo refuses a moving body whose mass or moment of inertia is below
+        mjMINVAL (1e-15) with an error that names no scene field: name it here."""
+        for i, body in enumerate(scene.bodies):
+            if isinstance(body.shape, Ground):
+                continue
+            inertia = body.mass * radius_of_gyration(body) ** 2
+            if inertia < _MINVAL:
+                raise EngineError(
+                    f"scene.bodies[{i}].mass x k**2 = {inertia:.3g} kg m**2 (its size and mass) is below "
+                    f"MuJoCo's smallest moment of inertia mjMINVAL = {_MINVAL:g}",
+                    category="unsupported",
+                )
+
     CACHE_SIZE = 32
 
     @property
@@ -435,8 +481,11 @@ class MujocoEngine(EngineBase[_Built]):
         step), elliptic cone, tolerance 1e-12, a 1e-6 m margin so that a contact
         at zero distance acts in the first step, and the regularisation scaled
         by 1e-3 (``body_invweight0``) so that ``solimp`` dmax = 0.9999 is not
-        the accuracy floor, and the convex collider's tolerance 1e-12. ``compliant``: spring-damper with dampratio
-        calibrated to e."""
+        the accuracy floor (with the Newton solver; PGS refuses the scaling),
+        and the convex collider's tolerance 1e-12. ``compliant``: spring-damper
+        with dampratio calibrated to e, friction driven to zero slip in one step
+        (``solreffriction`` -dmax/dt); ``compliant-soft-friction``: the same with
+        friction following the contact's own solref (``solreffriction`` (0, 0))."""
         return {
             "default": Settings(dt=0.002, iterations=100, max_steps=5000, params={}, preset="default"),
             "accurate": Settings(
@@ -455,20 +504,13 @@ class MujocoEngine(EngineBase[_Built]):
                     "ccd_iterations": 1000,
                 },
             ),
-            "compliant": Settings(
+            "compliant": Settings(dt=1e-4, iterations=100, max_steps=20000, preset="compliant", params=_COMPLIANT),
+            "compliant-soft-friction": Settings(
                 dt=1e-4,
                 iterations=100,
                 max_steps=20000,
-                preset="compliant",
-                params={
-                    "restitution": "compliant",
-                    "timeconst": 2e-3,
-                    "cone": "elliptic",
-                    "tolerance": 1e-12,
-                    "invweight_scale": 1e-3,
-                    "ccd_tolerance": 1e-12,
-                    "ccd_iterations": 1000,
-                },
+                preset="compliant-soft-friction",
+                params={**_COMPLIANT, "solreffriction": (0.0, 0.0)},
             ),
         }
 
@@ -490,11 +532,12 @@ class MujocoEngine(EngineBase[_Built]):
             sweep_rung(base, noslip_iterations=10),
             *(sweep_rung(accurate, dt=dt) for dt in SWEEP_DTS),
             sweep_rung(accurate, cone="pyramidal"),
-            *(sweep_rung(accurate, solver=solver) for solver in ("PGS", "CG")),
+            sweep_rung(accurate, solver="PGS", invweight_scale=1.0),
+            sweep_rung(accurate, solver="CG"),
             *(sweep_rung(accurate, impratio=ratio) for ratio in (10.0, 100.0)),
             sweep_rung(accurate, noslip_iterations=10),
             sweep_rung(compliant),
-            sweep_rung(compliant, solreffriction=(0.0, 0.0)),
+            sweep_rung(presets["compliant-soft-friction"]),
         )
 
     def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Built:
@@ -605,14 +648,35 @@ class MujocoEngine(EngineBase[_Built]):
                 f"first contact constraint at step {contact_steps[0]}: the impact acts on a pose moved by "
                 f"{contact_steps[0] - 1} step(s) (contact at zero distance makes no constraint with margin 0)"
             )
-        slip = trace.slip
-        scale = max(abs(float(slip[0])), *(math.hypot(*b.velocity) for b in scene.bodies), 1e-12)
-        if o.restitution == "one-step" and abs(slip[-1]) > 1e-4 * scale and scene.mu > 0:
-            notes.append(
-                f"floating while sliding: the convex contact model adds a normal velocity of about "
-                f"mu*|S_end| = {scene.mu * abs(slip[-1]):.3g} m/s"
-            )
         return notes
+
+
+def _floating_note(world: _Built, scene: Scene, now: Any, after: Any, n: Any) -> list[str]:
+    """The one-step recipe's miss of Newton's C_end = -e*C0, measured at the
+    first and last contact steps' contact points (floating while sliding)."""
+    if world.options.restitution != "one-step":
+        return []
+    i1, i2 = contact_pair(scene)
+    closing = []
+    for row, velocities in ((0, None), (-1, after[-1])):
+        c = 0.0
+        for index, sign in ((i1, 1.0), (i2, -1.0)):
+            col = world.sadr.get(index)
+            if col is None:
+                continue
+            rx, rz = now[row, _PX] - now[row, col], now[row, _PZ] - now[row, col + 1]
+            b = scene.bodies[index]
+            u, v, w = (b.velocity[0], b.velocity[1], b.omega) if velocities is None else velocities[col + 2 : col + 5]
+            c -= sign * ((u - w * rz) * n[0] + (v + w * rx) * n[1])
+        closing.append(c)
+    c0, c_end = closing
+    scale = max(abs(c0), *(math.hypot(*b.velocity) for b in scene.bodies), 1e-12)
+    if abs(c_end + scene.e * c0) <= 1e-4 * scale:
+        return []
+    return [
+        f"the contact separates at {-c_end:.4g} m/s where Newton's e*C0 is {scene.e * c0:.4g} m/s "
+        "(the convex soft contact floats while sliding)"
+    ]
 
 
 def _read_rows(
@@ -656,6 +720,7 @@ def _read_rows(
         b = scene.bodies[index]
         before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
     slip[0] = before
+    notes = _floating_note(world, scene, now, after, n)
     final = after[-1]  # the state when the contact let go (before gravity acts on)
     states: list[BodyState] = []
     for index in range(2):
@@ -664,7 +729,6 @@ def _read_rows(
             states.append(BodyState(0.0, 0.0, 0.0))
         else:
             states.append(BodyState(float(final[c + 2]), float(final[c + 3]), float(final[c + 4])))
-    notes = []
     max_ncon = int(now[:, _FOUND].max())
     if max_ncon > 1:
         notes.append(

@@ -303,7 +303,17 @@ class PybulletEngine(EngineBase[_World]):
 
     name = "pybullet"
     PARAMS = SCHEMA
-    LIMITS = Limits(min_size=1e-3, max_size=1e2, min_mass=1e-4, max_mass=1e4, max_speed=1e2)
+    LIMITS = Limits(min_size=1e-4, max_size=1e4, min_mass=1e-12, max_mass=1e9, max_speed=1e4)
+    """Measured with the accurate preset (docs/engines/pybullet.md): a sliding sphere
+    within 1.5e-16 of newton-lcp from radius 1e-5 m to 1e5 m, 1e-12 to 1e9 kg and
+    1e-6 to 1e4 m/s; off by 0.08 C0 at radius 1e-6 m or 1e5 m/s, by 0.5 at 1e12 kg;
+    a rod 2e-5 m thick off by 0.65, one 2e-4 m thick within 6e-16."""
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 1e-15, "sticking": 1e-15},  # measured 4.4e-16, 6.7e-16
+            "default": {"sliding": 0.2, "sticking": 0.2},  # measured 0.10, 0.13
+        }
+    )
     CACHE_SIZE = 4
 
     def __init__(self) -> None:

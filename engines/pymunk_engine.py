@@ -375,7 +375,16 @@ class PymunkEngine(EngineBase[_World]):
 
     name = "pymunk"
     PARAMS = SCHEMA
-    LIMITS = Limits(min_size=1e-4, max_size=1e3, min_mass=1e-6, max_mass=1e6, max_speed=1e3)
+    LIMITS = Limits(min_size=1e-5, max_size=1e5, min_mass=1e-12, max_mass=1e12, max_speed=1e5)
+    """Measured with the accurate preset (docs/engines/pymunk.md): a sliding sphere
+    of radius 1e-9..1e5 m, mass 1e-12..1e12 kg, speed 1e-6..1e5 m/s within 2e-16 of
+    newton-lcp; a rod 2e-6 m thick is off by 0.65 C0, one 2e-5 m thick within 2e-16."""
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 1e-11, "sticking": 1e-11},  # measured 4.6e-12, 3.4e-12
+            "default": {"sliding": 0.5, "sticking": 0.5},  # measured 0.39, 0.30
+        }
+    )
 
     @property
     def version(self) -> str:

@@ -558,6 +558,11 @@ class EngineBase(abc.ABC, Generic[W]):
     """True if the engine has one friction coefficient (``mu_static`` is noted as ignored)."""
     CACHE_SIZE: ClassVar[int] = 8
     """Worlds kept per adapter class, least recently used dropped first."""
+    ACCURACY: ClassVar[Mapping[str, Mapping[str, float]]] = MappingProxyType({})
+    """Recorded bound, per preset and regime (sliding, sticking), on the velocity
+    error over C0 against newton-lcp on the registry's single-mode scenes (not
+    tagged hard): a measurement, rounded up to 1, 2 or 5; the conformance suite
+    holds the engine to it."""
 
     _worlds: ClassVar[OrderedDict[Hashable, Any]]
     _lock: ClassVar[threading.Lock]

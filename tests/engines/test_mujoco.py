@@ -202,9 +202,7 @@ def test_engine_protocol_and_presets() -> None:
     assert presets["default"].params == {}
 
 
-def test_unknown_param_is_rejected_naming_it() -> None:
-    with pytest.raises(ValueError, match=r"bogus.*accepted:.*solref"):
-        ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, bogus=1))
+def test_a_bad_param_value_is_rejected_naming_it() -> None:
     with pytest.raises(ValueError, match="cone"):
         ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, cone="round"))
 
@@ -329,34 +327,38 @@ def test_floating_while_sliding(name: str) -> None:
     x1 = truth_body(scene).x
     extra = (b.v - b.omega * x1) - scene.e * o.C0
     assert extra == pytest.approx(scene.mu * abs(rep.slip[-1]), rel=1e-5)
-    assert any("floating while sliding" in n for n in rep.notes)
+    assert any("floats while sliding" in n for n in rep.notes)
 
 
 @pytest.mark.parametrize(
     ("cone", "solver", "impratio"),
-    [
-        (c, s, i)
-        for c, s, i in itertools.product(("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0))
-        if not (c == "elliptic" and s == "PGS" and i == 100.0)
-    ],
+    list(itertools.product(("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0))),
 )
 def test_floating_survives_every_cone_solver_impratio(cone: str, solver: str, impratio: float) -> None:
     """No cone, solver or impratio removes the spurious normal velocity (measured:
-    elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s)."""
+    elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s).
+    PGS runs with MuJoCo's own body weights (it refuses the scaled ones)."""
     scene = SLIDING["sphere-slide"]
-    rep = ENGINE.replay(scene, with_params(ACCURATE, cone=cone, solver=solver, impratio=impratio))
+    weights = {"invweight_scale": 1.0} if solver == "PGS" else {}
+    rep = ENGINE.replay(scene, with_params(ACCURATE, cone=cone, solver=solver, impratio=impratio, **weights))
     extra = rep.bodies[0].v - scene.e * 1.0
     assert extra > 0.9 * scene.mu * abs(rep.slip[-1])
     assert extra > 0.3
 
 
-def test_pgs_elliptic_high_impratio_drops_friction_instead() -> None:
-    """The one combination without floating (elliptic, PGS, impratio 100) applies no
-    friction at all within 100 iterations: u keeps its approach value."""
+def test_pgs_refuses_scaled_body_weights() -> None:
+    """Scaled ``body_invweight0`` with PGS, an elliptic cone and impratio 100
+    applied no friction at all to the sliding sphere (u' = 3.000000, measured
+    with MuJoCo 4.0.1); with MuJoCo's own weights the same settings give
+    u' = 2.4525, the value of Newton and CG. The adapter refuses the scaling
+    with PGS, naming the key."""
     scene = SLIDING["sphere-slide"]
-    rep = ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0))
-    assert rep.bodies[0].u == pytest.approx(3.0, abs=1e-3)
-    assert rep.bodies[0].v == pytest.approx(scene.e, abs=1e-3)
+    with pytest.raises(ValueError, match="invweight_scale"):
+        ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0))
+    own = ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0, invweight_scale=1.0))
+    newton = ENGINE.replay(scene, ACCURATE)
+    assert own.bodies[0].u == pytest.approx(2.4525, abs=1e-4)
+    assert own.bodies[0].u == pytest.approx(newton.bodies[0].u, abs=1e-4)
 
 
 @pytest.mark.parametrize("e", [0.2, 0.9])
@@ -471,36 +473,6 @@ def test_compliant_calibration_reproduces_e(dt: float) -> None:
 
 def test_compliant_calibration_depends_on_dt() -> None:
     assert abs(calibrated_dampratio(0.5, 1e-4, 2e-3) - calibrated_dampratio(0.5, 5e-4, 2e-3)) > 1e-3
-
-
-def test_no_contact_within_budget_is_an_error() -> None:
-    scene = Scene(
-        "away",
-        (
-            SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.2), 0.0, (0.0, 1.0), 0.0),
-            SceneBody(Ground()),
-        ),
-        0.5,
-        0.3,
-    )
-    with pytest.raises(EngineError, match="no contact"):
-        ENGINE.replay(scene, Settings(dt=1e-3, max_steps=50))
-
-
-def test_no_separation_within_budget_is_an_error() -> None:
-    with pytest.raises(EngineError, match="no separation"):
-        ENGINE.replay(disk(0.0, -1.0, 0.0), Settings(dt=0.002, iterations=100, max_steps=5))
-
-
-def test_tunnelling_is_an_error() -> None:
-    with pytest.raises(EngineError, match="tunnelling"):
-        ENGINE.replay(disk(0.0, -200.0, 0.0, r=0.01), DEFAULT)
-
-
-def test_mu_static_is_noted() -> None:
-    scene = Scene("ms", disk(1.0, -1.0, 0.0).bodies, 0.5, 0.3, mu_static=0.6)
-    rep = ENGINE.replay(scene, ACCURATE)
-    assert any("mu_static" in n for n in rep.notes)
 
 
 def test_two_free_spheres_body_one_is_listed_first() -> None:
@@ -628,7 +600,7 @@ def test_registry_accurate_is_the_convex_one_step_model(name: str) -> None:
     pair = not any(isinstance(b.shape, Ground) for b in scene.bodies)
     key = ("accurate", "sliding-convex-collider") if pair else ("accurate", "sliding")
     assert worst / scale < TOLERANCES[key]["convex"]
-    assert any("floating while sliding" in n for n in rep.notes)
+    assert any("floats while sliding" in n for n in rep.notes)
 
 
 def test_gravity_impulse_is_not_counted_as_contact() -> None:

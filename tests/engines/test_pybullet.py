@@ -307,12 +307,6 @@ def test_friction_above_bullet_clamp_is_rejected(engine: PybulletEngine) -> None
         engine.replay(ball(1.0, -2.0, 0.0, mu=12.0))
 
 
-def test_mu_static_is_noted(engine: PybulletEngine) -> None:
-    scene = Scene("b", ball(1.0, -2.0, 0.0).bodies, 0.5, 0.3, mu_static=0.5)
-    replay = engine.replay(scene, engine.presets()["accurate"])
-    assert any("mu_static" in n for n in replay.notes)
-
-
 # ---------------------------------------------------------------- distortions
 NO_DAMPING = {"linearDamping": 0.0, "angularDamping": 0.0}
 
@@ -429,9 +423,7 @@ def test_adapter_bodies_have_their_mass(engine: PybulletEngine, preset: str) -> 
 
 
 # ---------------------------------------------------------------- settings and failures
-def test_unknown_params_are_rejected(engine: PybulletEngine) -> None:
-    with pytest.raises(ValueError, match="bogus.*accepted: .*contactSlop"):
-        engine.replay(SCENES["ball-slide"], Settings(params={"bogus": 1.0}))
+def test_bad_param_values_are_rejected(engine: PybulletEngine) -> None:
     with pytest.raises(ValueError, match="contactERP"):
         engine.replay(SCENES["ball-slide"], Settings(params={"contactERP": "high"}))
 
