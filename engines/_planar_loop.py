@@ -85,9 +85,9 @@ LOOP_PARAMS: Mapping[str, Param] = {
     "lead_in": Param(
         "touching",
         *choice("touching", "exact"),
-        "'touching': start at the scene pose (the first contact is seen as the engine first "
-        "sees it); 'exact': start one step of motion back and lead_in_depth deeper along the "
-        "normal, so that the contact is first seen at the scene pose",
+        "'touching': start at the scene pose (contact is seen when the engine counts touching "
+        "as contact, else a step of motion deeper); 'exact': start lead_in_depth deeper along "
+        "the normal, so that the first step sees the contact at the scene pose",
     ),
     "lead_in_depth": Param(1e-9, *number(0.0), "overlap at which the exact lead-in sees contact, m"),
     "separation_steps": Param(SEPARATED_STEPS, *number(1, integer=True), "steps without impulse that end the impact"),
@@ -103,9 +103,12 @@ def free_bodies(scene: Scene) -> tuple[int, ...]:
     return tuple(i for i, b in enumerate(scene.bodies) if not isinstance(b.shape, Ground))
 
 
-def start_states(scene: Scene, params: Mapping[str, Any], dt: float) -> list[State]:
-    """Initial states of the free bodies for the lead-in of ``params`` (the
-    ``exact`` lead-in needs a scene that starts touching; otherwise it is ``touching``)."""
+def start_states(scene: Scene, params: Mapping[str, Any]) -> list[State]:
+    """Initial states of the free bodies for the lead-in of ``params``: the scene
+    pose, and for the ``exact`` lead-in body 1 moved ``lead_in_depth`` deeper
+    along the contact normal (these engines detect contact at the pose a step
+    starts from, so the first step then sees it at the scene pose; a scene
+    that does not start touching is left as it is)."""
     states: list[State] = [
         (
             float(b.position[0]),
@@ -128,7 +131,7 @@ def start_states(scene: Scene, params: Mapping[str, Any], dt: float) -> list[Sta
     for i, (x, y, a, u, v, w) in zip(free_bodies(scene), states):
         if i == where.index1:
             x, y = x - depth * where.normal[0], y - depth * where.normal[1]
-        out.append((x - u * dt, y - v * dt, a - w * dt, u, v, w))
+        out.append((x, y, a, u, v, w))
     return out
 
 

@@ -260,6 +260,16 @@ class Box2dEngine(EngineBase[_World]):
     PARAMS = SCHEMA
     LIMITS = Limits(max_speed=100.0)
     """Box2D clamps a body's motion to ``b2_maxTranslation`` = 2 m per step: 120 m/s at 60 Hz."""
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 1e-5, "sticking": 1e-5},  # measured 6.7e-6, 6.8e-6 (float32, 1e-6 m lead-in)
+            "default": {"sliding": 1.0, "sticking": 1.0},  # measured 0.50, 0.50: no bounce at C0 = 1 m/s
+        }
+    )
+    """Velocity error over C0 against newton-lcp on the single-mode registry scenes, per preset and regime."""
+    CONTINUOUS_COLLISION = True
+    """The default preset finds a dynamic body's time of impact on static bodies
+    (``continuous``): a fast body that would pass the ground in one step is caught."""
 
     @property
     def version(self) -> str:
@@ -315,7 +325,7 @@ class Box2dEngine(EngineBase[_World]):
         if world.used:
             world.rebuild()
         world.used = True
-        world.place(start_states(scene, params, settings.dt))
+        world.place(start_states(scene, params))
 
     def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         trace = run_world(world, scene, settings, params)

@@ -4,9 +4,12 @@ DART's contact model, read from its ``ContactConstraint.cpp`` and
 ``BoxedLcpConstraintSolver.cpp`` and measured with this adapter:
 
 - all contacts of a step form one boxed LCP, solved by Dantzig's pivoting
-  method (projected Gauss-Seidel as the fallback); friction is a box of two
+  method with projected Gauss-Seidel as the fallback; friction is a box of two
   tangent directions, ``|f_t| <= mu f_n`` each; in a planar scene one of them
-  lies in the plane (the other pushes against the joint);
+  lies in the plane and the other (out of the plane) has no response under the
+  PlanarJoint, so its LCP row is singular: **Dantzig fails on every planar
+  contact** (its solution holds NaN) and every answer is the PGS fallback's
+  (30 sweeps, stopping at a change of 1e-6 absolute or 1e-3 relative);
 - restitution is Newton's, from the relative normal velocity at the start of
   the step, but only when ``e |v_n|`` exceeds 0.1 m/s
   (``DART_BOUNCING_VELOCITY_THRESHOLD``, a compile-time constant) and never
@@ -27,8 +30,8 @@ velocities K times the scene's and time steps K times shorter, which lowers
 the bounce threshold to 0.1/K m/s and the bounce cap to 100/K m/s.
 
 Settings ``params`` (see :data:`PARAMS`): ``collision_detector`` (``fcl``,
-``dart``, ``bullet``, ``ode``), ``lcp_solver`` (``dantzig`` or ``pgs``, whose
-iteration count is ``Settings.iterations``), ``split_impulse``, ``time_scale``,
+``dart``, ``bullet``, ``ode``), ``pgs_tolerance`` (the fallback PGS's relative
+stop; its sweeps are ``Settings.iterations``), ``split_impulse``, ``time_scale``,
 ``depth`` (extent along z of boxes, m) and the procedure's ``lead_in``,
 ``lead_in_depth``, ``separation_steps``.
 """
@@ -71,7 +74,7 @@ _DETECTORS = {
 SCHEMA: Mapping[str, Param] = MappingProxyType(
     {
         "collision_detector": Param("fcl", *choice(*_DETECTORS), "DART's collision detector"),
-        "lcp_solver": Param("dantzig", *choice("dantzig", "pgs"), "boxed LCP solver (pgs: Settings.iterations)"),
+        "pgs_tolerance": Param(1e-3, *number(0.0), "PGS stops when no impulse changes by more than this fraction"),
         "split_impulse": Param(False, *flag(), "overlap correction on positions only"),
         "time_scale": Param(1.0, *number(0.0, open_lo=True), "engine velocities over the scene's (module docstring)"),
         "depth": Param(0.1, *number(0.0, open_lo=True), "extent of boxes along z, m"),
@@ -132,9 +135,11 @@ class _World:
         solver = world.getConstraintSolver()
         solver.setCollisionDetector(_DETECTORS[params["collision_detector"]]())
         solver.setSplitImpulseEnabled(bool(params["split_impulse"]))
-        if params["lcp_solver"] == "pgs":
-            option = dartpy.constraint.PgsBoxedLcpSolverOption(settings.iterations, 0.0, 0.0)
-            solver.setBoxedLcpSolver(dartpy.constraint.PgsBoxedLcpSolver(option))
+        # Dantzig fails on every planar contact (module docstring): the fallback
+        # PGS answers, with at most Settings.iterations sweeps (DART's 30 by
+        # default), stopping at DART's 1e-6 absolute change or pgs_tolerance.
+        option = dartpy.constraint.PgsBoxedLcpSolverOption(settings.iterations, 1e-6, float(params["pgs_tolerance"]))
+        solver.getSecondaryBoxedLcpSolver().setOption(option)
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
             skeleton = dartpy.dynamics.Skeleton(f"body{i}")
@@ -233,6 +238,13 @@ class DartEngine(EngineBase[_World]):
 
     name = "dart"
     PARAMS = SCHEMA
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 2e-5, "sticking": 5e-5},  # measured 1.6e-5, 2.2e-5 (the CFM)
+            "default": {"sliding": 5e-3, "sticking": 1e-2},  # measured 3.2e-3, 6.9e-3
+        }
+    )
+    """Velocity error over C0 against newton-lcp on the single-mode registry scenes, per preset and regime."""
 
     @property
     def version(self) -> str:
@@ -245,25 +257,31 @@ class DartEngine(EngineBase[_World]):
         first overlap seen at the scene pose."""
         return MappingProxyType(
             {
-                "default": Settings(dt=1e-3, iterations=10, max_steps=5000, params=dict(PARAMS), preset="default"),
+                "default": Settings(dt=1e-3, iterations=30, max_steps=5000, params=dict(PARAMS), preset="default"),
                 "accurate": Settings(
                     dt=1e-4,
                     iterations=100,
                     max_steps=20000,
-                    params={**PARAMS, "split_impulse": True, "time_scale": 20.0, "lead_in": "exact"},
+                    params={
+                        **PARAMS,
+                        "split_impulse": True,
+                        "time_scale": 20.0,
+                        "pgs_tolerance": 0.0,
+                        "lead_in": "exact",
+                    },
                     preset="accurate",
                 ),
             }
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x (Dantzig; PGS with 10 or 100 iterations; Dantzig with split
-        impulses and time scale 20): 20 settings, exact lead-in."""
+        """Time step x (PGS with 5, 30 or 100 iterations; 30 with split impulses
+        and time scale 20): 20 settings, exact lead-in."""
         base = self.presets()["default"]
         rungs = []
         for dt in SWEEP_DTS:
-            for solver, iterations in (("dantzig", 10), ("pgs", 10), ("pgs", 100)):
-                rungs.append(sweep_rung(base, dt=dt, iterations=iterations, lcp_solver=solver, lead_in="exact"))
+            for iterations in (5, 30, 100):
+                rungs.append(sweep_rung(base, dt=dt, iterations=iterations, lead_in="exact"))
             rungs.append(sweep_rung(base, dt=dt, split_impulse=True, time_scale=20.0, lead_in="exact"))
         return tuple(rungs)
 
@@ -275,7 +293,7 @@ class DartEngine(EngineBase[_World]):
 
     def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """Pose the bodies for the lead-in (DART keeps no contact state between steps)."""
-        world.place(start_states(scene, params, settings.dt))
+        world.place(start_states(scene, params))
 
     def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         trace = run_world(world, scene, settings, params)

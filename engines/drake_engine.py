@@ -379,6 +379,13 @@ class DrakeEngine(EngineBase[_Plant]):
 
     name = "drake"
     PARAMS = SCHEMA
+    ACCURACY = MappingProxyType(
+        {
+            "accurate": {"sliding": 2e-3, "sticking": 1e-2},  # measured 1.3e-3, 9.9e-3 (compliance)
+            "default": {"sliding": 1.0, "sticking": 0.5},  # measured 0.59, 0.49: no restitution
+        }
+    )
+    """Velocity error over C0 against newton-lcp on the single-mode registry scenes, per preset and regime."""
 
     @property
     def version(self) -> str:
@@ -419,7 +426,7 @@ class DrakeEngine(EngineBase[_Plant]):
     def reset(self, world: _Plant, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """A fresh context on the plant, posed for the lead-in."""
         world.world = _World(world, settings.dt, free_bodies(scene).index(contact_pair(scene)[0]))
-        world.world.place(start_states(scene, params, settings.dt))
+        world.world.place(start_states(scene, params))
 
     def run(self, world: _Plant, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         context = world.world

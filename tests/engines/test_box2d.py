@@ -124,6 +124,21 @@ def test_two_thin_rods_are_unsupported_with_the_skin() -> None:
     assert caught.value.category == "unsupported"
 
 
+def test_the_time_of_impact_catches_a_fast_body() -> None:
+    """A 1 cm disk 5 cm above the ground at 100 m/s with 10 ms steps would pass
+    the ground in one step (to 0.95 m deep); Box2D's continuous collision, on by
+    default, stops it at the surface and the bounce is Newton's e C0 = 50 m/s.
+    Without it the disk tunnels and the replay is an error."""
+    fast = Scene(
+        "fast", (SceneBody(Disk(0.01), 1.0, (0.0, 0.06), 0.0, (0.0, -100.0), 0.0), SceneBody(Ground())), 0.5, 0.3
+    )
+    settings = replace(DEFAULT, dt=1e-2, max_steps=200)
+    assert ENGINE.replay(fast, settings).bodies[0].v == pytest.approx(50.0, abs=1e-4)
+    with pytest.raises(EngineError) as caught:
+        ENGINE.replay(fast, replace(settings, params={**DEFAULT.params, "continuous": False}))
+    assert caught.value.category == "tunnelled"
+
+
 def test_unknown_params_are_rejected_by_name() -> None:
     with pytest.raises(ValueError, match="velocity_threshold"):
         ENGINE.replay(drop(2.0), replace(DEFAULT, params={"velocity_threshold": 0.0}))

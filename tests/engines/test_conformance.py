@@ -176,6 +176,8 @@ def test_tunnelling_is_an_engine_error(engine) -> None:  # type: ignore[no-untyp
     """A 1 cm disk 5 cm above the ground (beyond any engine's contact margin) at
     100 m/s with a 10 ms step moves 1 m per step: it is first seen 0.95 m deep,
     47 times its own width past the surface."""
+    if getattr(type(engine), "CONTINUOUS_COLLISION", False):
+        pytest.skip(f"{engine.name} finds the time of impact by default: nothing tunnels (its own tests)")
     fast = sliding_sphere(
         bodies=(SceneBody(Disk(0.01, "sphere"), 1.0, (0.0, 0.06), 0.0, (0.0, -100.0), 0.0), Ground_())
     )
