@@ -41,9 +41,18 @@ from impactbench.engine_api import (
     contact_pair,
     number,
 )
-from impactbench.scene import Ground, Scene, contact
+from impactbench.scene import Contact, Ground, Scene, contact
 
-__all__ = ["LOOP_PARAMS", "ContactPoint", "State", "World", "free_bodies", "run_world", "start_states"]
+__all__ = [
+    "LOOP_PARAMS",
+    "ContactPoint",
+    "State",
+    "World",
+    "free_bodies",
+    "run_world",
+    "scene_contact",
+    "start_states",
+]
 
 State = tuple[float, float, float, float, float, float]
 """One free body: x, y (m), angle (rad), u, v (m/s), omega (rad/s), world frame, scene units."""
@@ -98,6 +107,22 @@ _QUIET = 1e-12
 """A step whose momentum change is below this fraction of the largest so far carries no impulse."""
 
 
+_LAST_CONTACT: list[tuple[Scene, Contact | None]] = []
+
+
+def scene_contact(scene: Scene) -> Contact | None:
+    """:func:`impactbench.scene.contact` of the scene, or None when it does not
+    start touching (remembered for the last scene object, which is immutable)."""
+    if _LAST_CONTACT and _LAST_CONTACT[0][0] is scene:
+        return _LAST_CONTACT[0][1]
+    try:
+        where: Contact | None = contact(scene)
+    except ValueError:
+        where = None
+    _LAST_CONTACT[:] = [(scene, where)]
+    return where
+
+
 def free_bodies(scene: Scene) -> tuple[int, ...]:
     """Scene indices of the free bodies."""
     return tuple(i for i, b in enumerate(scene.bodies) if not isinstance(b.shape, Ground))
@@ -120,11 +145,8 @@ def start_states(scene: Scene, params: Mapping[str, Any]) -> list[State]:
         )
         for b in (scene.bodies[i] for i in free_bodies(scene))
     ]
-    if params["lead_in"] != "exact":
-        return states
-    try:
-        where = contact(scene)
-    except ValueError:
+    where = scene_contact(scene) if params["lead_in"] == "exact" else None
+    if where is None:
         return states
     depth = float(params["lead_in_depth"])
     out: list[State] = []
@@ -235,15 +257,12 @@ def _readout(
 def _frame(scene: Scene, first: ContactPoint | None) -> tuple[float, float, float, float]:
     """Contact point and normal into body 1: the scene's when it starts
     touching (:func:`impactbench.scene.contact`), else the engine's first contact."""
-    try:
-        where = contact(scene)
-    except ValueError:
-        if first is None:
-            raise EngineError(
-                "the bodies' momentum changed without a contact the engine reports", category="diverged"
-            ) from None
-        return first.x, first.y, first.nx, first.ny
-    return (*where.point, *where.normal)
+    where = scene_contact(scene)
+    if where is not None:
+        return (*where.point, *where.normal)
+    if first is None:
+        raise EngineError("the bodies' momentum changed without a contact the engine reports", category="diverged")
+    return first.x, first.y, first.nx, first.ny
 
 
 def _local(position: tuple[float, float], angle: float, px: float, py: float) -> tuple[float, float]:

@@ -64,9 +64,9 @@ from impactbench.engine_api import (
     sweep_rung,
 )
 from impactbench.routh import approach_velocities
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, contact, radius_of_gyration
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, radius_of_gyration
 
-from ._planar_loop import LOOP_PARAMS, ContactPoint, State, run_world, start_states
+from ._planar_loop import LOOP_PARAMS, ContactPoint, State, run_world, scene_contact, start_states
 
 __all__ = ["PARAMS", "Box2dEngine", "Material", "material"]
 
@@ -219,24 +219,37 @@ def _capsule(half: float, r: float, skin: float) -> list[Any]:
     return [b2.b2CircleShape(radius=r, pos=(-half, 0.0)), b2.b2CircleShape(radius=r, pos=(half, 0.0)), core]
 
 
+def _frame_of(body: Any) -> tuple[float, float, float, float]:
+    """(x, y, cos, sin) of a body's transform, as plain floats."""
+    p, a = body.position, body.angle
+    return p[0], p[1], math.cos(a), math.sin(a)
+
+
+def _apply(f: tuple[float, float, float, float], point: Any) -> tuple[float, float]:
+    x, y, c, s = f
+    return x + c * point[0] - s * point[1], y + s * point[0] + c * point[1]
+
+
 def _manifold_depth(c: Any) -> float:
     """Deepest overlap of a contact's manifold points, m (``b2WorldManifold::Initialize``'s
     separation with the sign turned: both radii less the points' distance along the normal)."""
     m = c.manifold
     fa, fb = c.fixtureA, c.fixtureB
     ra, rb = fa.shape.radius, fb.shape.radius
-    xa, xb = fa.body.transform, fb.body.transform
-    if m.type_ == b2.b2Manifold.e_circles:
-        pa, pb = xa * m.localPoint, xb * m.points[0].localPoint
+    xa, xb = _frame_of(fa.body), _frame_of(fb.body)
+    kind = m.type_
+    if kind == b2.b2Manifold.e_circles:
+        pa, pb = _apply(xa, m.localPoint), _apply(xb, m.points[0].localPoint)
         return ra + rb - math.hypot(pb[0] - pa[0], pb[1] - pa[1])
-    plane_xf, clip_xf = (xa, xb) if m.type_ == b2.b2Manifold.e_faceA else (xb, xa)
-    normal = plane_xf.R * m.localNormal
-    plane = plane_xf * m.localPoint
+    plane_xf, clip_xf = (xa, xb) if kind == b2.b2Manifold.e_faceA else (xb, xa)
+    n_local = m.localNormal
+    _, _, co, si = plane_xf
+    nx, ny = co * n_local[0] - si * n_local[1], si * n_local[0] + co * n_local[1]
+    px, py = _apply(plane_xf, m.localPoint)
     deepest = -math.inf
     for point in m.points[: m.pointCount]:
-        clip = clip_xf * point.localPoint
-        d = (clip[0] - plane[0]) * normal[0] + (clip[1] - plane[1]) * normal[1]
-        deepest = max(deepest, ra + rb - d)
+        cx, cy = _apply(clip_xf, point.localPoint)
+        deepest = max(deepest, ra + rb - ((cx - px) * nx + (cy - py) * ny))
     return deepest
 
 
@@ -335,9 +348,8 @@ class Box2dEngine(EngineBase[_World]):
 
 def _threshold_notes(scene: Scene, k: float) -> list[str]:
     """A note when the approach is below Box2D's velocity threshold (in scene units)."""
-    try:
-        where = contact(scene)
-    except ValueError:
+    where = scene_contact(scene)
+    if where is None:
         return []
     c0 = approach_velocities(where.body1, where.body2)[1]
     if scene.e > 0 and c0 * k <= VELOCITY_THRESHOLD:

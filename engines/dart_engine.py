@@ -59,9 +59,9 @@ from impactbench.engine_api import (
     sweep_rung,
 )
 from impactbench.routh import approach_velocities
-from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, contact, radius_of_gyration
+from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, radius_of_gyration
 
-from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
+from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, scene_contact, start_states
 
 __all__ = ["BOUNCE_THRESHOLD", "PARAMS", "DartEngine", "Material", "material"]
 
@@ -226,11 +226,8 @@ def _shapes(shape: Any, depth: float) -> list[tuple[Any, tuple[float, float]]]:
 
 def _approach(scene: Scene) -> float | None:
     """Approach speed C0 of a touching scene (eq. 10), m/s; None when it does not start touching."""
-    try:
-        where = contact(scene)
-    except ValueError:
-        return None
-    return approach_velocities(where.body1, where.body2)[1]
+    where = scene_contact(scene)
+    return None if where is None else approach_velocities(where.body1, where.body2)[1]
 
 
 class DartEngine(EngineBase[_World]):

@@ -79,7 +79,8 @@ def test_the_calibration_gives_the_scene_e(approximation: str) -> None:
 
 def test_the_calibration_depends_on_solver_and_steps() -> None:
     """The dissipation that gives e = 0.5 differs between solvers and steps per
-    contact (measured: TAMSI 1.06 / C0 at 20 steps, continuous 1.43 / C0)."""
+    contact (measured: d C0 = 0.98 for TAMSI at 20 steps, 1.35 at 100, 1.43 for
+    the continuous plant)."""
     tamsi_20, _ = calibration("tamsi", 20, 0.5)
     tamsi_100, _ = calibration("tamsi", 100, 0.5)
     continuous, _ = calibration("continuous", 20, 0.5)
@@ -88,12 +89,14 @@ def test_the_calibration_depends_on_solver_and_steps() -> None:
 
 
 def test_a_discrete_solver_cannot_reach_every_e() -> None:
-    """TAMSI's implicit step damps even an undamped contact: at 20 steps per
-    contact the bounce is at most 0.80 (measured 0.8028), so e = 0.9 is out of
-    reach, and the replay says so."""
+    """TAMSI's implicit step damps even an undamped contact: implicit Euler
+    shrinks an oscillator's amplitude by 1/sqrt(1 + h**2) per step (h = omega dt
+    = pi / N), so over the N = 20 steps of the half-period the bounce is at most
+    (1 + (pi/20)**2)**-10 = 0.7837 (measured 0.7834), and e = 0.9 is out of
+    reach; the replay says so."""
     dissipation, reached = calibration("tamsi", 20, 0.9)
     assert dissipation == 0.0
-    assert 0.75 < reached < 0.85
+    assert reached == pytest.approx((1.0 + (math.pi / 20) ** 2) ** -10, abs=2e-3)
     replay = ENGINE.replay(drop(2.0, e=0.9), calibrated("tamsi"))
     assert any("not reached" in note for note in replay.notes)
 
