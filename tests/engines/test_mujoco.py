@@ -531,12 +531,17 @@ def test_contact_force_agrees_with_momentum_for_one_contact() -> None:
 
 def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:
     """Cylinder (several contacts along its depth), near-hard accurate preset: the
-    summed contact forces disagree with the momentum change, which is what the
-    adapter reports (I_N = 1.5 = (1 + e)*m*C0 exactly for this sticking impact)."""
+    adapter reports the momentum change (I_N = 1.5 = (1 + e)*m*C0 exactly for this
+    sticking impact) whatever the split of the contact forces. The summed
+    mj_contactForce disagrees with it in MuJoCo 4.0.1 (measured: off by more than
+    0.1 N s, 2.466 vs 1.5); MuJoCo 3.3.5's cylinder-plane collider makes two
+    contacts whose forces sum to 1.49999995 (measured), so the split is checked
+    only from 4.0 on."""
     scene = STICKING["cylinder-stick"]
     rep = ENGINE.replay(scene, ACCURATE)
     assert rep.impulse_normal == pytest.approx(1.5, abs=1e-6)
-    assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
+    if int(mujoco.__version__.split(".")[0]) >= 4:
+        assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
 
 
 def convex_outcome(b1: ib.Body, b2: ib.Body, e: float, mu: float) -> tuple[ib.Body, ib.Body]:
