@@ -23,6 +23,7 @@ bench: $(STAMP)
 
 bench-speed: $(STAMP)
 	$(BIN)/python benchmarks/bench_solver.py
+	$(BIN)/python benchmarks/bench_engines.py
 	$(BIN)/python benchmarks/bench_pymunk.py
 	$(BIN)/python benchmarks/bench_pybullet.py
 	$(BIN)/python benchmarks/bench_mujoco.py

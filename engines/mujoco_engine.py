@@ -565,6 +565,14 @@ class MujocoEngine(EngineBase[_Built]):
         mujoco.mj_getState(model, data, initial, _STATE)
         return _Built(model, data, o, qadr, sadr, gid1, closest, initial)
 
+    def bare_loop(self, world: _Built, settings: Settings, steps: int) -> float:
+        """``steps`` bare ``mj_step`` calls, s (the readout sensors are part of the model)."""
+        step, model, data = mujoco.mj_step, world.model, world.data
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(model, data)
+        return time.perf_counter() - t0
+
     def reset(self, world: _Built, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """Everything mj_step reads back to the compiled model's initial state (the
         divergence counters too), then the scene's poses and velocities."""

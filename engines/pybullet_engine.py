@@ -425,6 +425,14 @@ class PybulletEngine(EngineBase[_World]):
             raise
         return _World(client=client, body_ids=ids, free=free)
 
+    def bare_loop(self, world: _World, settings: Settings, steps: int) -> float:
+        """``steps`` bare ``stepSimulation`` calls, s."""
+        step, cid = pybullet.stepSimulation, world.client
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(physicsClientId=cid)
+        return time.perf_counter() - t0
+
     @staticmethod
     def release(world: _World) -> None:
         if pybullet.isConnected(world.client):

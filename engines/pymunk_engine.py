@@ -435,6 +435,14 @@ class PymunkEngine(EngineBase[_World]):
             *(sweep_rung(base, dt=dt, iterations=100, **exact) for dt in (1.0 / 60.0, 1e-3, 1e-4, 1e-5)),
         )
 
+    def bare_loop(self, world: _World, settings: Settings, steps: int) -> float:
+        """``steps`` bare ``cpSpaceStep`` calls, s."""
+        step, ptr, dt = _cp.cpSpaceStep, world.space_ptr, settings.dt
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(ptr, dt)
+        return time.perf_counter() - t0
+
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
         return _family(scene, settings, params)
 

@@ -602,6 +602,11 @@ class EngineBase(abc.ABC, Generic[W]):
     def run(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         """The stepping loop with its readout (rules in the module docstring)."""
 
+    def bare_loop(self, world: W, settings: Settings, steps: int) -> float:
+        """Wall time, s, of ``steps`` plain engine steps of a reset world with no
+        readout (for the speed benchmark's loop/bare ratio; optional)."""
+        raise NotImplementedError(f"{self.name}: no bare loop for the speed benchmark")
+
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
         """What a built world depends on besides poses and velocities: replays
         with equal keys share a world. Default: shapes, masses, k, material,
