@@ -37,6 +37,7 @@ iteration count.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -339,6 +340,13 @@ class Box2dEngine(EngineBase[_World]):
             world.rebuild()
         world.used = True
         world.place(start_states(scene, params))
+
+    def bare_loop(self, world: _World, settings: Settings, steps: int) -> float:
+        step, dt, n, p = world.world.Step, world.dt, world.iterations, world.position_iterations
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(dt, n, p)
+        return time.perf_counter() - t0
 
     def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         trace = run_world(world, scene, settings, params)

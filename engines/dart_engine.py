@@ -38,6 +38,7 @@ stop; its sweeps are ``Settings.iterations``), ``split_impulse``, ``time_scale``
 
 from __future__ import annotations
 
+import time
 from collections.abc import Hashable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -291,6 +292,13 @@ class DartEngine(EngineBase[_World]):
     def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """Pose the bodies for the lead-in (DART keeps no contact state between steps)."""
         world.place(start_states(scene, params))
+
+    def bare_loop(self, world: _World, settings: Settings, steps: int) -> float:
+        step = world.world.step
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step()
+        return time.perf_counter() - t0
 
     def run(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         trace = run_world(world, scene, settings, params)

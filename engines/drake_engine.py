@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections.abc import Hashable, Mapping
 from importlib.metadata import version as _package_version
 from types import MappingProxyType
@@ -240,15 +241,14 @@ class _World:
         return out
 
     def contact(self) -> ContactPoint | None:
-        results = self.p.plant.get_contact_results_output_port().Eval(self.context)
-        if results.num_point_pair_contacts() == 0:
+        """The deepest point pair of the scene graph's penetration query (geometry
+        only: the plant's contact results would solve the contact again)."""
+        query = self.p.plant.get_geometry_query_input_port().Eval(self.context)
+        pairs = query.ComputePointPairPenetration()
+        if not pairs:
             return None
-        info = max(
-            (results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts())),
-            key=lambda c: c.point_pair().depth,
-        )
-        pair = info.point_pair()
-        px, py, _ = info.contact_point()
+        pair = max(pairs, key=lambda c: c.depth)
+        px, py = 0.5 * (pair.p_WCa[0] + pair.p_WCb[0]), 0.5 * (pair.p_WCa[1] + pair.p_WCb[1])
         nx, ny, _ = pair.nhat_BA_W
         x1, y1 = self.states()[self.body1][:2]
         if nx * (x1 - px) + ny * (y1 - py) < 0.0:
@@ -427,6 +427,17 @@ class DrakeEngine(EngineBase[_Plant]):
         """A fresh context on the plant, posed for the lead-in."""
         world.world = _World(world, settings.dt, free_bodies(scene).index(contact_pair(scene)[0]))
         world.world.place(start_states(scene, params))
+
+    def bare_loop(self, world: _Plant, settings: Settings, steps: int) -> float:
+        context = world.world
+        if context is None:
+            raise EngineError("drake: bare_loop() without reset()", category="crashed")
+        step = context.step
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step()
+        world.world = None
+        return time.perf_counter() - t0
 
     def run(self, world: _Plant, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         context = world.world
