@@ -29,7 +29,7 @@ threshold to 1/K m/s in scene units; states are divided by K on the way back.
 Settings ``params`` (see :data:`PARAMS`): ``polygon_radius`` (m, the skin of
 boxes and of the ground, Box2D's 0.01 by default), ``time_scale``,
 ``position_iterations``, ``warm_starting``, ``continuous`` (Box2D's
-time-of-impact sub-steps) and the procedure's ``lead_in``, ``lead_in_depth``,
+time-of-impact sub-steps) and the loop's ``lead_in``, ``lead_in_depth``,
 ``separation_steps``. ``iterations`` is Box2D's velocity
 iteration count.
 """
@@ -69,7 +69,7 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, ra
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, run_world, scene_contact, start_states
 
-__all__ = ["PARAMS", "Box2dEngine", "Material", "material"]
+__all__ = ["PARAMS", "SCHEMA", "VELOCITY_THRESHOLD", "Box2dEngine", "Material", "material"]
 
 SCHEMA: Mapping[str, Param] = MappingProxyType(
     {

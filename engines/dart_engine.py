@@ -32,7 +32,7 @@ the bounce threshold to 0.1/K m/s and the bounce cap to 100/K m/s.
 Settings ``params`` (see :data:`PARAMS`): ``collision_detector`` (``fcl``,
 ``dart``, ``bullet``, ``ode``), ``pgs_tolerance`` (the fallback PGS's relative
 stop; its sweeps are ``Settings.iterations``), ``split_impulse``, ``time_scale``,
-``depth`` (extent along z of boxes, m) and the procedure's ``lead_in``,
+``depth`` (extent along z of boxes, m) and the loop's ``lead_in``,
 ``lead_in_depth``, ``separation_steps``.
 """
 
@@ -64,7 +64,7 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, ra
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, scene_contact, start_states
 
-__all__ = ["BOUNCE_THRESHOLD", "PARAMS", "DartEngine", "Material", "material"]
+__all__ = ["BOUNCE_THRESHOLD", "MAX_BOUNCE", "PARAMS", "SCHEMA", "DartEngine", "Material", "material"]
 
 _DETECTORS = {
     "fcl": dartpy.collision.FCLCollisionDetector,

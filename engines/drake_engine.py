@@ -39,7 +39,7 @@ defaults: 1e6 N/m, 50 s/m, 0.1 s).
 Settings ``params`` (see :data:`PARAMS`): ``approximation``, ``restitution``,
 ``contact_steps``, ``point_stiffness``, ``hunt_crossley_dissipation``,
 ``relaxation_time``, ``sap_near_rigid_threshold``, ``stiction_tolerance``,
-``accuracy`` (the continuous integrator's), ``depth`` and the procedure's
+``accuracy`` (the continuous integrator's), ``depth`` and the loop's
 ``lead_in``, ``lead_in_depth``, ``separation_steps``.
 """
 
@@ -79,7 +79,7 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, contact,
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
 
-__all__ = ["APPROXIMATIONS", "PARAMS", "DrakeEngine", "calibration", "contact_law"]
+__all__ = ["APPROXIMATIONS", "PARAMS", "SCHEMA", "DrakeEngine", "calibration", "contact_law"]
 
 APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged", "continuous")
 """Drake's discrete contact approximations, and ``continuous`` (no time step)."""
