@@ -10,6 +10,7 @@ listed as unavailable (with the reason) and does not stop the others.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.metadata
 import os
@@ -20,9 +21,13 @@ from impactbench.engine_api import (
     FAILURE_CATEGORIES,
     BodyState,
     EngineAdapter,
+    EngineBase,
     EngineError,
+    Limits,
+    Param,
     Replay,
     Settings,
+    Trace,
     regime_from_slip,
 )
 
@@ -33,9 +38,13 @@ __all__ = [
     "FAILURE_CATEGORIES",
     "BodyState",
     "EngineAdapter",
+    "EngineBase",
     "EngineError",
+    "Limits",
+    "Param",
     "Replay",
     "Settings",
+    "Trace",
     "engine_names",
     "engine_status",
     "get_engine",
@@ -52,9 +61,16 @@ _LOADED: dict[str, type[Any] | str] = {}
 _LOCK = threading.Lock()
 
 
+@functools.cache
+def _entry_points() -> tuple[tuple[str, str], ...]:
+    """(name, ``"module:Class"``) of the installed entry points (read once per process:
+    scanning the installed distributions takes milliseconds)."""
+    return tuple((ep.name, ep.value) for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP))
+
+
 def _registered() -> dict[str, str]:
     """Engine name -> ``"module:Class"``: entry points, then the environment variable."""
-    table = {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    table = dict(_entry_points())
     extra = os.environ.get(ENV_VAR, "")
     for item in extra.split(","):
         if not item.strip():

@@ -30,27 +30,44 @@ How to write an adapter::
 
     class MyEngine(EngineBase[MyWorld]):
         name = "my-engine"
-        PARAMS = {"slop": Param(0.0, number(0.0), "contact slop, m")}
-        LIMITS = Limits(min_size=1e-4, max_size=1e3, max_speed=1e3)
+        PARAMS = {"slop": make_param(0.0, number(0.0), "contact slop, m")}   # the schema
+        LIMITS = Limits(min_size=1e-4, max_size=1e3, max_speed=1e3)          # measured
+        ACCURACY = {"accurate": {"sliding": 1e-6, "sticking": 1e-6}}         # measured
 
         @property
         def version(self) -> str: ...
         def presets(self) -> Mapping[str, Settings]: ...   # at least default, accurate
         def sweep(self) -> tuple[Settings, ...]: ...       # sweep_rung(base, dt=...) per rung
-        def build(self, scene, settings, params) -> MyWorld: ...   # shapes, masses, knobs
+        def build(self, scene, settings, params) -> MyWorld: ...     # shapes, masses, knobs
         def reset(self, world, scene, settings, params) -> None: ... # poses, velocities
         def run(self, world, scene, settings, params) -> Trace: ...  # the stepping loop
+
+``params`` is ``settings.params`` merged over the schema's defaults and
+checked. Optional primitives: ``family`` (what a world depends on; the
+default names shapes, masses, k, material, gravity, dt, iterations and
+params: narrow it when the world can be re-used across some of them, as
+PyBullet's is across material and time step), ``check_scene`` (the engine's
+own scene rules, e.g. a friction clamp), ``release`` (free a world's engine
+resources: a static method), ``bare_loop`` (plain steps for the speed table).
+``ONE_FRICTION = False`` for an engine with a static friction coefficient.
 
 Rules for ``run``: step until the contact has carried no impulse for
 :data:`SEPARATED_STEPS` steps after it carried some (``Trace.separated``) or
 until ``settings.max_steps``; record the slip ``S`` before the impact and
 after each step with impulse, the accumulated ``(I_F, I_N)`` after each such
-step (or ``None`` if the engine hides them), the deepest overlap and the
-final velocities in scene order; stop early and set ``passed_through`` when
-the bodies are seen to pass through each other. Body 1 of the contact is
-:func:`contact_pair`'s. Register the class under the entry-point group
-``impactbench.engines`` (or ``IMPACTBENCH_ENGINES`` for a test) and run
-``tests/engines/test_conformance.py``, which checks every registered engine.
+step (or ``None`` if the engine hides them), the deepest overlap, the number
+of steps with impulse and the final velocities in scene order; stop early
+and set ``passed_through`` when the bodies are seen to pass through each
+other; raise EngineError only for failures the engine itself reports (e.g.
+MuJoCo's divergence warnings). Everything else (NaN, tunnelling, no
+contact, no separation, energy gain, the regime, the common notes) is the
+harness's. Body 1 of the contact is :func:`contact_pair`'s. Register the
+class under the entry-point group ``impactbench.engines`` in
+``pyproject.toml`` (``name = "module:Class"``; ``IMPACTBENCH_ENGINES`` for a
+test), then run ``tests/engines/test_conformance.py``, which checks every
+registered engine, and ``benchmarks/bench_engines.py --readme`` for its
+speed table. The pymunk adapter (``engines/pymunk_engine.py``) is the
+smallest complete example.
 """
 
 from __future__ import annotations
