@@ -716,15 +716,16 @@ class EngineBase(abc.ABC, Generic[W]):
         validate_scene(scene)
         self.LIMITS.check(scene)
         self.check_scene(scene)
+        inertia = tuple(
+            (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
+            for b in scene.bodies
+        )
         facts = _Facts(
             family=self.family(scene, settings, params),
             tunnel_depth=tunnel_depth(scene),
             thinnest=min(half_thickness(b) for b in scene.bodies),
-            energy=kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
-            inertia=tuple(
-                (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
-                for b in scene.bodies
-            ),
+            energy=_energy(inertia, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
+            inertia=inertia,
             speed=max(math.hypot(*b.velocity) for b in scene.bodies),
             mu_static_note=(
                 f"{self.name} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
@@ -834,14 +835,17 @@ def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: _Facts | 
             after = kinetic_energy(scene, trace.bodies)
         else:
             before = facts.energy
-            after = 0.5 * sum(
-                m * (b.u * b.u + b.v * b.v) + i * b.omega * b.omega for (m, i), b in zip(facts.inertia, trace.bodies)
-            )
+            after = _energy(facts.inertia, trace.bodies)
         if after > before * (1.0 + ENERGY_GAIN):
             raise EngineError(
                 f"energy gain: kinetic energy {before:.6g} J before the impact, {after:.6g} J after",
                 category="energy-gain",
             )
+
+
+def _energy(inertia: tuple[tuple[float, float], ...], states: tuple[BodyState, ...]) -> float:
+    """Kinetic energy, J, of bodies with (mass, moment of inertia) in the given states."""
+    return 0.5 * sum(m * (b.u * b.u + b.v * b.v) + i * b.omega * b.omega for (m, i), b in zip(inertia, states))
 
 
 def kinetic_energy(scene: Scene, states: tuple[BodyState, ...]) -> float:
