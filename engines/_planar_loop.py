@@ -113,8 +113,9 @@ _LAST_CONTACT: list[tuple[Scene, Contact | None]] = []
 def scene_contact(scene: Scene) -> Contact | None:
     """:func:`impactbench.scene.contact` of the scene, or None when it does not
     start touching (remembered for the last scene object, which is immutable)."""
-    if _LAST_CONTACT and _LAST_CONTACT[0][0] is scene:
-        return _LAST_CONTACT[0][1]
+    last = _LAST_CONTACT[0] if _LAST_CONTACT else None  # one read: threads may replace it
+    if last is not None and last[0] is scene:
+        return last[1]
     try:
         where: Contact | None = contact(scene)
     except ValueError:
