@@ -272,8 +272,10 @@ class Box2dEngine(EngineBase[_World]):
 
     name = "box2d"
     PARAMS = SCHEMA
-    LIMITS = Limits(max_speed=100.0)
-    """Box2D clamps a body's motion to ``b2_maxTranslation`` = 2 m per step: 120 m/s at 60 Hz."""
+    LIMITS = Limits(min_size=1e-2, max_speed=100.0)
+    """Measured at the accurate preset on a sliding sphere: 3.6e-5 C0 at r = 1e-2 m
+    (3.6e-3 at 1e-4 m: the 1e-6 m lead-in against the size), 3.5e-6 at 100 m/s;
+    Box2D clamps a body's motion to ``b2_maxTranslation`` = 2 m per step (120 m/s at 60 Hz)."""
     ACCURACY = MappingProxyType(
         {
             "accurate": {"sliding": 1e-5, "sticking": 1e-5},  # measured 6.7e-6, 6.8e-6 (float32, 1e-6 m lead-in)

@@ -50,6 +50,7 @@ import numpy as np
 from impactbench.engine_api import (
     SWEEP_DTS,
     EngineBase,
+    Limits,
     Param,
     Settings,
     Trace,
@@ -236,6 +237,10 @@ class DartEngine(EngineBase[_World]):
 
     name = "dart"
     PARAMS = SCHEMA
+    LIMITS = Limits(max_speed=100.0)
+    """DART_MAX_BOUNCING_VELOCITY. Measured at the accurate preset on a sliding
+    sphere: 1.5e-5 C0 from r = 1e-4 m to 1e3 m and at 10 m/s; at 100 m/s 0.34,
+    because time scale 20 leaves a 5 m/s bounce cap (the replay notes it)."""
     ACCURACY = MappingProxyType(
         {
             "accurate": {"sliding": 2e-5, "sticking": 5e-5},  # measured 1.6e-5, 2.2e-5 (the CFM)

@@ -66,6 +66,7 @@ from impactbench.engine_api import (
     SWEEP_DTS,
     EngineBase,
     EngineError,
+    Limits,
     Param,
     Settings,
     Trace,
@@ -379,6 +380,10 @@ class DrakeEngine(EngineBase[_Plant]):
 
     name = "drake"
     PARAMS = SCHEMA
+    LIMITS = Limits(min_size=1e-2, max_speed=100.0)
+    """Measured at the accurate preset on a sliding sphere: 5.9e-4 C0 at r = 1e-2 m
+    (6.3e-2 at 1e-4 m, where the contact's overlap, about C0 x 1e-4 s / pi, is
+    the radius), 1.9e-3 at 100 m/s, 2.0e-2 at 330 m/s."""
     ACCURACY = MappingProxyType(
         {
             "accurate": {"sliding": 2e-3, "sticking": 1e-2},  # measured 1.3e-3, 9.9e-3 (compliance)
