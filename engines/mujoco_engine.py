@@ -659,20 +659,21 @@ class MujocoEngine(EngineBase[_Built]):
         return notes
 
 
-def _floating_note(world: _Built, scene: Scene, now: Any, after: Any, n: Any) -> list[str]:
+def _floating_note(world: _Built, scene: Scene, now: Any, after: Any, n: tuple[float, float]) -> list[str]:
     """The one-step recipe's miss of Newton's C_end = -e*C0, measured at the
     first and last contact steps' contact points (floating while sliding)."""
     if world.options.restitution != "one-step":
         return []
     i1, i2 = contact_pair(scene)
+    first, last, final = now[0].tolist(), now[-1].tolist(), after[-1].tolist()
     closing = []
-    for row, velocities in ((0, None), (-1, after[-1])):
+    for row, velocities in ((first, None), (last, final)):
         c = 0.0
         for index, sign in ((i1, 1.0), (i2, -1.0)):
             col = world.sadr.get(index)
             if col is None:
                 continue
-            rx, rz = now[row, _PX] - now[row, col], now[row, _PZ] - now[row, col + 1]
+            rx, rz = row[_PX] - row[col], row[_PZ] - row[col + 1]
             b = scene.bodies[index]
             u, v, w = (b.velocity[0], b.velocity[1], b.omega) if velocities is None else velocities[col + 2 : col + 5]
             c -= sign * ((u - w * rz) * n[0] + (v + w * rx) * n[1])
@@ -728,7 +729,7 @@ def _read_rows(
         b = scene.bodies[index]
         before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
     slip[0] = before
-    notes = _floating_note(world, scene, now, after, n)
+    notes = _floating_note(world, scene, now, after, normal)
     final = after[-1]  # the state when the contact let go (before gravity acts on)
     states: list[BodyState] = []
     for index in range(2):

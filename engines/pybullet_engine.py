@@ -171,6 +171,18 @@ class _World:
 
 
 @dataclass(frozen=True, slots=True)
+class _SceneData:
+    """What the replay needs of a scene beyond the harness's checks."""
+
+    pair: tuple[int, int]
+    """Scene indices (body 1, body 2) of the contact."""
+    states: tuple[tuple[float, float, float, float, float, float], ...]
+    """(x, y, angle, u, v, omega) per scene body, scene frame."""
+    extents: tuple[float, float]
+    """Largest distance of each contact body's surface from its cg, m."""
+
+
+@dataclass(frozen=True, slots=True)
 class _Prepared:
     """Checked settings and what follows from them alone."""
 
@@ -319,6 +331,7 @@ class PybulletEngine(EngineBase[_World]):
     def __init__(self) -> None:
         super().__init__()
         self._prepared: OrderedDict[int, tuple[Settings, _Prepared]] = OrderedDict()
+        self._last_scene: tuple[Scene, _SceneData] | None = None
         self._version = f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
 
     @classmethod
@@ -442,7 +455,8 @@ class PybulletEngine(EngineBase[_World]):
         """Time step, gravity and material (when changed), old contact manifolds
         flushed, then the scene's poses and velocities (advanced to contact if asked)."""
         prep = self._prepare(settings, params)
-        i1, i2 = contact_pair(scene)
+        known = self._scene_data(scene)
+        i1, i2 = known.pair
         cid = world.client
         applied = world.applied
         if applied.get("step") != prep.step_key:
@@ -474,12 +488,28 @@ class PybulletEngine(EngineBase[_World]):
                     pybullet.resetJointState(body_id, 1, _FAR * (index + 1), 0.0, physicsClientId=cid)
             pybullet.performCollisionDetection(physicsClientId=cid)
         applied["used"] = True
-        states = [(b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies]
+        states = list(known.states)
         self._set_states(world, states)
         world.closest = None
         if prep.advance:
             states, world.closest = self._advance(world, scene, states, i1, i2)
         world.states = states
+
+    def _scene_data(self, scene: Scene) -> _SceneData:
+        """The contact pair, initial states and sizes of the scene (remembered for the last Scene object)."""
+        last = self._last_scene
+        if last is not None and last[0] is scene:
+            return last[1]
+        pair = contact_pair(scene)
+        data = _SceneData(
+            pair=pair,
+            states=tuple(
+                (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
+            ),
+            extents=(bounding_radius(scene.bodies[pair[0]]), bounding_radius(scene.bodies[pair[1]])),
+        )
+        self._last_scene = (scene, data)
+        return data
 
     def _prepare(self, settings: Settings, params: Mapping[str, Any]) -> _Prepared:
         """What follows from the settings alone (remembered per Settings object)."""
@@ -592,13 +622,14 @@ class PybulletEngine(EngineBase[_World]):
         the closing speed only once the impulse has stopped. Nothing is kept
         but the sums, the slip and the impulse path; notes name the step they occur in."""
         prep = self._prepare(settings, params)
+        known = self._scene_data(scene)
         cid = world.client
-        i1, i2 = contact_pair(scene)
+        i1, i2 = known.pair
         id1, id2 = world.body_ids[i1], world.body_ids[i2]
         free2 = world.free[i2]
         dt = settings.dt
         vmax, substeps = prep.vmax, prep.substeps
-        ext1, ext2 = bounding_radius(scene.bodies[i1]), bounding_radius(scene.bodies[i2])
+        ext1, ext2 = known.extents
         states = world.states
         closest = world.closest if world.closest is not None else self._closest(world, i1, i2)
         gap0, (nx, ny), point = closest

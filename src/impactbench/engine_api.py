@@ -269,7 +269,7 @@ def regime_from_slip(slip: npt.ArrayLike, *, tolerance: float) -> str:
     sign, ``sticking`` if it falls within ``tolerance`` of zero (and stays
     there or never leaves it), else ``sliding``.
     """
-    values = np.asarray(slip, dtype=np.float64).tolist()
+    values = slip.tolist() if isinstance(slip, np.ndarray) else np.asarray(slip, dtype=np.float64).tolist()
     clear = [s for s in values if abs(s) > tolerance]  # NaN is never clear
     if not clear:
         return "sticking"
@@ -768,13 +768,14 @@ class EngineBase(abc.ABC, Generic[W]):
         slip = trace.slip
         scale = max(abs(float(slip[0])) if slip.size else 0.0, facts.speed, 1e-300)
         path = trace.impulse_path
+        total_f, total_n = (None, None) if path is None else (path[-1].tolist() if len(path) else (0.0, 0.0))
         return Replay(
             engine=self.name,
             version=self.version,
             settings=settings,
             bodies=trace.bodies,
-            impulse_normal=None if path is None else (float(path[-1, 1]) if len(path) else 0.0),
-            impulse_tangent=None if path is None else (float(path[-1, 0]) if len(path) else 0.0),
+            impulse_normal=total_n,
+            impulse_tangent=total_f,
             slip=slip,
             regime=regime_from_slip(slip, tolerance=SLIP_TOLERANCE * scale),
             max_penetration=max(trace.max_penetration, 0.0),
