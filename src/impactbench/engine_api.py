@@ -66,8 +66,9 @@ class under the entry-point group ``impactbench.engines`` in
 ``pyproject.toml`` (``name = "module:Class"``; ``IMPACTBENCH_ENGINES`` for a
 test), then run ``tests/engines/test_conformance.py``, which checks every
 registered engine, and ``benchmarks/bench_engines.py --readme`` for its
-speed table. The pymunk adapter (``engines/pymunk_engine.py``) is the
-smallest complete example.
+speed table. ``Ideal`` in ``tests/engines/fake_engines.py`` is the smallest
+adapter (one exact step, 40 lines); the pymunk adapter
+(``engines/pymunk_engine.py``) is the smallest one around a real engine.
 """
 
 from __future__ import annotations

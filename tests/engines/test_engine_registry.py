@@ -59,3 +59,39 @@ def test_engine_error_carries_its_category_through_pickling() -> None:
     assert set(FAILURE_CATEGORIES) >= {"timeout", "crashed", "unsupported", "no-contact"}
     with pytest.raises(ValueError, match="category"):
         EngineError("x", category="bad luck")
+
+
+def test_an_adapter_on_the_harness_needs_only_its_primitives(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``fake_engines.Ideal`` (build, reset, run, presets, sweep: 40 lines) registered
+    through the environment gets validation, limits, the cache, the rules and the
+    record from the harness; its answer is the newton-lcp one it applies."""
+    from impactbench.scene import Disk, Ground, Scene, SceneBody, analytic
+    from tests.engines.fake_engines import Ideal
+
+    monkeypatch.setenv(ENV_VAR, "ideal=tests.engines.fake_engines:Ideal")
+    engine = get_engine("ideal")
+    Ideal.clear_cache()
+    Ideal.built = 0
+    scene = Scene(
+        "s", (SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.1), 0.0, (3.0, -1.0), 0.0), SceneBody(Ground())), 0.5, 0.3
+    )
+    truth = analytic(scene, law="newton-lcp")
+    replay = engine.replay(scene)
+    assert replay.bodies == truth.bodies
+    assert (replay.impulse_normal, replay.impulse_tangent) == (truth.outcome.I_N, truth.outcome.I_F)
+    assert replay.regime == truth.outcome.regime == "sliding"
+    engine.replay(scene)
+    assert Ideal.built == 1  # the second replay reused the world
+    with pytest.raises(ValueError, match="'gian'"):
+        engine.replay(scene, engine.presets()["default"].__class__(params={"gian": 0.5}))
+    with pytest.raises(EngineError) as info:
+        engine.replay(scene, engine.presets()["default"].__class__(max_steps=1))
+    assert info.value.category == "no-separation"
+    assert Ideal.cached_families() == ()  # the world the failed replay ran on was dropped
+    engine.replay(scene)
+    assert Ideal.built == 2
+    tiny = Scene("t", (SceneBody(Disk(1e-4), 1.0, (0.0, 1e-4), 0.0, (0.0, -1.0), 0.0), SceneBody(Ground())), 0.5, 0.3)
+    with pytest.raises(EngineError, match=r"scene\.bodies\[0\]\.shape\.radius"):
+        engine.replay(tiny)
+    half = engine.replay(scene, engine.presets()["default"].__class__(params={"gain": 0.5}))
+    assert half.impulse_normal == pytest.approx(0.5 * truth.outcome.I_N, rel=1e-15)
