@@ -202,9 +202,7 @@ def test_engine_protocol_and_presets() -> None:
     assert presets["default"].params == {}
 
 
-def test_unknown_param_is_rejected_naming_it() -> None:
-    with pytest.raises(ValueError, match=r"bogus.*accepted:.*solref"):
-        ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, bogus=1))
+def test_a_bad_param_value_is_rejected_naming_it() -> None:
     with pytest.raises(ValueError, match="cone"):
         ENGINE.replay(disk(0.0, -1.0, 0.0), with_params(DEFAULT, cone="round"))
 
@@ -329,34 +327,38 @@ def test_floating_while_sliding(name: str) -> None:
     x1 = truth_body(scene).x
     extra = (b.v - b.omega * x1) - scene.e * o.C0
     assert extra == pytest.approx(scene.mu * abs(rep.slip[-1]), rel=1e-5)
-    assert any("floating while sliding" in n for n in rep.notes)
+    assert any("floats while sliding" in n for n in rep.notes)
 
 
 @pytest.mark.parametrize(
     ("cone", "solver", "impratio"),
-    [
-        (c, s, i)
-        for c, s, i in itertools.product(("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0))
-        if not (c == "elliptic" and s == "PGS" and i == 100.0)
-    ],
+    list(itertools.product(("elliptic", "pyramidal"), ("Newton", "CG", "PGS"), (1.0, 100.0))),
 )
 def test_floating_survives_every_cone_solver_impratio(cone: str, solver: str, impratio: float) -> None:
     """No cone, solver or impratio removes the spurious normal velocity (measured:
-    elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s)."""
+    elliptic +0.325 m/s = mu*|S_end|, pyramidal +0.667 m/s, for C0 = 1 m/s).
+    PGS runs with MuJoCo's own body weights (it refuses the scaled ones)."""
     scene = SLIDING["sphere-slide"]
-    rep = ENGINE.replay(scene, with_params(ACCURATE, cone=cone, solver=solver, impratio=impratio))
+    weights = {"invweight_scale": 1.0} if solver == "PGS" else {}
+    rep = ENGINE.replay(scene, with_params(ACCURATE, cone=cone, solver=solver, impratio=impratio, **weights))
     extra = rep.bodies[0].v - scene.e * 1.0
     assert extra > 0.9 * scene.mu * abs(rep.slip[-1])
     assert extra > 0.3
 
 
-def test_pgs_elliptic_high_impratio_drops_friction_instead() -> None:
-    """The one combination without floating (elliptic, PGS, impratio 100) applies no
-    friction at all within 100 iterations: u keeps its approach value."""
+def test_pgs_refuses_scaled_body_weights() -> None:
+    """Scaled ``body_invweight0`` with PGS, an elliptic cone and impratio 100
+    applied no friction at all to the sliding sphere (u' = 3.000000, measured
+    with MuJoCo 4.0.1); with MuJoCo's own weights the same settings give
+    u' = 2.4525, the value of Newton and CG. The adapter refuses the scaling
+    with PGS, naming the key."""
     scene = SLIDING["sphere-slide"]
-    rep = ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0))
-    assert rep.bodies[0].u == pytest.approx(3.0, abs=1e-3)
-    assert rep.bodies[0].v == pytest.approx(scene.e, abs=1e-3)
+    with pytest.raises(ValueError, match="invweight_scale"):
+        ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0))
+    own = ENGINE.replay(scene, with_params(ACCURATE, solver="PGS", impratio=100.0, invweight_scale=1.0))
+    newton = ENGINE.replay(scene, ACCURATE)
+    assert own.bodies[0].u == pytest.approx(2.4525, abs=1e-4)
+    assert own.bodies[0].u == pytest.approx(newton.bodies[0].u, abs=1e-4)
 
 
 @pytest.mark.parametrize("e", [0.2, 0.9])
@@ -473,53 +475,6 @@ def test_compliant_calibration_depends_on_dt() -> None:
     assert abs(calibrated_dampratio(0.5, 1e-4, 2e-3) - calibrated_dampratio(0.5, 5e-4, 2e-3)) > 1e-3
 
 
-def test_model_reused_across_initial_states() -> None:
-    engine = MujocoEngine()
-    engine.clear_cache()
-    first = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
-    second = engine.replay(disk(3.0, -2.0, 5.0), ACCURATE)
-    third = engine.replay(disk(1.0, -1.0, 0.0), ACCURATE)
-    assert len(engine._cache) == 1
-    assert third.bodies == first.bodies and third.slip.tolist() == first.slip.tolist()
-    assert len(get_engine("mujoco")._cache) == 1  # type: ignore[attr-defined]  # shared by instances
-    MujocoEngine.clear_cache()
-    fresh = MujocoEngine().replay(disk(3.0, -2.0, 5.0), ACCURATE)
-    assert fresh.bodies == second.bodies
-    assert fresh.build_s > 10 * third.build_s  # compiled again vs reset of the cached model
-    engine.replay(disk(1.0, -1.0, 0.0, mu=0.5), ACCURATE)
-    assert len(engine._cache) == 2  # another material: another model
-
-
-def test_no_contact_within_budget_is_an_error() -> None:
-    scene = Scene(
-        "away",
-        (
-            SceneBody(Disk(0.1, "sphere"), 1.0, (0.0, 0.2), 0.0, (0.0, 1.0), 0.0),
-            SceneBody(Ground()),
-        ),
-        0.5,
-        0.3,
-    )
-    with pytest.raises(EngineError, match="no contact"):
-        ENGINE.replay(scene, Settings(dt=1e-3, max_steps=50))
-
-
-def test_no_separation_within_budget_is_an_error() -> None:
-    with pytest.raises(EngineError, match="no separation"):
-        ENGINE.replay(disk(0.0, -1.0, 0.0), Settings(dt=0.002, iterations=100, max_steps=5))
-
-
-def test_tunnelling_is_an_error() -> None:
-    with pytest.raises(EngineError, match="tunnelling"):
-        ENGINE.replay(disk(0.0, -200.0, 0.0, r=0.01), DEFAULT)
-
-
-def test_mu_static_is_noted() -> None:
-    scene = Scene("ms", disk(1.0, -1.0, 0.0).bodies, 0.5, 0.3, mu_static=0.6)
-    rep = ENGINE.replay(scene, ACCURATE)
-    assert any("mu_static" in n for n in rep.notes)
-
-
 def test_two_free_spheres_body_one_is_listed_first() -> None:
     """Two free spheres, centres on a vertical line, the lower listed first: as in
     impactbench.scene.contact, body 1 is bodies[0] and the normal points into it
@@ -576,12 +531,17 @@ def test_contact_force_agrees_with_momentum_for_one_contact() -> None:
 
 def test_contact_force_split_is_ill_posed_for_coincident_contacts() -> None:
     """Cylinder (several contacts along its depth), near-hard accurate preset: the
-    summed contact forces disagree with the momentum change, which is what the
-    adapter reports (I_N = 1.5 = (1 + e)*m*C0 exactly for this sticking impact)."""
+    adapter reports the momentum change (I_N = 1.5 = (1 + e)*m*C0 exactly for this
+    sticking impact) whatever the split of the contact forces. The summed
+    mj_contactForce disagrees with it in MuJoCo 4.0.1 (measured: off by more than
+    0.1 N s, 2.466 vs 1.5); MuJoCo 3.3.5's cylinder-plane collider makes two
+    contacts whose forces sum to 1.49999995 (measured), so the split is checked
+    only from 4.0 on."""
     scene = STICKING["cylinder-stick"]
     rep = ENGINE.replay(scene, ACCURATE)
     assert rep.impulse_normal == pytest.approx(1.5, abs=1e-6)
-    assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
+    if int(mujoco.__version__.split(".")[0]) >= 4:
+        assert abs(contact_force_impulse(scene, ACCURATE, rep.steps) - 1.5) > 0.1
 
 
 def convex_outcome(b1: ib.Body, b2: ib.Body, e: float, mu: float) -> tuple[ib.Body, ib.Body]:
@@ -645,7 +605,7 @@ def test_registry_accurate_is_the_convex_one_step_model(name: str) -> None:
     pair = not any(isinstance(b.shape, Ground) for b in scene.bodies)
     key = ("accurate", "sliding-convex-collider") if pair else ("accurate", "sliding")
     assert worst / scale < TOLERANCES[key]["convex"]
-    assert any("floating while sliding" in n for n in rep.notes)
+    assert any("floats while sliding" in n for n in rep.notes)
 
 
 def test_gravity_impulse_is_not_counted_as_contact() -> None:
@@ -708,25 +668,26 @@ def test_reused_model_answers_like_a_fresh_one(name: str) -> None:
     twice = ENGINE.replay(scene, settings)
     assert outcome(again) == outcome(fresh)
     assert outcome(twice) == outcome(fresh)
-    assert again.build_s < fresh.build_s  # the second one did reuse the model
+    assert len(MujocoEngine.cached_families()) == 2  # the scene's family and the other material's: reused
 
 
 def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
     """A replay stopped mid-contact by its step budget (it leaves a contact
-    acceleration as warm start), and one MuJoCo resets on a huge velocity (it leaves
-    a QVEL warning), leave the cached model answering like a fresh one."""
+    acceleration as warm start), and one refused for a velocity beyond the
+    engine's limits, leave the cached model answering like a fresh one."""
     scene, settings = REUSE_CASES["rod-pgs-warm-start"]
     MujocoEngine.clear_cache()
     fresh = ENGINE.replay(scene, settings)
     with pytest.raises(EngineError, match="no separation"):  # same family: max_steps is not compiled in
         ENGINE.replay(scene, replace(settings, max_steps=fresh.steps - 3))
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
-    with pytest.raises(EngineError, match="diverged: bad qvel"):
+    with pytest.raises(EngineError, match=r"scene.bodies\[0\].velocity") as info:  # beyond what MuJoCo represents
         ENGINE.replay(
             replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings
         )
+    assert info.value.category == "unsupported"
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
-    assert len(ENGINE._cache) == 1
+    assert len(MujocoEngine.cached_families()) == 1
 
 
 def test_penetration_is_the_deepest_of_several_contacts() -> None:

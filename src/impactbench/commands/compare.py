@@ -8,9 +8,7 @@ from typing import Any
 
 from . import add_json_flag, comma_list, print_json
 
-__all__ = ["DEFAULT_ENGINES", "add_commands", "run"]
-
-DEFAULT_ENGINES = "pymunk,pybullet,mujoco"
+__all__ = ["add_commands", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,6 +24,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_commands(commands: Any) -> None:
+    from ..engines import engine_names
+
     parser = commands.add_parser(
         "compare",
         help="replay one scene in each engine against the analytic answer",
@@ -38,9 +38,9 @@ def add_commands(commands: Any) -> None:
     parser.add_argument(
         "--engines",
         type=comma_list("engine"),
-        default=DEFAULT_ENGINES,
+        default=",".join(engine_names()),
         metavar="E,..",
-        help="engines to replay in, comma-separated",
+        help="engines to replay in, comma-separated (default: every registered engine)",
     )
     parser.add_argument(
         "--preset", default="default", choices=("default", "accurate"), help="each engine's settings preset"
