@@ -40,7 +40,7 @@ def add_commands(commands: Any) -> None:
         type=comma_list("engine"),
         default=",".join(engine_names()),
         metavar="E,..",
-        help="engines to replay in, comma-separated (default: every registered engine)",
+        help="engines to replay in, comma-separated; every registered engine unless given",
     )
     parser.add_argument(
         "--preset", default="default", choices=("default", "accurate"), help="each engine's settings preset"

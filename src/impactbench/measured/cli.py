@@ -139,7 +139,7 @@ def _study(args: argparse.Namespace) -> int:
 def add_commands(subparsers: Any) -> None:
     """Add ``measured`` and its actions to the main parser's ``subparsers``."""
     measured = subparsers.add_parser("measured", help="the impact laws and the engines against measured square drops")
-    actions = measured.add_subparsers(dest="action", required=True)
+    actions = measured.add_subparsers(dest="action", required=True, help="the step of the pipeline to run")
 
     extract = actions.add_parser("extract", help="first impacts of the drop files traj_N.csv in DIR")
     extract.add_argument(
