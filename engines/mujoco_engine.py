@@ -644,11 +644,6 @@ class MujocoEngine(EngineBase[_Built]):
     def _notes(scene: Scene, o: _Options, trace: Trace, contact_steps: list[int]) -> list[str]:
         """MuJoCo's distortions in this replay, from its options and the trace."""
         notes = []
-        if o.restitution == "engine" and not o.solref_given:
-            notes.append(
-                f"MuJoCo has no restitution coefficient: solref {o.solref} ignores e = {scene.e} "
-                f"(about 0.13 with the defaults)"
-            )
         if o.cone == "pyramidal" and o.solreffriction is not None:
             notes.append("pyramidal cone: solreffriction is ignored, friction uses solref")
         if contact_steps and contact_steps[0] > 1:
@@ -659,11 +654,11 @@ class MujocoEngine(EngineBase[_Built]):
         return notes
 
 
-def _floating_note(world: _Built, scene: Scene, now: Any, after: Any, n: tuple[float, float]) -> list[str]:
-    """The one-step recipe's miss of Newton's C_end = -e*C0, measured at the
-    first and last contact steps' contact points (floating while sliding)."""
-    if world.options.restitution != "one-step":
-        return []
+def _restitution_note(world: _Built, scene: Scene, now: Any, after: Any, n: tuple[float, float]) -> list[str]:
+    """The replay's miss of Newton's C_end = -e*C0, measured at the first and last
+    contact steps' contact points: MuJoCo's own restitution (solref ignores e),
+    or the recipes' floating while sliding."""
+    o = world.options
     i1, i2 = contact_pair(scene)
     first, last, final = now[0].tolist(), now[-1].tolist(), after[-1].tolist()
     closing = []
@@ -679,6 +674,11 @@ def _floating_note(world: _Built, scene: Scene, now: Any, after: Any, n: tuple[f
             c -= sign * ((u - w * rz) * n[0] + (v + w * rx) * n[1])
         closing.append(c)
     c0, c_end = closing
+    if o.restitution == "engine" and not o.solref_given:
+        return [
+            f"MuJoCo has no restitution coefficient: solref {o.solref} ignores e = {scene.e:g}; "
+            f"the contact separated at -C_end/C0 = {-c_end / c0:.3g}"
+        ]
     scale = max(abs(c0), *(math.hypot(*b.velocity) for b in scene.bodies), 1e-12)
     if abs(c_end + scene.e * c0) <= 1e-4 * scale:
         return []
@@ -729,7 +729,7 @@ def _read_rows(
         b = scene.bodies[index]
         before += sign * ((b.velocity[0] - b.omega * rz[0]) * t[0] + (b.velocity[1] + b.omega * rx[0]) * t[1])
     slip[0] = before
-    notes = _floating_note(world, scene, now, after, normal)
+    notes = _restitution_note(world, scene, now, after, normal)
     final = after[-1]  # the state when the contact let go (before gravity acts on)
     states: list[BodyState] = []
     for index in range(2):

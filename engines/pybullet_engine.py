@@ -541,9 +541,7 @@ class PybulletEngine(EngineBase[_World]):
             breaking=own("contactBreakingThreshold"),
             substeps=substeps,
             advance=bool(params["advanceToContact"]),
-            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s"
-            if slop > 0
-            else None,
+            slop_note=f"contactSlop {slop:g} m: slop/dt = {slop / dt:.3g} m/s" if slop > 0 else None,
             fixed_notes=tuple(fixed),
         )
         self._prepared[id(settings)] = (settings, prepared)
@@ -736,6 +734,12 @@ class PybulletEngine(EngineBase[_World]):
                     separated = True
                     break
         wall = time.perf_counter() - start
+        c_end = relative(u1, v1, w1, u2, v2, w2)[1]
+        if separated and abs(c_end + scene.e * C0) > 1e-4 * max(abs(C0), abs(S0)):
+            cause = f" ({prep.slop_note})" if prep.slop_note is not None and scene.e > 0 else ""
+            notes.append(
+                f"the contact separates at {-c_end:.4g} m/s where Newton's e*C0 is {scene.e * C0:.4g} m/s{cause}"
+            )
         if path:  # the totals include the steps of rounding-level impulse after the last row
             path[-1] = (-I_T, I_N)
         final = {i1: BodyState(u=u1, v=v1, omega=w1), i2: BodyState(u=u2, v=v2, omega=w2)}
@@ -784,8 +788,6 @@ def _setup_notes(
         notes.append(
             f"approach speed {C0:.3g} m/s below restitutionVelocityThreshold {prep.threshold:g}: e forced to 0"
         )
-    if prep.slop_note is not None and scene.e > 0:
-        notes.append(prep.slop_note)
     notes.extend(prep.fixed_notes)
     return notes
 
