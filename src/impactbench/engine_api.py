@@ -100,10 +100,13 @@ from impactbench.scene import (
 )
 
 __all__ = [
+    "DEEP_OVERLAP",
+    "ENERGY_GAIN",
     "FAILURE_CATEGORIES",
     "SEPARATED_STEPS",
     "SLIP_TOLERANCE",
     "SWEEP_DTS",
+    "SWEEP_SIM_TIME",
     "BodyState",
     "EngineAdapter",
     "EngineBase",
@@ -113,14 +116,22 @@ __all__ = [
     "Replay",
     "Settings",
     "Trace",
+    "check_params",
+    "check_trace",
     "choice",
     "contact_pair",
+    "extent_along",
+    "family_of_bodies",
     "flag",
     "half_thickness",
+    "hashable",
+    "kinetic_energy",
+    "make_param",
     "number",
     "numbers",
     "regime_from_slip",
     "sweep_rung",
+    "tunnel_depth",
 ]
 
 FAILURE_CATEGORIES: tuple[str, ...] = (
@@ -593,6 +604,7 @@ class EngineBase(abc.ABC, Generic[W]):
     def __init__(self) -> None:
         self._checked: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
         self._last: tuple[Scene, Settings, _Facts] | None = None
+        self._default_settings: Settings | None = None
 
     # ---- what the adapter supplies
     @property
@@ -686,12 +698,10 @@ class EngineBase(abc.ABC, Generic[W]):
             return tuple(cls._worlds)
 
     def _default(self) -> Settings:
-        entry = self._checked.get(0)
-        if entry is None:
-            entry = (None, self.presets()["default"])
-            self._checked[0] = entry
-        settings: Settings = entry[1]
-        return settings
+        """The ``default`` preset, made once per adapter (Settings are frozen)."""
+        if self._default_settings is None:
+            self._default_settings = self.presets()["default"]
+        return self._default_settings
 
     def _remember(self, key: int, value: tuple[Any, Any]) -> None:
         self._checked[key] = value
