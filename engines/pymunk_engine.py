@@ -88,7 +88,6 @@ PARAMS: Mapping[str, Any] = MappingProxyType({name: p.default for name, p in SCH
 """Accepted ``Settings.params`` keys and their values when not given."""
 
 _VERSION = f"pymunk {pymunk.version} (Chipmunk {pymunk.chipmunk_version.split('-')[0]})"
-_LEAD_INS = ("touching", "exact")
 _QUIET = 1e-12
 """A step whose contact impulse is below this fraction of the largest one so far
 counts as without impulse (rounding after the impact)."""
