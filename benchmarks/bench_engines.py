@@ -87,8 +87,7 @@ def tables(repeats: int) -> str:
     """Markdown: one table per available engine, then the engines not available."""
     out = [
         f"Medians of {repeats} repeats, `benchmarks/bench_engines.py` on {platform.machine()} "
-        f"with Python {platform.python_version()} (generated; do not edit by hand). On a shared "
-        "machine repeated runs move single numbers by 10-30 %; the ratios are steadier than the times.",
+        f"with Python {platform.python_version()} (generated; do not edit by hand).",
         "",
     ]
     missing = []
