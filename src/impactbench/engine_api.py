@@ -202,6 +202,11 @@ class Settings:
             raise ValueError(f"Settings.max_steps must be >= 1, got {self.max_steps!r}")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # params is a read-only mapping proxy, which pickle refuses: send a dict
+        # (process pools, Dask workers), made read-only again on arrival.
+        return (Settings, (self.dt, self.iterations, self.max_steps, dict(self.params), self.preset))
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         return {

@@ -1,4 +1,4 @@
-"""The harness's own rules, on synthetic traces and scenes (no engine involved)."""
+"""The harness's own rules, on synthetic traces and scenes (and one pickled pymunk replay)."""
 
 from __future__ import annotations
 
@@ -148,3 +148,18 @@ def test_the_regime_rule(slip: list[float]) -> None:
     both = any(s > 0 for s in clear) and any(s < 0 for s in clear)
     expected = "reversal" if both else ("sticking" if not clear or abs(slip[-1]) <= tol else "sliding")
     assert regime_from_slip(np.array(slip), tolerance=tol) == expected
+
+
+def test_settings_and_replays_cross_process_boundaries() -> None:
+    """Pickled (as process pools and Dask send them), a Replay comes back equal."""
+    import pickle
+
+    from impactbench.engines import get_engine
+
+    settings = Settings(dt=1e-3, params={"collision_slop": 0.0})
+    again = pickle.loads(pickle.dumps(settings))
+    assert again == settings and dict(again.params) == {"collision_slop": 0.0}
+    replay = get_engine("pymunk").replay(SPHERE, get_engine("pymunk").presets()["accurate"])
+    back = pickle.loads(pickle.dumps(replay))
+    assert (back.bodies, back.settings, back.notes) == (replay.bodies, replay.settings, replay.notes)
+    np.testing.assert_array_equal(back.impulse_path, replay.impulse_path)
