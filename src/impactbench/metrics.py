@@ -1,23 +1,41 @@
-"""How far an engine's replay is from an analytic answer.
+"""How far an engine's replay is from an analytic answer, and the one registry
+of metrics that drives the store's columns and every summary.
 
 Every error is scale-free: velocities are divided by the approach speed
-``C0`` (eq. 10) and energies by the kinetic energy before impact, so rows of
-different scenes can be pooled per regime.
+``C0`` (eq. 10), energies by the kinetic energy before impact and impulses
+by the true normal impulse ``I_N``, so rows of different scenes can be
+pooled per regime. A metric scored against an analytic answer is stored
+twice, against Routh-Poisson (``physics_<name>``) and against the one-step
+newton-lcp impulse (``model_<name>``); a metric of the replay alone
+(penetration, contact duration) is stored once under its own name.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from .body import Body
 from .scene import Truth, contact_velocity
 
 if TYPE_CHECKING:
-    from impactbench.engines.base import Replay
+    from impactbench.engines import Replay
 
-__all__ = ["Errors", "errors"]
+__all__ = [
+    "METRICS",
+    "REFERENCES",
+    "Errors",
+    "Metric",
+    "errors",
+    "metric",
+    "metric_columns",
+    "replay_metrics",
+]
+
+REFERENCES: tuple[str, ...] = ("physics", "model")
+"""The two analytic answers a replay is scored against: Routh-Poisson, newton-lcp."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,6 +60,140 @@ class Errors:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         return asdict(self)
+
+
+@dataclass(frozen=True, slots=True)
+class Metric:
+    """One number recorded for every replay: a store column and a summary entry."""
+
+    name: str
+    """Short name; the store column is ``<reference>_<name>`` or ``name`` alone."""
+    unit: str
+    """Unit of the value ("1" for a dimensionless ratio)."""
+    definition: str
+    """What is measured, in one sentence."""
+    better: Literal["lower", "higher"]
+    """Which way is better; for a ``signed`` metric, its magnitude."""
+    signed: bool
+    """Whether the value carries a sign (summaries then pool its magnitude)."""
+    scored: Callable[[Errors], float | None] | None = None
+    """The value from the scored errors, for a metric against an analytic answer."""
+    measured: Callable[[Replay], float | None] | None = None
+    """The value from the replay alone, for a metric of the engine's run itself."""
+
+    def columns(self) -> tuple[str, ...]:
+        """The store columns of this metric."""
+        if self.scored is not None:
+            return tuple(f"{reference}_{self.name}" for reference in REFERENCES)
+        return (self.name,)
+
+
+def _contact_duration(replay: Replay) -> float:
+    # ``slip`` holds the slip before impact, then one value per step in contact.
+    return max(len(replay.slip) - 1, 0) * replay.settings.dt
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric(
+        "velocity",
+        "1",
+        "largest error in u, v or k*omega of a free body after impact, over the approach speed C0 (eq. 10)",
+        "lower",
+        False,
+        scored=lambda e: e.velocity,
+    ),
+    Metric(
+        "normal",
+        "1",
+        "error in the separation velocity C_end (eq. 12) over C0; > 0: too little bounce",
+        "lower",
+        True,
+        scored=lambda e: e.normal,
+    ),
+    Metric(
+        "tangential",
+        "1",
+        "error in the final slip velocity S_end (eq. 11) over C0",
+        "lower",
+        True,
+        scored=lambda e: e.tangential,
+    ),
+    Metric(
+        "energy",
+        "1",
+        "error in the kinetic energy lost, over the kinetic energy before impact",
+        "lower",
+        True,
+        scored=lambda e: e.energy,
+    ),
+    Metric(
+        "impulse_normal",
+        "1",
+        "relative error of the normal impulse I_N (null when the engine hides its impulses)",
+        "lower",
+        True,
+        scored=lambda e: e.impulse_normal,
+    ),
+    Metric(
+        "impulse_friction",
+        "1",
+        "error of the friction impulse I_F over the true I_N (null when the engine hides it)",
+        "lower",
+        True,
+        scored=lambda e: e.impulse_tangent,
+    ),
+    Metric(
+        "regime_match",
+        "1",
+        "1 when the engine's slip history shows the analytic regime, else 0",
+        "higher",
+        False,
+        scored=lambda e: float(e.regime_match),
+    ),
+    Metric(
+        "penetration",
+        "m",
+        "deepest overlap of the two bodies seen during the replay",
+        "lower",
+        False,
+        measured=lambda r: r.max_penetration,
+    ),
+    Metric(
+        "contact_duration",
+        "s",
+        "time in contact: steps in contact times the time step (0 for a rigid impact)",
+        "lower",
+        False,
+        measured=_contact_duration,
+    ),
+)
+"""Every metric, in column order. A new metric is one entry here."""
+
+
+def metric(name: str) -> Metric:
+    """The metric called ``name``; ValueError listing the known ones."""
+    for entry in METRICS:
+        if entry.name == name:
+            return entry
+    raise ValueError(f"unknown metric {name!r}; known: {', '.join(m.name for m in METRICS)}")
+
+
+def metric_columns() -> tuple[str, ...]:
+    """Every metric column of the store, in order."""
+    return tuple(column for entry in METRICS for column in entry.columns())
+
+
+def replay_metrics(replay: Replay, scored: dict[str, Errors]) -> dict[str, float | None]:
+    """Every metric column's value for one replay; ``scored`` maps each of
+    :data:`REFERENCES` to the replay's :class:`Errors` against that answer."""
+    values: dict[str, float | None] = {}
+    for entry in METRICS:
+        if entry.scored is not None:
+            for reference in REFERENCES:
+                values[f"{reference}_{entry.name}"] = entry.scored(scored[reference])
+        elif entry.measured is not None:
+            values[entry.name] = entry.measured(replay)
+    return values
 
 
 def _moved(body: Body, state_u: float, state_v: float, omega: float) -> Body:

@@ -1,0 +1,460 @@
+"""The results store: one SQLite file (``DIR/results.sqlite``) holding every run.
+
+Three tables (documented column by column in ``docs/store.md``):
+
+- ``runs``: one row per ``bench`` run and its context (UTC times, project
+  commit, machine, versions, calibration figure, command line);
+- ``replays``: one row per scene x engine x settings of a run, with the
+  sample it came from, the Routh regime and diagram, the status (``ok`` or
+  a failure category), every metric of :data:`impactbench.metrics.METRICS`
+  and the time per impact;
+- ``scenes``: scene hash -> scene JSON, so any stored replay can be played again.
+
+The schema version is ``PRAGMA user_version``, checked on open: a store of
+another version is refused with a message saying which, never misread. A
+metric added to the registry since the store was written is added as a
+column on open (NULL in the older rows): the one migration that needs no
+new version. A store only grows: a run appends rows, never rewrites others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sqlite3
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from datetime import UTC, datetime
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from .metrics import metric_columns
+from .scene import Scene, scene_from_dict, scene_to_dict
+
+__all__ = [
+    "FAILURE_CATEGORIES",
+    "RUN_STATES",
+    "SCHEMA_VERSION",
+    "STATUSES",
+    "STORE_NAME",
+    "ReplayRecord",
+    "RunRecord",
+    "Store",
+    "StoreVersionError",
+    "canonical_json",
+    "scene_hash",
+    "utc_now",
+]
+
+SCHEMA_VERSION = 1
+"""The layout this module reads and writes (``PRAGMA user_version``)."""
+STORE_NAME = "results.sqlite"
+"""The store's file name inside a results directory."""
+FAILURE_CATEGORIES: tuple[str, ...] = (
+    "nan",
+    "diverged",
+    "tunnelled",
+    "no-separation",
+    "no-contact",
+    "energy-gain",
+    "timeout",
+    "crashed",
+    "unsupported",
+)
+"""Why a replay has no trustworthy answer (``docs/store.md`` defines each)."""
+STATUSES: tuple[str, ...] = ("ok", *FAILURE_CATEGORIES)
+"""Every value of ``replays.status``."""
+RUN_STATES: tuple[str, ...] = ("running", "completed", "interrupted")
+"""Every value of ``runs.status``."""
+
+
+class StoreVersionError(ValueError):
+    """The file is not a store of :data:`SCHEMA_VERSION`."""
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 with seconds (``2026-01-31T12:00:00Z``)."""
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def canonical_json(value: Any) -> str:
+    """JSON with sorted keys and no spaces: equal values give equal text."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def scene_hash(scene: Scene) -> str:
+    """16 hex digits of SHA-256 over the scene's canonical JSON."""
+    return hashlib.sha256(canonical_json(scene_to_dict(scene)).encode()).hexdigest()[:16]
+
+
+def _frozen(mapping: Mapping[str, Any]) -> Mapping[str, Any]:
+    return MappingProxyType(dict(mapping))
+
+
+@dataclass(frozen=True, slots=True)
+class RunRecord:
+    """One run of the benchmark and the context every one of its rows carries."""
+
+    started_utc: str
+    """When the run started, UTC ISO 8601."""
+    commit: str
+    """Project commit (``git rev-parse HEAD``), or "unknown"."""
+    commit_dirty: bool
+    """Whether the work tree had uncommitted changes."""
+    machine: Mapping[str, Any]
+    """pytest-benchmark's ``machine_info``: node, processor, system, release, python, cpu count."""
+    impactbench_version: str
+    engine_versions: Mapping[str, str]
+    """Engine name -> version string, for every engine of the run."""
+    command: str
+    """The command line, as typed."""
+    options: Mapping[str, Any] = field(default_factory=dict)
+    """The selection: engines, families, seed, n, presets, sweep, jobs, timeout."""
+    calibration_s: float | None = None
+    """Seconds of a fixed pure-Python loop timed at the start of the run (machine speed)."""
+    finished_utc: str | None = None
+    status: str = "running"
+    """One of :data:`RUN_STATES`."""
+    id: int | None = None
+    """Assigned by the store."""
+
+    def __post_init__(self) -> None:
+        if self.status not in RUN_STATES:
+            raise ValueError(f"RunRecord.status must be one of {', '.join(RUN_STATES)}; got {self.status!r}")
+        for name in ("machine", "engine_versions", "options"):
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayRecord:
+    """One scene replayed by one engine under one settings, as stored."""
+
+    run_id: int
+    family: str
+    """Scenario family the scene came from."""
+    sample: int
+    """Index of the sample in its family's design (-1 for a named fixture scene)."""
+    params: Mapping[str, float]
+    """The sample's parameters (the family's declared names), SI units / rad."""
+    scene_hash: str
+    scene_name: str
+    regime: str
+    """Routh-Poisson regime: sliding, sticking or reversal."""
+    diagram: str
+    """The seed's Fig. 4 type of the Routh-Poisson solution: a, b, c or d."""
+    model_regime: str
+    """The newton-lcp one-step impulse's regime."""
+    engine: str
+    engine_version: str
+    preset: str
+    """The settings' preset name ("sweep", "custom" or a named preset)."""
+    settings: str
+    """The settings, canonical JSON (``dt``, ``iterations``, ``max_steps``, ``params``, ``preset``)."""
+    status: str
+    """``ok`` or one of :data:`FAILURE_CATEGORIES`."""
+    reason: str = ""
+    """Why a replay failed (a crashed worker's last stderr lines), or notes of a good one."""
+    metrics: Mapping[str, float | None] = field(default_factory=dict)
+    """Column -> value for every :func:`~impactbench.metrics.metric_columns` (None: not measured)."""
+    engine_regime: str | None = None
+    """The regime read from the engine's slip history."""
+    time_per_impact_s: float | None = None
+    """Median wall time of the stepping loop over ``repeats`` replays, build apart, s."""
+    build_s: float | None = None
+    """Median wall time to build the engine's world, s."""
+    repeats: int = 0
+    steps: int | None = None
+    recorded_utc: str = ""
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"ReplayRecord.status must be one of {', '.join(STATUSES)}; got {self.status!r}")
+        object.__setattr__(self, "params", _frozen(self.params))
+        object.__setattr__(self, "metrics", _frozen(self.metrics))
+
+    @property
+    def key(self) -> tuple[str, str, str, str]:
+        """What makes a replay the same replay: scene hash, engine, engine version, settings."""
+        return (self.scene_hash, self.engine, self.engine_version, self.settings)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat JSON-ready form: the store row, metrics as their own columns."""
+        row = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("params", "metrics")}
+        row["params"] = dict(self.params)
+        row.update(self.metrics)
+        return row
+
+
+_STATUS_LIST = ", ".join(f"'{s}'" for s in STATUSES)
+_RUN_STATE_LIST = ", ".join(f"'{s}'" for s in RUN_STATES)
+_SCHEMA = f"""
+CREATE TABLE runs (
+    id INTEGER PRIMARY KEY,
+    started_utc TEXT NOT NULL,
+    finished_utc TEXT,
+    status TEXT NOT NULL CHECK (status IN ({_RUN_STATE_LIST})),
+    "commit" TEXT NOT NULL,
+    commit_dirty INTEGER NOT NULL,
+    machine TEXT NOT NULL,
+    calibration_s REAL,
+    impactbench_version TEXT NOT NULL,
+    engine_versions TEXT NOT NULL,
+    command TEXT NOT NULL,
+    options TEXT NOT NULL
+);
+CREATE TABLE scenes (
+    hash TEXT PRIMARY KEY,
+    scene TEXT NOT NULL
+);
+CREATE TABLE replays (
+    id INTEGER PRIMARY KEY,
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    family TEXT NOT NULL,
+    sample INTEGER NOT NULL,
+    params TEXT NOT NULL,
+    scene_hash TEXT NOT NULL REFERENCES scenes(hash),
+    scene_name TEXT NOT NULL,
+    regime TEXT NOT NULL,
+    diagram TEXT NOT NULL,
+    model_regime TEXT NOT NULL,
+    engine TEXT NOT NULL,
+    engine_version TEXT NOT NULL,
+    preset TEXT NOT NULL,
+    settings TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ({_STATUS_LIST})),
+    reason TEXT NOT NULL,
+    engine_regime TEXT,
+    time_per_impact_s REAL,
+    build_s REAL,
+    repeats INTEGER NOT NULL,
+    steps INTEGER,
+    recorded_utc TEXT NOT NULL
+);
+CREATE INDEX replays_by_run ON replays (run_id, engine, regime);
+CREATE INDEX replays_by_key ON replays (scene_hash, engine, engine_version, settings);
+"""
+_FIXED_COLUMNS = tuple(f.name for f in fields(ReplayRecord) if f.name not in ("metrics", "params")) + ("params",)
+
+
+def _number(value: float | None) -> float | None:
+    """NaN and infinities are stored as NULL (SQLite has no NaN)."""
+    if value is None or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+class Store:
+    """An open results store. Use :meth:`open`; close it (or use ``with``)."""
+
+    def __init__(self, connection: sqlite3.Connection, path: Path) -> None:
+        self._db = connection
+        self.path = path
+        self._metric_columns = metric_columns()
+
+    # -- opening -------------------------------------------------------------
+
+    @classmethod
+    def open(cls, path: str | Path, *, create: bool = True) -> Store:
+        """Open the store at ``path`` (a file, or a directory holding :data:`STORE_NAME`).
+
+        A missing file is created when ``create``, else FileNotFoundError.
+        StoreVersionError for a file of another schema version or not a store.
+        """
+        path = Path(path)
+        if path.is_dir():
+            path = path / STORE_NAME
+        if not path.exists() and not create:
+            raise FileNotFoundError(f"no results store at {path}")
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            db = sqlite3.connect(path, timeout=30.0)
+            version = db.execute("PRAGMA user_version").fetchone()[0]
+            tables = {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        except sqlite3.DatabaseError as error:
+            raise StoreVersionError(f"{path}: not an impactbench results store ({error})") from None
+        if version == 0 and not tables:
+            with db:
+                db.executescript(_SCHEMA)
+                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+        elif version != SCHEMA_VERSION or not {"runs", "replays", "scenes"} <= tables:
+            db.close()
+            raise StoreVersionError(_version_message(path, version, tables))
+        db.execute("PRAGMA foreign_keys = ON")
+        store = cls(db, path)
+        store._add_metric_columns()
+        return store
+
+    def _add_metric_columns(self) -> None:
+        have = {row[1] for row in self._db.execute("PRAGMA table_info(replays)")}
+        with self._db:
+            for column in self._metric_columns:
+                if column not in have:
+                    self._db.execute(f'ALTER TABLE replays ADD COLUMN "{column}" REAL')
+
+    def close(self) -> None:
+        """Close the connection (every write is already committed)."""
+        self._db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- writing -------------------------------------------------------------
+
+    def begin_run(self, run: RunRecord) -> int:
+        """Add ``run`` (status ``running``); returns its id."""
+        with self._db:
+            cursor = self._db.execute(
+                'INSERT INTO runs (started_utc, finished_utc, status, "commit", commit_dirty, machine, calibration_s,'
+                " impactbench_version, engine_versions, command, options) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    run.started_utc,
+                    run.finished_utc,
+                    run.status,
+                    run.commit,
+                    int(run.commit_dirty),
+                    canonical_json(dict(run.machine)),
+                    run.calibration_s,
+                    run.impactbench_version,
+                    canonical_json(dict(run.engine_versions)),
+                    run.command,
+                    canonical_json(dict(run.options)),
+                ),
+            )
+        assert cursor.lastrowid is not None
+        return cursor.lastrowid
+
+    def finish_run(self, run_id: int, status: str) -> None:
+        """Mark run ``run_id`` ``completed`` or ``interrupted``, with the finishing time."""
+        if status not in RUN_STATES:
+            raise ValueError(f"run status must be one of {', '.join(RUN_STATES)}; got {status!r}")
+        with self._db:
+            self._db.execute("UPDATE runs SET status = ?, finished_utc = ? WHERE id = ?", (status, utc_now(), run_id))
+
+    def reopen_run(self, run_id: int) -> None:
+        """Mark run ``run_id`` running again (``--resume``)."""
+        self.run(run_id)
+        with self._db:
+            self._db.execute("UPDATE runs SET status = 'running', finished_utc = NULL WHERE id = ?", (run_id,))
+
+    def add_scenes(self, scenes: Iterable[Scene]) -> None:
+        """Record scenes by hash (a scene already stored is kept as it is)."""
+        rows = [(scene_hash(s), canonical_json(scene_to_dict(s))) for s in scenes]
+        with self._db:
+            self._db.executemany("INSERT OR IGNORE INTO scenes (hash, scene) VALUES (?, ?)", rows)
+
+    def add_replays(self, records: Sequence[ReplayRecord]) -> None:
+        """Append ``records`` in one transaction (their scenes must be stored)."""
+        if not records:
+            return
+        columns = _FIXED_COLUMNS + self._metric_columns
+        quoted = ", ".join(f'"{c}"' for c in columns)
+        sql = f"INSERT INTO replays ({quoted}) VALUES ({', '.join('?' * len(columns))})"
+        with self._db:
+            self._db.executemany(sql, [self._row(r) for r in records])
+
+    def _row(self, record: ReplayRecord) -> tuple[Any, ...]:
+        unknown = set(record.metrics) - set(self._metric_columns)
+        if unknown:
+            raise ValueError(f"unknown metric columns {sorted(unknown)}; known: {', '.join(self._metric_columns)}")
+        fixed = [getattr(record, name) for name in _FIXED_COLUMNS[:-1]]
+        fixed[_FIXED_COLUMNS.index("time_per_impact_s")] = _number(record.time_per_impact_s)
+        fixed[_FIXED_COLUMNS.index("build_s")] = _number(record.build_s)
+        params = canonical_json({k: _number(v) for k, v in record.params.items()})
+        return (*fixed, params, *(_number(record.metrics.get(c)) for c in self._metric_columns))
+
+    # -- reading -------------------------------------------------------------
+
+    def runs(self) -> tuple[RunRecord, ...]:
+        """Every run, oldest first."""
+        cursor = self._db.execute("SELECT * FROM runs ORDER BY id")
+        names = [d[0] for d in cursor.description]
+        return tuple(_run_record(dict(zip(names, row))) for row in cursor)
+
+    def run(self, run_id: int) -> RunRecord:
+        """Run ``run_id``; ValueError listing the known ids when there is none."""
+        for run in self.runs():
+            if run.id == run_id:
+                return run
+        known = ", ".join(str(r.id) for r in self.runs()) or "none"
+        raise ValueError(f"{self.path}: no run {run_id}; runs: {known}")
+
+    def latest_run_id(self) -> int | None:
+        """The newest run's id (None for an empty store)."""
+        row = self._db.execute("SELECT MAX(id) FROM runs").fetchone()
+        return None if row[0] is None else int(row[0])
+
+    def replays(self, run_id: int | None = None) -> tuple[ReplayRecord, ...]:
+        """The replays of run ``run_id`` (every run's when None), in insertion order."""
+        return tuple(self.iter_replays(run_id))
+
+    def iter_replays(self, run_id: int | None = None) -> Iterator[ReplayRecord]:
+        """As :meth:`replays`, one record at a time."""
+        where, args = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
+        cursor = self._db.execute(f"SELECT * FROM replays {where} ORDER BY id", args)
+        names = [d[0] for d in cursor.description]
+        for row in cursor:
+            yield _replay_record(dict(zip(names, row)))
+
+    def keys(self, run_id: int) -> set[tuple[str, str, str, str]]:
+        """The :attr:`ReplayRecord.key` of every replay of run ``run_id``."""
+        cursor = self._db.execute(
+            "SELECT scene_hash, engine, engine_version, settings FROM replays WHERE run_id = ?", (run_id,)
+        )
+        return {tuple(row) for row in cursor}  # type: ignore[misc]
+
+    def scene(self, hash_: str) -> Scene:
+        """The stored scene with hash ``hash_`` (KeyError if none)."""
+        row = self._db.execute("SELECT scene FROM scenes WHERE hash = ?", (hash_,)).fetchone()
+        if row is None:
+            raise KeyError(f"no scene with hash {hash_!r} in {self.path}")
+        return scene_from_dict(json.loads(row[0]))
+
+    def count(self, run_id: int | None = None) -> int:
+        """Number of replays (of run ``run_id``, or in all)."""
+        where, args = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
+        return int(self._db.execute(f"SELECT COUNT(*) FROM replays {where}", args).fetchone()[0])
+
+
+def _version_message(path: Path, version: int, tables: set[str]) -> str:
+    if version > SCHEMA_VERSION:
+        return (
+            f"{path}: results store of schema version {version}, newer than this impactbench reads "
+            f"({SCHEMA_VERSION}); upgrade impactbench"
+        )
+    if version == 0:
+        return f"{path}: not an impactbench results store (no schema version; tables: {', '.join(sorted(tables))})"
+    return (
+        f"{path}: results store of schema version {version}, which this impactbench ({SCHEMA_VERSION}) "
+        "cannot migrate; write a new store"
+    )
+
+
+def _run_record(row: dict[str, Any]) -> RunRecord:
+    return RunRecord(
+        id=row["id"],
+        started_utc=row["started_utc"],
+        finished_utc=row["finished_utc"],
+        status=row["status"],
+        commit=row["commit"],
+        commit_dirty=bool(row["commit_dirty"]),
+        machine=json.loads(row["machine"]),
+        calibration_s=row["calibration_s"],
+        impactbench_version=row["impactbench_version"],
+        engine_versions=json.loads(row["engine_versions"]),
+        command=row["command"],
+        options=json.loads(row["options"]),
+    )
+
+
+def _replay_record(row: dict[str, Any]) -> ReplayRecord:
+    row.pop("id")
+    # Every column past the fixed ones is a metric (a store may hold metrics this version no longer lists).
+    metrics = {name: row.pop(name) for name in list(row) if name not in _FIXED_COLUMNS}
+    row["params"] = json.loads(row["params"])
+    return ReplayRecord(**row, metrics=metrics)

@@ -1,0 +1,162 @@
+"""The results store: round trip, schema version check, metric-column migration, append-only runs."""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+
+import pytest
+
+from impactbench.metrics import metric_columns
+from impactbench.registry import scenario
+from impactbench.store import (
+    SCHEMA_VERSION,
+    STATUSES,
+    STORE_NAME,
+    ReplayRecord,
+    RunRecord,
+    Store,
+    StoreVersionError,
+    canonical_json,
+    scene_hash,
+    utc_now,
+)
+
+
+def _run() -> RunRecord:
+    return RunRecord(
+        started_utc=utc_now(),
+        commit="abc123",
+        commit_dirty=True,
+        machine={"node": "test", "cpu": {"count": 2}},
+        impactbench_version="0.1.0",
+        engine_versions={"pymunk": "7.0"},
+        command="impactbench bench --quick",
+        options={"seed": 1, "n": 4},
+        calibration_s=0.05,
+    )
+
+
+def _replay(run_id: int, hash_: str, **changes: object) -> ReplayRecord:
+    metrics = dict.fromkeys(metric_columns(), 0.25)
+    metrics["physics_impulse_normal"] = None
+    fields: dict[str, object] = {
+        "run_id": run_id,
+        "family": "rod-ground",
+        "sample": 3,
+        "params": {"angle": 0.5, "mu": 0.3},
+        "scene_hash": hash_,
+        "scene_name": "rod-drop-40deg",
+        "regime": "sliding",
+        "diagram": "a",
+        "model_regime": "sliding",
+        "engine": "pymunk",
+        "engine_version": "7.0",
+        "preset": "default",
+        "settings": canonical_json({"dt": 0.01}),
+        "status": "ok",
+        "metrics": metrics,
+        "engine_regime": "sliding",
+        "time_per_impact_s": 1e-3,
+        "build_s": 2e-4,
+        "repeats": 3,
+        "steps": 12,
+        "recorded_utc": utc_now(),
+    }
+    fields.update(changes)
+    return ReplayRecord(**fields)  # type: ignore[arg-type]
+
+
+def test_round_trip_keeps_every_field(tmp_path):
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        written = [_replay(run_id, scene_hash(scene)), _replay(run_id, scene_hash(scene), status="crashed", reason="x")]
+        store.add_replays(written)
+        store.finish_run(run_id, "completed")
+    assert (tmp_path / STORE_NAME).exists()
+    with Store.open(tmp_path / STORE_NAME, create=False) as store:
+        assert store.replays(run_id) == tuple(written)
+        (run,) = store.runs()
+        assert run.status == "completed" and run.finished_utc is not None
+        assert run.machine["cpu"]["count"] == 2 and run.engine_versions == {"pymunk": "7.0"}
+        assert store.scene(scene_hash(scene)) == scene
+        assert store.keys(run_id) == {written[0].key}
+
+
+def test_nan_is_stored_as_null(tmp_path):
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        record = _replay(run_id, scene_hash(scene), metrics={"physics_velocity": math.nan})
+        store.add_replays([record])
+        (back,) = store.replays()
+    assert back.metrics["physics_velocity"] is None
+
+
+def test_a_second_run_appends(tmp_path):
+    scene = scenario("rod-drop-40deg")
+    for _ in range(2):
+        with Store.open(tmp_path) as store:
+            run_id = store.begin_run(_run())
+            store.add_scenes([scene])
+            store.add_replays([_replay(run_id, scene_hash(scene))])
+    with Store.open(tmp_path) as store:
+        assert [r.id for r in store.runs()] == [1, 2]
+        assert store.count() == 2 and store.count(1) == 1 and store.latest_run_id() == 2
+
+
+def test_statuses_are_checked_in_the_record_and_in_the_table(tmp_path):
+    with pytest.raises(ValueError, match="status must be one of"):
+        _replay(1, "h", status="exploded")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+    db = sqlite3.connect(tmp_path / STORE_NAME)
+    with pytest.raises(sqlite3.IntegrityError):
+        db.execute("UPDATE runs SET status = 'lost' WHERE id = ?", (run_id,))
+    assert "timeout" in STATUSES and "crashed" in STATUSES
+
+
+def test_a_newer_store_is_refused(tmp_path):
+    Store.open(tmp_path).close()
+    db = sqlite3.connect(tmp_path / STORE_NAME)
+    db.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    db.close()
+    with pytest.raises(StoreVersionError, match=f"schema version {SCHEMA_VERSION + 1}, newer"):
+        Store.open(tmp_path)
+
+
+def test_a_foreign_database_is_refused(tmp_path):
+    path = tmp_path / "other.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE results (x REAL)")
+    db.close()
+    with pytest.raises(StoreVersionError, match="not an impactbench results store"):
+        Store.open(path)
+    (tmp_path / "junk.sqlite").write_bytes(b"this is not sqlite at all" * 10)
+    with pytest.raises(StoreVersionError, match="not an impactbench results store"):
+        Store.open(tmp_path / "junk.sqlite")
+
+
+def test_missing_store_without_create(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no results store"):
+        Store.open(tmp_path / "none.sqlite", create=False)
+
+
+def test_a_metric_column_missing_from_an_older_store_is_added(tmp_path):
+    """A store written before a metric joined the registry gains its column, NULL in the old rows."""
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        store.add_replays([_replay(run_id, scene_hash(scene))])
+    db = sqlite3.connect(tmp_path / STORE_NAME)
+    db.execute('ALTER TABLE replays DROP COLUMN "contact_duration"')
+    db.commit()
+    db.close()
+    with Store.open(tmp_path) as store:
+        (old,) = store.replays()
+    assert old.metrics["contact_duration"] is None
+    assert old.metrics["physics_velocity"] == 0.25
