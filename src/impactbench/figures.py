@@ -17,11 +17,13 @@ import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
+from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, LogLocator, NullFormatter
 from matplotlib.figure import Figure
 
 from .routh import Outcome
@@ -69,6 +71,19 @@ def _floor(values: npt.ArrayLike) -> npt.NDArray[np.float64]:
     return np.maximum(np.abs(np.asarray(values, dtype=np.float64)), FLOOR)
 
 
+def _readable_log_ticks(axis: Any, limits: tuple[float, float]) -> None:
+    """Log ticks labelled once each: powers of ten over a wide range, 1-2-5 steps in plain
+    numbers over less than three decades (never crowded minor labels)."""
+    lo, hi = sorted(max(v, FLOOR) for v in limits)
+    axis.set_minor_formatter(NullFormatter())
+    if math.log10(hi / lo) >= 3.0:
+        axis.set_major_locator(LogLocator(base=10.0, numticks=7))
+        axis.set_major_formatter(LogFormatterSciNotation())
+    else:
+        axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=12))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+
+
 def data_uri(fig: Figure, fmt: str = "svg") -> str:
     """``fig`` as a ``data:image/svg+xml`` (or ``image/png``) base64 URI, without dates."""
     buf = io.BytesIO()
@@ -92,8 +107,6 @@ class ParetoPoint:
     """Median time per impact, s."""
     error: float
     """p90 error over the regime's replays (dimensionless)."""
-    label: str = ""
-    """Short text drawn next to a named preset's marker."""
 
 
 def pareto_front(points: Sequence[ParetoPoint]) -> list[ParetoPoint]:
@@ -131,13 +144,12 @@ def pareto(points_by_regime: Mapping[str, Sequence[ParetoPoint]], *, metric: str
                     mec="black" if named else colour,
                     alpha=1.0 if named else 0.6,
                 )
-                if named and p.label:
-                    ax.annotate(p.label, (p.time_s * 1e3, max(p.error, FLOOR)), xytext=(5, 4),
-                                textcoords="offset points", fontsize=8, color=colour)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(regime, fontsize=12)
         ax.set_xlabel("time per impact (ms)", fontsize=10)
+        _readable_log_ticks(ax.xaxis, ax.get_xlim())
+        _readable_log_ticks(ax.yaxis, ax.get_ylim())
         ax.grid(alpha=0.3, which="both", lw=0.5)
     axes[0].set_ylabel(f"p90 {metric}", fontsize=10)
     for preset, marker in _PRESET_MARKERS.items():
@@ -173,6 +185,7 @@ def error_distributions(
             ax.step(data, share, where="post", color=engine_colour(engine), ls=styles.get(preset, ":"),
                     lw=1.6, label=series)
         ax.set_xscale("log")
+        _readable_log_ticks(ax.xaxis, ax.get_xlim())
         ax.set_title(f"{regime}", fontsize=12)
         ax.set_xlabel(metric, fontsize=10)
         ax.grid(alpha=0.3, lw=0.5)
@@ -228,8 +241,7 @@ def heat_map(
     Cells without a replay are left blank; each cell shows its replay count.
     """
     xs, ys, zs = (np.asarray(a, dtype=np.float64) for a in (x, y, error))
-    x_edges = np.linspace(xs.min(), xs.max(), bins + 1) if xs.max() > xs.min() else np.array([xs[0] - 0.5, xs[0] + 0.5])
-    y_edges = np.linspace(ys.min(), ys.max(), bins + 1) if ys.max() > ys.min() else np.array([ys[0] - 0.5, ys[0] + 0.5])
+    x_edges, y_edges = _edges(xs, bins), _edges(ys, bins)
     ix = np.clip(np.searchsorted(x_edges, xs, side="right") - 1, 0, len(x_edges) - 2)
     iy = np.clip(np.searchsorted(y_edges, ys, side="right") - 1, 0, len(y_edges) - 2)
     grid = np.full((len(y_edges) - 1, len(x_edges) - 1), np.nan)
@@ -241,18 +253,31 @@ def heat_map(
     fig = _new(5.4, 4.4)
     ax = fig.subplots()
     finite = grid[np.isfinite(grid)]
-    norm = LogNorm(vmin=max(float(finite.min()), FLOOR), vmax=max(float(finite.max()), 2 * FLOOR))
+    norm = LogNorm(vmin=0.5 * max(float(finite.min()), FLOOR), vmax=max(float(finite.max()), 2 * FLOOR))
     mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(grid), cmap="magma_r", norm=norm)
     for (j, i), n in np.ndenumerate(count):
         if n:
             ax.text(0.5 * (x_edges[i] + x_edges[i + 1]), 0.5 * (y_edges[j] + y_edges[j + 1]), f"{int(n)}",
-                    ha="center", va="center", fontsize=7, color="#444444")
+                    ha="center", va="center", fontsize=8,
+                    color="white" if norm(grid[j, i]) > 0.6 else "#333333")
     fig.colorbar(mesh, ax=ax).set_label(f"median {metric}", fontsize=9)
     ax.set_xlabel(names[0], fontsize=10)
     ax.set_ylabel(names[1], fontsize=10)
     ax.set_title(title, fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def _edges(values: npt.NDArray[np.float64], bins: int) -> npt.NDArray[np.float64]:
+    """Bin edges: midway between the distinct values when there are at most ``bins`` of them
+    (a grid design), else ``bins`` equal bins over the range."""
+    distinct = np.unique(values)
+    if distinct.size == 1:
+        return np.array([distinct[0] - 0.5, distinct[0] + 0.5])
+    if distinct.size <= bins:
+        mids = 0.5 * (distinct[1:] + distinct[:-1])
+        return np.concatenate([[2 * distinct[0] - mids[0]], mids, [2 * distinct[-1] - mids[-1]]])
+    return np.linspace(values.min(), values.max(), bins + 1)
 
 
 def failure_bars(counts: Mapping[str, Mapping[str, int]]) -> Figure:
@@ -308,6 +333,7 @@ def history(series: Mapping[str, Mapping[str, Sequence[HistoryPoint]]], *, ylabe
                                 xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
                                 fontsize=8, color=colour)
         ax.set_yscale("log")
+        _readable_log_ticks(ax.yaxis, ax.get_ylim())
         ax.set_title(regime, fontsize=12)
         ax.set_xlabel("run", fontsize=10)
         ax.grid(alpha=0.3, lw=0.5)
@@ -339,8 +365,8 @@ def impulse_overlay(outcome: Outcome, engine_path: npt.ArrayLike, *, engine: str
     path = np.asarray(engine_path, dtype=np.float64).reshape(-1, 2)
     colour = engine_colour(engine)
     if path.size == 0:
-        ax.text(0.5, 0.02, f"{engine} reports no impulses", transform=ax.transAxes, ha="center", fontsize=10,
-                color=colour)
+        ax.text(0.02, 0.98, f"{engine} reports no impulses", transform=ax.transAxes, ha="left", va="top",
+                fontsize=10, color=colour, zorder=10, bbox={"facecolor": "white", "edgecolor": colour})
         return fig
     path = np.vstack([[0.0, 0.0], path])
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()

@@ -1,177 +1,637 @@
-"""The HTML dashboard of a benchmark run: tables, the Fig. 4 diagrams and plots.
+"""The HTML dashboard of a results store: ``impactbench report STORE --out DIR``.
 
-Plots are drawn with matplotlib's object API (no global pyplot state) and
-saved as SVG beside ``index.html``, so the folder is self-contained.
+``write_report`` writes ``DIR/index.html``, one self-contained page (inline
+CSS, figures as ``data:`` URIs, a few lines of plain JavaScript for the
+per-scene table, nothing from the network) about the newest run of the
+store (or a chosen one), with the history of every run before it:
+
+- the header: run date, commit, machine, impactbench and engine versions, suite;
+- a summary per engine x regime x preset: median, p90, worst, failure rate,
+  time per impact;
+- speed against error (Pareto fronts), error distributions, the regime
+  confusion matrix, heat maps over a family's parameters;
+- the worst cases, replayed again from the stored scene and settings so the
+  engine's own impulse path can be drawn over the analytic diagram;
+- failures by category and engine; history across runs; the per-scene table.
+
+The error shown is the store column ``physics_velocity`` unless told
+otherwise (velocity error over the approach speed C0, against Routh-Poisson).
 """
 
 from __future__ import annotations
 
 import html
-from collections.abc import Sequence
+import json
+import math
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-__all__ = ["write_dashboard"]
+from . import figures
+from .store import FAILURE_CATEGORIES, ReplayRecord, RunRecord, Store
 
-_REGIMES = ("sliding", "sticking", "reversal", "hard")
-_ENGINE_COLOURS = {"pymunk": "#1b9e77", "pybullet": "#d95f02", "mujoco": "#7570b3"}
+__all__ = ["DEFAULT_METRIC", "GroupSummary", "summarise", "write_report"]
 
-
-def _groups(rows: Sequence[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
-    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
-    for row in rows:
-        if "error" not in row:
-            groups.setdefault((row["engine"], row["preset"], row["group"]), []).append(row)
-    return groups
+DEFAULT_METRIC = "physics_velocity"
+"""The store column the dashboard ranks and plots by."""
+_HARD_NOTE = (
+    "Scenes of the <i>hard</i> family (grazing incidence, extreme mass ratios, regime edges) sit where an "
+    "engine's contact model changes character: a small error in the contact normal or a one-step impulse "
+    "there moves the answer across a regime boundary, so their errors are the largest and are kept apart."
+)
 
 
-def _error_plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """Median velocity error per regime, one bar per engine and preset (log scale)."""
-    groups = _groups(rows)
-    engines = sorted({key[0] for key in groups})
-    presets = ("default", "accurate")
-    fig = Figure(figsize=(10, 4.2))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 2, sharey=True)
-    width = 0.8 / max(len(engines), 1)
-    for ax, reference in zip(axes, ("physics", "model"), strict=True):
-        for i, engine in enumerate(engines):
-            for j, preset in enumerate(presets):
-                values = [
-                    float(np.median([r[reference] for r in groups.get((engine, preset, regime), [])] or [np.nan]))
-                    for regime in _REGIMES
-                ]
-                xs = np.arange(len(_REGIMES)) + (i - (len(engines) - 1) / 2) * width
-                ax.bar(
-                    xs + (j - 0.5) * width / 2,
-                    np.maximum(values, 1e-17),
-                    width / 2,
-                    color=_ENGINE_COLOURS.get(engine, "grey"),
-                    alpha=1.0 if preset == "accurate" else 0.45,
-                    label=f"{engine} {preset}",
-                )
-        ax.set_yscale("log")
-        ax.set_xticks(np.arange(len(_REGIMES)), _REGIMES)
-        ax.set_title("against Routh-Poisson (physics)" if reference == "physics" else "against newton-lcp (model)")
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].set_ylabel("median velocity error / C0")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=8, ncol=6, loc="lower center", frameon=False)
-    fig.tight_layout(rect=(0, 0.08, 1, 1))
-    fig.savefig(path)
+@dataclass(frozen=True, slots=True)
+class GroupSummary:
+    """One engine x regime x preset of a run: the error statistics of its replays."""
+
+    engine: str
+    regime: str
+    preset: str
+    n: int
+    """Replays in the group, failed ones included."""
+    failed: int
+    """Replays whose status is not ``ok``."""
+    median: float | None
+    p90: float | None
+    worst: float | None
+    """Largest error over the group's ok replays (dimensionless; None when none has a value)."""
+    worst_scene: str
+    worst_family: str
+    time_s: float | None
+    """Median time per impact over the ok replays, s."""
+
+    @property
+    def failure_rate(self) -> float:
+        return self.failed / self.n if self.n else 0.0
 
 
-def _cost_plot(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """Wall time per impact against error, one point per replay."""
-    fig = Figure(figsize=(6.5, 4.2))
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    for (engine, preset, _), group in sorted(_groups(rows).items()):
-        ax.scatter(
-            [r["wall_s"] * 1e3 for r in group],
-            [max(r["physics"], 1e-17) for r in group],
-            s=18,
-            color=_ENGINE_COLOURS.get(engine, "grey"),
-            marker="o" if preset == "accurate" else "x",
+def _values(records: Iterable[ReplayRecord], metric: str) -> list[tuple[float, ReplayRecord]]:
+    """(|value|, record) of each ok record with a finite ``metric``."""
+    out = []
+    for record in records:
+        value = record.metrics.get(metric)
+        if record.status == "ok" and value is not None and math.isfinite(value):
+            out.append((abs(value), record))
+    return out
+
+
+def summarise(records: Sequence[ReplayRecord], metric: str = DEFAULT_METRIC) -> list[GroupSummary]:
+    """One :class:`GroupSummary` per engine x regime x named preset (``sweep`` rungs left out)."""
+    groups: dict[tuple[str, str, str], list[ReplayRecord]] = {}
+    for record in records:
+        if record.preset != "sweep":
+            group = "hard" if record.family == "hard" else record.regime
+            groups.setdefault((record.engine, group, record.preset), []).append(record)
+    order = {r: i for i, r in enumerate((*figures.REGIMES, "hard"))}
+    summaries = []
+    for (engine, regime, preset), group in sorted(groups.items(), key=lambda kv: (order[kv[0][1]], kv[0])):
+        scored = _values(group, metric)
+        times = [r.time_per_impact_s for r in group if r.status == "ok" and r.time_per_impact_s is not None]
+        values = np.array([v for v, _ in scored])
+        worst = max(scored, key=lambda item: item[0]) if scored else None
+        summaries.append(
+            GroupSummary(
+                engine=engine,
+                regime=regime,
+                preset=preset,
+                n=len(group),
+                failed=sum(r.status != "ok" for r in group),
+                median=float(np.median(values)) if scored else None,
+                p90=float(np.quantile(values, 0.9)) if scored else None,
+                worst=worst[0] if worst else None,
+                worst_scene=worst[1].scene_name if worst else "",
+                worst_family=worst[1].family if worst else "",
+                time_s=float(np.median(times)) if times else None,
+            )
         )
-    for engine, colour in _ENGINE_COLOURS.items():
-        ax.scatter([], [], color=colour, label=engine)
-    ax.scatter([], [], color="black", marker="o", label="accurate")
-    ax.scatter([], [], color="black", marker="x", label="default")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("stepping wall time per impact (ms)")
-    ax.set_ylabel("velocity error / C0 vs Routh-Poisson")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
+    return summaries
 
 
-def _table(headers: Sequence[str], body: Sequence[Sequence[Any]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
-    rows = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in body)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>"
+# -- small HTML pieces ------------------------------------------------------------------
 
 
-def write_dashboard(
-    out: Path, *, solver_rows: Sequence[dict[str, Any]], engine_rows: Sequence[dict[str, Any]], title: str
-) -> Path:
-    """Write ``out/index.html`` with its plots; returns the page's path."""
-    _error_plot(engine_rows, out / "errors-by-regime.svg")
-    _cost_plot(engine_rows, out / "cost-vs-error.svg")
-    solver = _table(
-        ("Fig. 4", "law", "regime", "I_N (N s)", "I_F (N s)", "e kinematic", "e energetic", "energy lost (J)"),
+def _e(text: object) -> str:
+    return html.escape(str(text))
+
+
+def _num(value: float | None, digits: int = 3) -> str:
+    return "&ndash;" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
+
+
+def _table(headers: Sequence[str], rows: Sequence[Sequence[str]], *, css: str = "") -> str:
+    """An HTML table; cells are given as HTML already escaped."""
+    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in row) + "</tr>" for row in rows)
+    return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _figure(fig: figures.Figure, caption: str, *, width: int, alt: str, fmt: str = "svg") -> str:
+    uri = figures.data_uri(fig, fmt)
+    return (
+        f'<figure><img src="{uri}" alt="{_e(alt)}" style="width:min({width}px,100%)">'
+        f"<figcaption>{caption}</figcaption></figure>"
+    )
+
+
+# -- sections ---------------------------------------------------------------------------
+
+
+def _header(run: RunRecord, store: Store, runs: int) -> str:
+    machine = run.machine
+    machine_text = ", ".join(
+        str(machine[k]) for k in ("node", "processor", "system", "release", "python_version") if machine.get(k)
+    )
+    cpu = machine.get("cpu")
+    if isinstance(cpu, Mapping) and cpu.get("count"):
+        machine_text += f", {cpu['count']} CPUs"
+    options = run.options
+    suite = ", ".join(f"{k} {_json_short(v)}" for k, v in sorted(options.items()) if v not in (None, [], ""))
+    items = [
+        ("run", f"{run.id} of {runs} in {_e(store.path.name)} ({_e(run.status)})"),
+        ("date", f"{_e(run.started_utc)} &rarr; {_e(run.finished_utc or 'not finished')}"),
+        ("commit", f"<code>{_e(run.commit[:12])}</code>" + (" (uncommitted changes)" if run.commit_dirty else "")),
+        ("machine", _e(machine_text or "unknown")),
+        ("impactbench", _e(run.impactbench_version)),
+        ("engines", ", ".join(f"{_e(k)} {_e(v)}" for k, v in sorted(run.engine_versions.items()))),
+        ("suite", _e(suite or "(no options recorded)")),
+        ("command", f"<code>{_e(run.command)}</code>"),
+    ]
+    rows = "".join(f"<dt>{k}</dt><dd>{v}</dd>" for k, v in items)
+    return f'<header><h1>impactbench: engines against Routh</h1><dl class="meta">{rows}</dl></header>'
+
+
+def _json_short(value: object) -> str:
+    if isinstance(value, list | tuple):
+        return ",".join(str(v) for v in value)
+    return str(value)
+
+
+def _summary(summaries: Sequence[GroupSummary], metric: str) -> str:
+    rows = [
+        (
+            f'<span class="sw" style="background:{figures.engine_colour(s.engine)}"></span>{_e(s.engine)}',
+            _e(s.regime),
+            _e(s.preset),
+            str(s.n),
+            _num(s.median),
+            _num(s.p90),
+            _num(s.worst) + (f' <span class="small">{_e(s.worst_scene)}</span>' if s.worst_scene else ""),
+            f"{100 * s.failure_rate:.0f} %" if s.failed else "0",
+            _num(None if s.time_s is None else s.time_s * 1e3),
+        )
+        for s in summaries
+    ]
+    table = _table(
+        ("engine", "regime", "preset", "n", "median", "p90", "worst (scene)", "failed", "ms / impact"),
+        rows,
+        css="summary",
+    )
+    return (
+        f"<section id='summary'><h2>Summary</h2><p class='note'>Error: <code>{_e(metric)}</code>, "
+        "dimensionless; statistics over the replays that finished. Time per impact: the median over the "
+        f"replays of the stepping loop's wall time, world building apart.</p>{table}"
+        f"<p class='note'>{_HARD_NOTE}</p></section>"
+    )
+
+
+def _pareto(records: Sequence[ReplayRecord], metric: str) -> str:
+    points: dict[str, list[figures.ParetoPoint]] = {}
+    groups: dict[tuple[str, str, str], list[ReplayRecord]] = {}
+    for record in records:
+        groups.setdefault((record.regime, record.engine, record.settings), []).append(record)
+    for (regime, engine, _), group in sorted(groups.items()):
+        scored = _values(group, metric)
+        times = [r.time_per_impact_s for _, r in scored if r.time_per_impact_s]
+        if not scored or not times:
+            continue
+        preset = group[0].preset
+        points.setdefault(regime, []).append(
+            figures.ParetoPoint(
+                engine=engine,
+                preset=preset,
+                time_s=float(np.median(times)),
+                error=float(np.quantile([v for v, _ in scored], 0.9)),
+            )
+        )
+    ordered = {r: points[r] for r in figures.REGIMES if r in points}
+    if not ordered:
+        return ""
+    fig = figures.pareto(ordered, metric=metric)
+    caption = (
+        "Speed against error per Routh regime: each marker is one settings of one engine (its median time per "
+        f"impact, its p90 <code>{_e(metric)}</code>); the line joins the settings no other settings of the same "
+        "engine beats in both. Named presets are outlined; small dots are rungs of the engine's settings ladder."
+    )
+    return f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, width=1100, alt='Pareto')}</section>"
+
+
+def _named(records: Sequence[ReplayRecord]) -> list[ReplayRecord]:
+    return [r for r in records if r.preset != "sweep"]
+
+
+def _distributions(records: Sequence[ReplayRecord], metric: str) -> str:
+    errors: dict[str, dict[str, list[float]]] = {}
+    for value, record in _values(_named(records), metric):
+        errors.setdefault(record.regime, {}).setdefault(f"{record.engine} {record.preset}", []).append(value)
+    ordered = {r: errors[r] for r in figures.REGIMES if r in errors}
+    if not ordered:
+        return ""
+    fig = figures.error_distributions(ordered, metric=metric)
+    caption = (
+        f"Distribution of <code>{_e(metric)}</code> per Routh regime: the share of an engine's replays whose "
+        f"error is at most x. Errors below {figures.FLOOR:g} (rounding) are drawn at {figures.FLOOR:g}."
+    )
+    return _figure(fig, caption, width=1100, alt="error distributions")
+
+
+def _confusion(records: Sequence[ReplayRecord]) -> str:
+    presets = Counter(r.preset for r in _named(records))
+    if not presets:
+        return ""
+    preset = "default" if "default" in presets else presets.most_common(1)[0][0]
+    columns = (*figures.REGIMES, "none", "failed")
+    counts: dict[str, np.ndarray] = {}
+    for record in records:
+        if record.preset != preset or record.regime not in figures.REGIMES:
+            continue
+        table = counts.setdefault(record.engine, np.zeros((len(figures.REGIMES), len(columns))))
+        seen = "failed" if record.status != "ok" else (record.engine_regime or "none")
+        table[figures.REGIMES.index(record.regime), columns.index(seen if seen in columns else "none")] += 1
+    fig = figures.confusion_matrices(counts, columns)
+    caption = (
+        f"Regime confusion, preset <i>{_e(preset)}</i>: rows are Routh's regime for the scene, columns the regime "
+        "read from the engine's slip history (<i>none</i>: no slip history to read); the shade is the row's share."
+    )
+    return _figure(fig, caption, width=1100, alt="regime confusion matrices")
+
+
+def _ranked_params(group: Sequence[tuple[float, ReplayRecord]]) -> list[str]:
+    """Sample parameters that vary, by how strongly the log error follows their rank."""
+    names = sorted({k for _, r in group for k, v in r.params.items() if v is not None})
+    logs = np.log10(np.maximum([v for v, _ in group], figures.FLOOR))
+    scores = []
+    for name in names:
+        xs = np.array([r.params.get(name, np.nan) for _, r in group], dtype=np.float64)
+        if np.isnan(xs).any() or np.ptp(xs) == 0 or np.ptp(logs) == 0:
+            continue
+        rank = np.argsort(np.argsort(xs))
+        scores.append((abs(float(np.corrcoef(rank, logs)[0, 1])), name))
+    return [name for _, name in sorted(scores, reverse=True)]
+
+
+def _heat_maps(records: Sequence[ReplayRecord], metric: str) -> str:
+    parts = []
+    by_family: dict[tuple[str, str], list[tuple[float, ReplayRecord]]] = {}
+    for value, record in _values(records, metric):
+        if record.preset == "default" and record.sample >= 0:
+            by_family.setdefault((record.family, record.engine), []).append((value, record))
+    for (family, engine), group in sorted(by_family.items()):
+        names = _ranked_params(group)
+        if len(group) < 8 or len(names) < 2:
+            continue
+        x, y = sorted(names[:2])
+        fig = figures.heat_map(
+            [r.params[x] for _, r in group],
+            [r.params[y] for _, r in group],
+            [v for v, _ in group],
+            names=(x, y),
+            title=f"{engine}, {family}",
+            metric=metric,
+        )
+        caption = f"{_e(engine)} on <i>{_e(family)}</i> (preset default): the two parameters the error follows most."
+        parts.append(_figure(fig, caption, width=540, alt=f"heat map {engine} {family}"))
+    if not parts:
+        return ""
+    return "<h3>Error over the family's parameters</h3><div class='grid'>" + "".join(parts) + "</div>"
+
+
+def _failures(records: Sequence[ReplayRecord]) -> str:
+    failed = [r for r in records if r.status != "ok"]
+    if not failed:
+        return "<section id='failures'><h2>Failures</h2><p>Every replay finished.</p></section>"
+    counts: dict[str, dict[str, int]] = {}
+    for record in failed:
+        per = counts.setdefault(record.engine, {})
+        per[record.status] = per.get(record.status, 0) + 1
+    categories = [c for c in FAILURE_CATEGORIES if any(c in per for per in counts.values())]
+    rows = [(_e(engine), *(str(counts[engine].get(c, 0)) for c in categories)) for engine in sorted(counts)]
+    table = _table(("engine", *categories), rows)
+    reasons = _table(
+        ("scene", "engine", "preset", "status", "reason"),
+        [(_e(r.scene_name), _e(r.engine), _e(r.preset), _e(r.status), _e(r.reason[:300])) for r in failed[:30]],
+        css="left",
+    )
+    more = f"<p class='note'>{len(failed) - 30} more in the per-scene table.</p>" if len(failed) > 30 else ""
+    fig = _figure(figures.failure_bars(counts), "Failed replays per engine by category.", width=700, alt="failures")
+    return f"<section id='failures'><h2>Failures</h2>{fig}{table}{reasons}{more}</section>"
+
+
+# -- the worst cases, replayed -----------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class _Case:
+    """A stored replay chosen for a figure: where it links from and what to draw."""
+
+    record: ReplayRecord
+    value: float
+    anchor: str
+
+
+def _anchor(record: ReplayRecord) -> str:
+    return f"case-{record.scene_hash}-{record.engine}-{record.preset}"
+
+
+def _worst_cases(records: Sequence[ReplayRecord], metric: str, per_group: int) -> list[_Case]:
+    """The ``per_group`` worst ok replays of each engine x regime (named presets)."""
+    groups: dict[tuple[str, str], list[tuple[float, ReplayRecord]]] = {}
+    for value, record in _values(_named(records), metric):
+        groups.setdefault((record.engine, record.regime), []).append((value, record))
+    cases: dict[str, _Case] = {}
+    for _, group in sorted(groups.items()):
+        for value, record in sorted(group, key=lambda item: -item[0])[:per_group]:
+            cases.setdefault(_anchor(record), _Case(record, value, _anchor(record)))
+    return list(cases.values())
+
+
+def _replay_path(store: Store, record: ReplayRecord) -> tuple[object, np.ndarray | None, str]:
+    """Replay ``record`` again: (Routh outcome, the engine's impulse path or None, a note)."""
+    from .engines import EngineError, Settings, get_engine
+    from .scene import analytic
+
+    scene = store.scene(record.scene_hash)
+    outcome = analytic(scene).outcome
+    try:
+        adapter = get_engine(record.engine)
+        replay = adapter.replay(scene, Settings(**json.loads(record.settings)))
+    except (EngineError, ImportError, ValueError, TypeError) as error:
+        return outcome, None, f"replayed again for the figure: {type(error).__name__}: {error}"
+    note = ""
+    if replay.version != record.engine_version:
+        note = f"drawn with {record.engine} {replay.version}; stored with {record.engine_version}"
+    path = getattr(replay, "impulse_path", None)
+    return outcome, None if path is None else np.asarray(path), note
+
+
+def _case_html(store: Store, case: _Case, metric: str) -> str:
+    record = case.record
+    outcome, path, note = _replay_path(store, record)
+    title = f"{record.engine} ({record.preset}) on {record.scene_name}: {metric} {case.value:.3g}"
+    fig = figures.impulse_overlay(
+        outcome,  # type: ignore[arg-type]
+        path if path is not None else np.zeros((0, 2)),
+        engine=record.engine,
+        title=title,
+    )
+    numbers = _table(
+        ("quantity", "value"),
+        [
+            ("family / sample", f"{_e(record.family)} / {record.sample}"),
+            ("Routh regime, Fig. 4 type", f"{_e(record.regime)}, {_e(record.diagram)}"),
+            ("engine's regime", _e(record.engine_regime or "none")),
+            *(
+                (_e(k), _num(v, 4))
+                for k, v in record.metrics.items()
+                if v is not None and (k.startswith("physics_") or k in ("penetration", "contact_duration"))
+            ),
+            ("time per impact", f"{_num((record.time_per_impact_s or math.nan) * 1e3)} ms"),
+            ("settings", f"<code>{_e(record.settings)}</code>"),
+            ("parameters", f"<code>{_e(json.dumps(dict(record.params)))}</code>"),
+        ],
+        css="left",
+    )
+    scene = html.escape(json.dumps(json.loads(json.dumps(_scene_json(store, record))), indent=1))
+    caption = (
+        "The analytic impulse diagram (Routh-Poisson) with the engine's accumulated (I_F, I_N) after each step "
+        "in contact drawn over it, replayed again from the stored scene and settings."
+        + (f" <b>{_e(note)}</b>" if note else "")
+    )
+    return (
+        f"<article class='case' id='{case.anchor}'>{_figure(fig, caption, width=800, alt=title)}"
+        f"<div class='numbers'>{numbers}<details><summary>scene JSON</summary><pre>{scene}</pre></details></div></article>"
+    )
+
+
+def _scene_json(store: Store, record: ReplayRecord) -> object:
+    from .scene import scene_to_dict
+
+    return scene_to_dict(store.scene(record.scene_hash))
+
+
+# -- history ----------------------------------------------------------------------------
+
+
+def _history(store: Store, runs: Sequence[RunRecord], metric: str) -> str:
+    if len(runs) < 2:
+        return (
+            "<section id='history'><h2>History</h2><p>One run in the store: the trends appear from the "
+            "second run on.</p></section>"
+        )
+    errors: dict[str, dict[str, list[figures.HistoryPoint]]] = {}
+    times: dict[str, dict[str, list[figures.HistoryPoint]]] = {}
+    for run in runs:
+        assert run.id is not None
+        records = [r for r in store.replays(run.id) if r.preset == "default"]
+        for s in summarise(records, metric):
+            if s.regime not in figures.REGIMES:
+                continue
+            version = run.engine_versions.get(s.engine, "?")
+            if s.median is not None:
+                point = figures.HistoryPoint(run.id, run.started_utc, s.median, version)
+                errors.setdefault(s.regime, {}).setdefault(s.engine, []).append(point)
+            if s.time_s is not None:
+                point = figures.HistoryPoint(run.id, run.started_utc, s.time_s * 1e3, version)
+                times.setdefault(s.regime, {}).setdefault(s.engine, []).append(point)
+    parts = [
+        _figure(
+            figures.history(errors, ylabel=f"median {metric}", title="error, preset default"),
+            "Median error per engine and regime in each run; a dotted line marks a new engine version.",
+            width=1100,
+            alt="error history",
+        ),
+        _figure(
+            figures.history(times, ylabel="ms per impact", title="time per impact, preset default"),
+            "Median time per impact per engine and regime in each run (machines differ: see each run's header).",
+            width=1100,
+            alt="time history",
+        ),
+    ]
+    dates = _table(
+        ("run", "date", "commit", "engines"),
         [
             (
-                r["fig4"],
-                r["law"],
-                r["regime"] + (" (energy gain!)" if r["energy_gain_warning"] else ""),
-                f"{r['I_N']:.6g}",
-                f"{r['I_F']:.6g}",
-                f"{r['e_kinematic']:.4f}",
-                f"{r['e_energetic']:.4f}",
-                f"{r['energy_loss']:.6g}",
+                str(r.id),
+                _e(r.started_utc),
+                f"<code>{_e(r.commit[:12])}</code>",
+                _e(", ".join(f"{k} {v}" for k, v in sorted(r.engine_versions.items()))),
             )
-            for r in solver_rows
+            for r in runs
         ],
+        css="left",
     )
-    summary = []
-    for (engine, preset, regime), group in sorted(_groups(engine_rows).items()):
-        phys = [r["physics"] for r in group]
-        model = [r["model"] for r in group]
-        summary.append(
-            (
-                engine,
-                preset,
-                regime,
-                len(group),
-                f"{np.median(phys):.2e}",
-                f"{max(phys):.2e}",
-                f"{np.median(model):.2e}",
-                f"{max(model):.2e}",
-                f"{np.median([r['wall_s'] for r in group]) * 1e3:.3f}",
-            )
+    return f"<section id='history'><h2>History</h2>{''.join(parts)}{dates}</section>"
+
+
+# -- the per-scene table ----------------------------------------------------------------
+
+
+def _scene_table(records: Sequence[ReplayRecord], metric: str, linked: set[str]) -> str:
+    headers = ("scene", "family", "regime", "Fig. 4", "engine", "preset", "status", metric, "engine regime",
+               "ms / impact", "figure")
+    rows = []
+    for r in records:
+        value = r.metrics.get(metric)
+        time_ms = None if r.time_per_impact_s is None else r.time_per_impact_s * 1e3
+        anchor = _anchor(r)
+        cells = (
+            (r.scene_name, _e(r.scene_name)),
+            (r.family, _e(r.family)),
+            (r.regime, _e(r.regime)),
+            (r.diagram, _e(r.diagram)),
+            (r.engine, _e(r.engine)),
+            (r.preset, _e(r.preset)),
+            (r.status, _e(r.status) if r.status == "ok" else f"<b>{_e(r.status)}</b>"),
+            (value, _num(value)),
+            (r.engine_regime or "", _e(r.engine_regime or "")),
+            (time_ms, _num(time_ms)),
+            ("", f"<a href='#{anchor}'>figure</a>" if anchor in linked else ""),
         )
-    failures = [(r["scene"], r["engine"], r["preset"], r["error"]) for r in engine_rows if "error" in r]
-    engines = _table(
-        ("engine", "preset", "regime", "n", "physics median", "physics max", "model median", "model max", "ms/impact"),
-        summary,
+        tds = "".join(
+            f"<td data-v='{_sort_key(key)}'>{text}</td>" for key, text in cells
+        )
+        rows.append(f"<tr>{tds}</tr>")
+    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    return (
+        "<section id='scenes'><h2>Every replay</h2><p class='note'>Click a column heading to sort; type to "
+        "filter (every word must appear in the row).</p>"
+        "<input id='filter' type='search' placeholder='filter, e.g. mujoco sticking' size='40'> "
+        f"<span id='shown'>{len(rows)} rows</span>"
+        f"<table id='replays' class='sortable'><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody>"
+        "</table></section>"
     )
-    diagrams = "".join(
-        f'<figure><img src="fig4{k}.svg" alt="impulse diagram, Fig. 4{k}" width="420">'
-        f"<figcaption>Fig. 4{k}</figcaption></figure>"
-        for k in "abcd"
+
+
+def _sort_key(value: object) -> str:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return f"{value:.17g}" if math.isfinite(value) else ""
+    return html.escape(str(value or ""), quote=True)
+
+
+# -- the page ---------------------------------------------------------------------------
+
+
+def write_report(
+    store_path: str | Path,
+    out: str | Path,
+    *,
+    run_id: int | None = None,
+    metric: str = DEFAULT_METRIC,
+    cases_per_group: int = 1,
+) -> Path:
+    """Write ``out/index.html`` for run ``run_id`` (the newest when None) of the store at ``store_path``.
+
+    Raises FileNotFoundError for a missing store, ValueError for an empty
+    store or an unknown run. Returns the page's path.
+    """
+    out = Path(out)
+    with Store.open(store_path, create=False) as store:
+        runs = store.runs()
+        if not runs:
+            raise ValueError(f"{store.path}: the store holds no run")
+        run = store.run(run_id) if run_id is not None else runs[-1]
+        assert run.id is not None
+        records = store.replays(run.id)
+        cases = _worst_cases(records, metric, cases_per_group)
+        body = [
+            _header(run, store, len(runs)),
+            _nav(),
+            _summary(summarise(records, metric), metric),
+            _pareto(records, metric),
+            "<section id='where'><h2>Where the engines fail</h2>",
+            _distributions(records, metric),
+            _confusion(records),
+            _heat_maps(records, metric),
+            "</section>",
+            "<section id='cases'><h2>The worst cases</h2><p class='note'>The worst replay of each engine and "
+            "regime.</p>" + "".join(_case_html(store, c, metric) for c in cases) + "</section>",
+            _failures(records),
+            _history(store, runs[: runs.index(run) + 1], metric),
+            _scene_table(records, metric, {c.anchor for c in cases}),
+        ]
+    out.mkdir(parents=True, exist_ok=True)
+    page = (
+        "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+        f"<title>impactbench run {run.id}: {_e(run.started_utc)}</title><style>{_CSS}</style></head><body>"
+        + "\n".join(body)
+        + f"<script>{_JS}</script></body></html>\n"
     )
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }}
-table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }}
-th, td {{ border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }}
-th {{ background: #f3f3f3; }}
-figure {{ display: inline-block; margin: 0.5em; }}
-.note {{ color: #555; max-width: 60em; }}
-</style></head><body>
-<h1>{html.escape(title)}</h1>
-<h2>Engines against the ground truth</h2>
-<p class="note">Velocity error: the largest error in u, v or k&middot;omega of a free body, over the approach
-speed C0; scenarios tagged <i>hard</i> (grazing incidence, extreme mass ratio, regime edges) form their own group. <b>physics</b>: against Routh-Poisson, the rigid-body answer. <b>model</b>: against the one-step
-newton-lcp impulse, the model these engines solve: what remains there is the engine's numerics.</p>
-<img src="errors-by-regime.svg" alt="median error per regime, engine and preset" width="1000">
-{engines}
-{_table(("scene", "engine", "preset", "error"), failures) if failures else "<p>Every replay finished.</p>"}
-<h2>Cost against error</h2>
-<img src="cost-vs-error.svg" alt="wall time per impact against error" width="620">
-<h2>The solver: the seed's impulse-diagram types under each law</h2>
-{solver}
-{diagrams}
-</body></html>
-"""
     path = out / "index.html"
     path.write_text(page, encoding="utf-8")
     return path
+
+
+def _nav() -> str:
+    links = (("summary", "Summary"), ("pareto", "Speed vs error"), ("where", "Where engines fail"),
+             ("cases", "Worst cases"), ("failures", "Failures"), ("history", "History"), ("scenes", "Every replay"))
+    return "<nav>" + " &middot; ".join(f"<a href='#{a}'>{t}</a>" for a, t in links) + "</nav>"
+
+
+_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1140px; padding: 0 1em; color: #222; }
+h1 { font-size: 1.6em; margin-bottom: 0.3em; } h2 { margin-top: 1.8em; border-bottom: 1px solid #ddd; }
+dl.meta { display: grid; grid-template-columns: max-content 1fr; gap: 0.15em 1em; font-size: 0.92em; }
+dl.meta dt { font-weight: 600; color: #555; } dl.meta dd { margin: 0; }
+nav { margin: 1em 0; font-size: 0.95em; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.88em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.55em; text-align: right; }
+th { background: #f3f3f3; position: sticky; top: 0; } table.left td { text-align: left; }
+table.sortable th { cursor: pointer; } table.sortable th.asc::after { content: " \\25b2"; }
+table.sortable th.desc::after { content: " \\25bc"; }
+figure { margin: 0.8em 0; } figcaption { font-size: 0.9em; color: #444; max-width: 1100px; }
+.note { color: #555; max-width: 62em; font-size: 0.93em; } .small { color: #666; font-size: 0.85em; }
+.sw { display: inline-block; width: 0.8em; height: 0.8em; margin-right: 0.35em; border-radius: 2px; }
+.grid { display: flex; flex-wrap: wrap; gap: 0 1em; } .grid figure { width: 540px; }
+article.case { display: flex; gap: 1em; align-items: flex-start; border-top: 1px solid #eee; }
+article.case figure { flex: 0 0 800px; } .numbers { font-size: 0.85em; min-width: 0; }
+.numbers table { font-size: 0.95em; } .numbers code { word-break: break-all; }
+article.case pre { max-height: 20em; overflow: auto; font-size: 0.8em; background: #f8f8f8; }
+#replays td:first-child { text-align: left; }
+"""
+
+_JS = """
+(function () {
+  var table = document.getElementById('replays');
+  if (!table) { return; }
+  var body = table.tBodies[0], heads = table.tHead.rows[0].cells;
+  function key(row, i) { return row.cells[i].getAttribute('data-v'); }
+  Array.prototype.forEach.call(heads, function (th, i) {
+    th.addEventListener('click', function () {
+      var asc = !th.classList.contains('asc');
+      Array.prototype.forEach.call(heads, function (h) { h.classList.remove('asc', 'desc'); });
+      th.classList.add(asc ? 'asc' : 'desc');
+      var rows = Array.prototype.slice.call(body.rows);
+      rows.sort(function (a, b) {
+        var x = key(a, i), y = key(b, i), nx = parseFloat(x), ny = parseFloat(y);
+        var c = (!isNaN(nx) && !isNaN(ny)) ? nx - ny : (x === '' ? 1 : y === '' ? -1 : x.localeCompare(y));
+        return asc ? c : -c;
+      });
+      rows.forEach(function (r) { body.appendChild(r); });
+    });
+  });
+  var filter = document.getElementById('filter'), shown = document.getElementById('shown');
+  filter.addEventListener('input', function () {
+    var words = filter.value.toLowerCase().split(/\\s+/).filter(Boolean), n = 0;
+    Array.prototype.forEach.call(body.rows, function (r) {
+      var text = r.textContent.toLowerCase();
+      var ok = words.every(function (w) { return text.indexOf(w) >= 0; });
+      r.style.display = ok ? '' : 'none';
+      n += ok ? 1 : 0;
+    });
+    shown.textContent = n + ' rows';
+  });
+})();
+"""
