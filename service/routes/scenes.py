@@ -22,7 +22,7 @@ def compare(request: CompareRequest) -> dict[str, Any]:
         raise HTTPException(status_code=422, detail="give exactly one of scene or scenario")
     try:
         scene = scene_from_dict(request.scene) if request.scene is not None else scenario(request.scenario or "")
-        return run_compare(scene, engines=request.engines, preset=request.preset, settings=request.settings)
+        return run_compare(scene, engines=request.engines, preset=request.preset, settings=request.settings).to_dict()
     except (ValueError, TypeError) as error:
         raise HTTPException(status_code=422, detail=str(error)) from None
 

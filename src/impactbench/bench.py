@@ -1,163 +1,487 @@
-"""``impactbench bench``: the benchmark suite, its results file and its figures.
+"""``impactbench bench``: sampled impacts x engines x settings, into the store.
 
-Part one solves the seed's four impulse-diagram types (Fig. 4 a-d) under each
-restitution law and draws their diagrams. Part two replays the registered
-scenarios in every engine under both presets and summarises the errors per
-engine, preset and regime, against Routh-Poisson (physics) and against the
-one-step newton-lcp impulse (the engines' own model).
+A run samples each chosen scenario family (:mod:`impactbench.sampling`, plus
+the family's named fixture scenes), classifies every sample by Routh, picks
+each engine's settings (named presets, its sweep ladder, ``--settings``),
+runs every scene x engine x settings as one job (:mod:`impactbench.runner`)
+and appends one row per job to ``DIR/results.sqlite`` (:mod:`impactbench.store`).
+Failures are rows with their category. Ctrl-C keeps every row written so
+far and marks the run ``interrupted``; ``--resume`` continues it.
 """
 
 from __future__ import annotations
 
-import json
+import math
+import sys
 import time
-from dataclasses import replace
+from collections import Counter, defaultdict
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from .examples import FIG4, fig4
-from .routh import LAWS, REGIMES
+from .sampling import Sample, classify, sample_family
+from .store import STORE_NAME, ReplayRecord, RunRecord, Store, canonical_json, scene_hash, utc_now
 
-__all__ = ["engine_rows", "run", "solver_table"]
+if TYPE_CHECKING:
+    from impactbench.engines import Settings
+
+    from .runner import Job, JobResult
+
+__all__ = [
+    "FULL_REPLAYS",
+    "QUICK_N",
+    "Plan",
+    "Selection",
+    "coverage",
+    "format_coverage",
+    "format_summary",
+    "plan",
+    "run",
+    "samples",
+]
+
+QUICK_N = 6
+"""Samples per family in ``--quick`` (besides the named fixtures)."""
+DEFAULT_N = 32
+"""Samples per family when neither ``--n``, ``--quick`` nor ``--full`` is given."""
+FULL_REPLAYS = 50_000
+"""``--full`` draws enough samples per family for at least this many replays."""
+FULL_MIN_N = 400
+"""``--full`` draws at least this many samples per family."""
+SHORT_SWEEP = 3
+"""Rungs of each engine's ladder in a short sweep (``--quick``): first, middle, last."""
 
 
-def solver_table() -> list[dict[str, Any]]:
-    """One row per Fig. 4 type and law: regime, impulses, e's, energy lost."""
-    rows = []
-    for kind in FIG4:
-        impact = fig4(kind)
-        for law in LAWS:
-            start = time.perf_counter()
-            out = replace(impact, law=law).solve()  # type: ignore[arg-type]
-            rows.append(
-                {
-                    "fig4": kind,
-                    "law": law,
-                    "regime": out.regime,
-                    "diagram": out.diagram,
-                    "I_N": out.I_N,
-                    "I_F": out.I_F,
-                    "e_kinematic": out.e_kinematic,
-                    "e_energetic": out.e_energetic,
-                    "energy_loss": out.energy_loss,
-                    "energy_gain_warning": out.energy_gain_warning,
-                    "solve_us": (time.perf_counter() - start) * 1e6,
-                }
-            )
-    return rows
+@dataclass(frozen=True, slots=True)
+class Selection:
+    """What a run replays: the parsed ``bench`` flags."""
+
+    engines: tuple[str, ...] = ()
+    """Empty: every available engine."""
+    families: tuple[str, ...] = ()
+    """Empty: every family."""
+    tags: tuple[str, ...] = ()
+    """A scene is kept when it carries every tag (its regime counts as a tag)."""
+    presets: tuple[str, ...] = ("default", "accurate")
+    sweep: str = "none"
+    """``none``, ``short`` (a few rungs of each ladder) or ``full``."""
+    settings: Mapping[str, Settings] = field(default_factory=lambda: MappingProxyType({}))
+    """Extra settings per engine (``--settings``)."""
+    n: int | None = None
+    """Samples per family; None: the mode's default."""
+    seed: int = 0
+    mode: str = "default"
+    """``quick``, ``full`` or ``default``."""
+    repeats: int = 3
+    """Replays per job, timed; the median is the time per impact."""
+    fixtures: bool = True
+    """Whether the families' named scenes join the samples."""
 
 
-def _format(rows: list[dict[str, Any]]) -> str:
-    head = f"{'fig4':<5}{'law':<12}{'regime':<10}{'I_N':>10}{'I_F':>10}{'e_kin':>8}{'e_en':>8}{'loss J':>10}"
-    lines = [head, "-" * len(head)]
-    for r in rows:
-        flag = "  energy gain!" if r["energy_gain_warning"] else ""
-        lines.append(
-            f"{r['fig4']:<5}{r['law']:<12}{r['regime']:<10}{r['I_N']:>10.4f}{r['I_F']:>10.4f}"
-            f"{r['e_kinematic']:>8.3f}{r['e_energetic']:>8.3f}{r['energy_loss']:>10.4f}{flag}"
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A run's work: the samples and, per engine, the settings to try."""
+
+    samples: tuple[Sample, ...]
+    settings: Mapping[str, tuple[Settings, ...]]
+    """Engine -> settings, in order (empty for an engine that is not available)."""
+    versions: Mapping[str, str]
+    """Engine -> version ("unavailable: reason" for one that cannot load)."""
+    n: int
+
+    def jobs(self, repeats: int) -> list[Job]:
+        """Every sample x engine x settings, family by family."""
+        from .runner import Job
+        from .scene import scene_to_dict
+
+        jobs: list[Job] = []
+        for sample in self.samples:
+            scene = scene_to_dict(sample.scene)
+            for engine, ladder in self.settings.items():
+                for settings in ladder or (None,):
+                    data = settings.to_dict() if settings is not None else {}
+                    jobs.append(Job(len(jobs), scene, engine, data, repeats))
+        return jobs
+
+
+def _unknown(kind: str, given: Sequence[str], known: Sequence[str]) -> None:
+    bad = [g for g in given if g not in known]
+    if bad:
+        raise ValueError(f"unknown {kind} {', '.join(map(repr, bad))}; known: {', '.join(known)}")
+
+
+def fixtures(family: str) -> tuple[Sample, ...]:
+    """The family's named scenes as samples (index -1, no parameters)."""
+    from .registry import default_registry
+
+    return tuple(classify(family, -1, "fixture", {}, s) for s in default_registry().fixtures(family))
+
+
+def samples(selection: Selection, n: int) -> tuple[Sample, ...]:
+    """The chosen families' samples (and fixtures), filtered by tags; ValueError for unknown names."""
+    from .registry import default_registry
+
+    families = default_registry().families()
+    chosen = selection.families or tuple(families)
+    _unknown("family", chosen, tuple(families))
+    picked: list[Sample] = []
+    for name in chosen:
+        if selection.fixtures:
+            picked.extend(fixtures(name))
+        picked.extend(sample_family(families[name], seed=selection.seed, n=n))
+    if selection.tags:
+        known = sorted({t for s in picked for t in _tags(s)})
+        _unknown("tag", selection.tags, known)
+        picked = [s for s in picked if set(selection.tags) <= _tags(s)]
+    return tuple(picked)
+
+
+def _tags(sample: Sample) -> set[str]:
+    return {*sample.scene.tags, sample.regime, sample.family}
+
+
+def _short(ladder: Sequence[Settings]) -> tuple[Settings, ...]:
+    if len(ladder) <= SHORT_SWEEP:
+        return tuple(ladder)
+    picks = sorted({round(i * (len(ladder) - 1) / (SHORT_SWEEP - 1)) for i in range(SHORT_SWEEP)})
+    return tuple(ladder[i] for i in picks)
+
+
+def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...]], dict[str, str]]:
+    """Per chosen engine, the settings to try and its version; ValueError for unknown names."""
+    from impactbench.engines import ENGINE_NAMES, EngineError, get_engine
+
+    known = tuple(ENGINE_NAMES)
+    chosen = selection.engines or known
+    _unknown("engine", chosen, known)
+    _unknown("engine in --settings", tuple(selection.settings), chosen)
+    settings: dict[str, tuple[Settings, ...]] = {}
+    versions: dict[str, str] = {}
+    preset_names: set[str] = set()
+    for name in chosen:
+        try:
+            adapter = get_engine(name)
+        except (EngineError, ImportError) as error:
+            settings[name], versions[name] = (), f"unavailable: {error}"
+            continue
+        versions[name] = str(adapter.version)
+        presets = adapter.presets()
+        preset_names.update(presets)
+        ladder = [presets[p] for p in selection.presets if p in presets]
+        if selection.sweep != "none":
+            rungs = tuple(adapter.sweep())
+            ladder.extend(_short(rungs) if selection.sweep == "short" else rungs)
+        if name in selection.settings:
+            ladder.append(selection.settings[name])
+        settings[name] = tuple({canonical_json(s.to_dict()): s for s in reversed(ladder)}.values())[::-1]
+    if preset_names:
+        _unknown("preset", selection.presets, sorted(preset_names))
+    return settings, versions
+
+
+def plan(selection: Selection) -> Plan:
+    """The run's samples and settings; ValueError for unknown names or a bad count."""
+    settings, versions = engine_settings(selection)
+    n = selection.n
+    if n is None:
+        n = {"quick": QUICK_N, "default": DEFAULT_N}.get(selection.mode, 0)
+    if n < 0:
+        raise ValueError(f"--n must be >= 0, got {n}")
+    if selection.mode == "full" and selection.n is None:
+        per_scene = max(sum(max(len(s), 1) for s in settings.values()), 1)
+        families = len(selection.families) or 5
+        n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))
+    return Plan(samples(selection, n), MappingProxyType(settings), MappingProxyType(versions), n)
+
+
+class Executor(Protocol):
+    """Where jobs run: :class:`~impactbench.runner.LocalPool` or :class:`~impactbench.runner.DaskPool`."""
+
+    def run(self, jobs: Sequence[Job], on_result: Callable[[JobResult], None]) -> None: ...
+
+
+def _record(run_id: int, sample: Sample, job: Job, result: JobResult, version: str) -> ReplayRecord:
+    return ReplayRecord(
+        run_id=run_id,
+        family=sample.family,
+        sample=sample.index,
+        params=sample.params,
+        scene_hash=scene_hash(sample.scene),
+        scene_name=sample.scene.name,
+        regime=sample.regime,
+        diagram=sample.diagram,
+        model_regime=sample.model_regime,
+        engine=job.engine,
+        engine_version=result.engine_version if result.engine_version != "unknown" else version,
+        preset=str(job.settings.get("preset", "unavailable")),
+        settings=canonical_json(dict(job.settings)),
+        status=result.status,
+        reason=result.reason,
+        metrics=result.metrics,
+        engine_regime=result.engine_regime,
+        time_per_impact_s=result.time_per_impact_s,
+        build_s=result.build_s,
+        repeats=result.repeats,
+        steps=result.steps,
+        recorded_utc=utc_now(),
+    )
+
+
+class _Progress:
+    """Rate and ETA on a terminal (tqdm); else one line per family as it completes."""
+
+    def __init__(self, jobs: Sequence[Job], samples: Sequence[Sample], family_of: Mapping[int, str]) -> None:
+        self._family_of = family_of
+        self._left = Counter(family_of[j.index] for j in jobs)
+        self._failed: Counter[str] = Counter()
+        self._start = time.perf_counter()
+        self._bar: Any = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=len(jobs), unit="replay", file=sys.stderr, smoothing=0.05)
+
+    def update(self, result: JobResult) -> None:
+        family = self._family_of[result.index]
+        self._left[family] -= 1
+        if result.status != "ok":
+            self._failed[family] += 1
+        if self._bar is not None:
+            self._bar.update(1)
+        elif self._left[family] == 0:
+            wall = time.perf_counter() - self._start
+            print(f"  {family}: done, {self._failed[family]} failed, {wall:.1f} s into the run", file=sys.stderr)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+@dataclass
+class _Sink:
+    """Turns results into store rows, written in batches (one transaction each)."""
+
+    store: Store
+    run_id: int
+    jobs: Sequence[Job]
+    samples: Sequence[Sample]
+    versions: Mapping[str, str]
+    progress: _Progress
+    buffer: list[ReplayRecord] = field(default_factory=list)
+    last_flush: float = field(default_factory=time.monotonic)
+    job_sample: dict[int, int] = field(default_factory=dict)
+
+    def __call__(self, result: JobResult) -> None:
+        job = self.jobs[result.index]
+        sample = self.samples[self.job_sample[result.index]]
+        self.buffer.append(_record(self.run_id, sample, job, result, self.versions.get(job.engine, "unknown")))
+        self.progress.update(result)
+        if len(self.buffer) >= 500 or time.monotonic() - self.last_flush > 2.0:
+            self.flush()
+
+    def flush(self) -> None:
+        self.store.add_replays(self.buffer)
+        self.buffer = []
+        self.last_flush = time.monotonic()
+
+
+def _begin(
+    store: Store, selection: Selection, the_plan: Plan, command: str, options: Mapping[str, Any], resume: bool
+) -> int:
+    from .context import calibrate, commit_info, impactbench_version, machine_info
+
+    if resume and store.latest_run_id() is not None:
+        run_id = store.latest_run_id()
+        assert run_id is not None
+        store.reopen_run(run_id)
+        return run_id
+    commit = commit_info()
+    return store.begin_run(
+        RunRecord(
+            started_utc=utc_now(),
+            commit=str(commit["id"]),
+            commit_dirty=bool(commit["dirty"]),
+            machine=machine_info(),
+            impactbench_version=impactbench_version(),
+            engine_versions=dict(the_plan.versions),
+            command=command,
+            options=dict(options),
+            calibration_s=calibrate(),
         )
+    )
+
+
+def execute(
+    store: Store,
+    selection: Selection,
+    executor: Executor,
+    *,
+    command: str = "",
+    options: Mapping[str, Any] | None = None,
+    resume: bool = False,
+) -> int:
+    """Plan the run, run its jobs into ``store``; returns the run id.
+
+    With ``resume``, continue the store's latest run, skipping the jobs it
+    already holds. KeyboardInterrupt: rows so far are kept, the run is marked
+    ``interrupted`` and the interrupt is raised again.
+    """
+    the_plan = plan(selection)
+    jobs = the_plan.jobs(selection.repeats)
+    store.add_scenes(s.scene for s in the_plan.samples)
+    run_id = _begin(store, selection, the_plan, command, {**(options or {}), "n": the_plan.n}, resume)
+    sample_of = _job_samples(the_plan)
+    if resume:
+        done = store.keys(run_id)
+        jobs = [j for j in jobs if _key(j, the_plan) not in done]
+    family_of = {j.index: the_plan.samples[sample_of[j.index]].family for j in jobs}
+    progress = _Progress(jobs, the_plan.samples, family_of)
+    all_jobs = the_plan.jobs(selection.repeats)
+    sink = _Sink(store, run_id, all_jobs, the_plan.samples, the_plan.versions, progress, job_sample=sample_of)
+    try:
+        executor.run(jobs, sink)
+    except KeyboardInterrupt:
+        sink.flush()
+        store.finish_run(run_id, "interrupted")
+        raise
+    finally:
+        progress.close()
+    sink.flush()
+    store.finish_run(run_id, "completed")
+    return run_id
+
+
+def _job_samples(the_plan: Plan) -> dict[int, int]:
+    """Job index -> sample index, in :meth:`Plan.jobs` order."""
+    per_sample = sum(max(len(s), 1) for s in the_plan.settings.values())
+    return {i: i // per_sample for i in range(per_sample * len(the_plan.samples))}
+
+
+def _key(job: Job, the_plan: Plan) -> tuple[str, str, str, str]:
+    from .scene import scene_from_dict
+
+    version = the_plan.versions.get(job.engine, "unknown")
+    return (scene_hash(scene_from_dict(job.scene)), job.engine, version, canonical_json(dict(job.settings)))
+
+
+# ---------------------------------------------------------------------------
+# Summaries
+# ---------------------------------------------------------------------------
+
+
+def coverage(records: Sequence[Sample]) -> dict[str, dict[str, int]]:
+    """Per family, samples per regime and per Fig. 4 type (``"4a"`` .. ``"4d"``), and the total."""
+    table: dict[str, Counter[str]] = defaultdict(Counter)
+    for s in records:
+        table[s.family][s.regime] += 1
+        table[s.family][f"4{s.diagram}"] += 1
+        table[s.family]["samples"] += 1
+    for s in records:
+        table["all"][s.regime] += 1
+        table["all"][f"4{s.diagram}"] += 1
+        table["all"]["samples"] += 1
+    return {family: dict(counts) for family, counts in table.items()}
+
+
+COVERAGE_COLUMNS = ("samples", "sliding", "sticking", "reversal", "4a", "4b", "4c", "4d")
+
+
+def format_coverage(table: Mapping[str, Mapping[str, int]]) -> str:
+    """The coverage as a text table."""
+    head = f"{'family':<12}" + "".join(f"{c:>10}" for c in COVERAGE_COLUMNS)
+    lines = [head, "-" * len(head)]
+    for family, counts in table.items():
+        lines.append(f"{family:<12}" + "".join(f"{counts.get(c, 0):>10}" for c in COVERAGE_COLUMNS))
     return "\n".join(lines) + "\n"
 
 
-def engine_rows(*, quick: bool, progress: bool = True) -> list[dict[str, Any]]:
-    """One row per scenario, engine and preset: errors, regime, steps and time.
-
-    ``quick`` takes one scenario per family and regime instead of all.
-    """
-    from .compare import compare
-    from .registry import default_registry
-
-    registry = default_registry()
-    scenes = list(registry.scenarios())
-    if quick:
-        seen: set[tuple[str, str]] = set()
-        picked = []
-        for scene in scenes:
-            key = (registry.family(scene.name), next((t for t in scene.tags if t in REGIMES), ""))
-            if key not in seen:
-                seen.add(key)
-                picked.append(scene)
-        scenes = picked
-    rows: list[dict[str, Any]] = []
-    for i, scene in enumerate(scenes, 1):
-        if progress:
-            print(f"  [{i}/{len(scenes)}] {scene.name}", flush=True)
-        for preset in ("default", "accurate"):
-            result = compare(scene, preset=preset)
-            for engine, entry in result["engines"].items():
-                regime = result["truth"]["regime"]
-                row = {
-                    "scene": scene.name,
-                    "regime": regime,
-                    "group": "hard" if "hard" in scene.tags else regime,
-                    "engine": engine,
-                    "preset": preset,
-                }
-                if "error" in entry:
-                    rows.append({**row, "error": entry["error"]})
-                    continue
-                rows.append(
-                    {
-                        **row,
-                        "engine_regime": entry["regime"],
-                        "physics": entry["errors"]["physics"]["velocity"],
-                        "model": entry["errors"]["model"]["velocity"],
-                        "steps": entry["steps"],
-                        "wall_s": entry["wall_s"],
-                        "version": entry["version"],
-                    }
-                )
-    return rows
-
-
-def _summary(rows: list[dict[str, Any]]) -> str:
-    """Median and worst velocity error per engine, preset and regime (``hard`` scenes apart)."""
-    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["engine"], row["preset"], row["group"]), []).append(row)
+def format_summary(records: Sequence[ReplayRecord]) -> str:
+    """Per engine, preset and regime (hard family apart; sweep rungs pooled): failures, p50/p90 errors, time."""
+    groups: dict[tuple[str, str, str], list[ReplayRecord]] = defaultdict(list)
+    for r in records:
+        groups[(r.engine, r.preset, "hard" if r.family == "hard" else r.regime)].append(r)
     head = (
-        f"{'engine':<10}{'preset':<10}{'regime':<10}{'n':>3}{'fail':>5}"
-        f"{'physics med':>13}{'max':>10}{'model med':>11}{'max':>10}{'ms/impact':>11}"
+        f"{'engine':<10}{'preset':<10}{'regime':<10}{'n':>6}{'fail':>6}"
+        f"{'phys p50':>10}{'p90':>10}{'model p50':>11}{'p90':>10}{'ms/impact':>11}"
     )
     lines = [head, "-" * len(head)]
     for (engine, preset, regime), group in sorted(groups.items()):
-        ok = [r for r in group if "error" not in r]
-        if not ok:
-            lines.append(f"{engine:<10}{preset:<10}{regime:<10}{len(group):>3}{len(group):>5}")
-            continue
-        phys = np.array([r["physics"] for r in ok])
-        model = np.array([r["model"] for r in ok])
-        wall = np.median([r["wall_s"] for r in ok]) * 1e3
-        lines.append(
-            f"{engine:<10}{preset:<10}{regime:<10}{len(group):>3}{len(group) - len(ok):>5}"
-            f"{np.median(phys):>13.2e}{phys.max():>10.2e}{np.median(model):>11.2e}{model.max():>10.2e}{wall:>11.3f}"
-        )
+        ok = [r for r in group if r.status == "ok" and r.metrics.get("physics_velocity") is not None]
+        cells = f"{engine:<10}{preset:<10}{regime:<10}{len(group):>6}{len(group) - len(ok):>6}"
+        if ok:
+            phys = np.array([r.metrics["physics_velocity"] for r in ok], dtype=float)
+            model = np.array([r.metrics.get("model_velocity") or math.nan for r in ok], dtype=float)
+            wall = np.median([r.time_per_impact_s or 0.0 for r in ok]) * 1e3
+            cells += (
+                f"{np.median(phys):>10.2e}{np.percentile(phys, 90):>10.2e}"
+                f"{np.nanmedian(model):>11.2e}{np.nanpercentile(model, 90):>10.2e}{wall:>11.3f}"
+            )
+        lines.append(cells)
     return "\n".join(lines) + "\n"
 
 
-def run(*, out: Path, quick: bool = False) -> int:
-    """Run the suite, write ``out/solver.json``, ``out/engines.json`` and the
-    diagrams; print the summaries."""
-    from .diagram import save
+def format_failures(records: Sequence[ReplayRecord]) -> str:
+    """Failures per engine and category."""
+    counts = Counter((r.engine, r.status) for r in records if r.status != "ok")
+    if not counts:
+        return "no failures\n"
+    return "".join(f"  {engine:<10}{status:<15}{count:>7}\n" for (engine, status), count in sorted(counts.items()))
 
+
+def _write_report(store_path: Path, out: Path) -> Path | None:
+    from . import report
+
+    writer = getattr(report, "write_report", None)
+    if writer is None:
+        return None
+    page: Path = writer(store_path, out)
+    return page
+
+
+def run(
+    *,
+    out: Path,
+    selection: Selection,
+    executor: Executor,
+    command: str = "",
+    options: Mapping[str, Any] | None = None,
+    resume: bool = False,
+) -> int:
+    """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard."""
     out.mkdir(parents=True, exist_ok=True)
-    rows = solver_table()
-    (out / "solver.json").write_text(json.dumps(rows, indent=2))
-    for kind in FIG4:
-        save(fig4(kind).solve(), out / f"fig4{kind}.svg", title=f"Fig. 4{kind}")
-    print("Routh impulse-diagram solver: the seed's Fig. 4 types under each law")
-    print(_format(rows))
-    print(f"wrote {out / 'solver.json'} and {len(FIG4)} diagrams (fig4a.svg .. fig4d.svg) to {out}/\n")
-
-    print("Engine replays of the registered scenarios" + (" (quick: one per family and regime)" if quick else ""))
-    replays = engine_rows(quick=quick)
-    (out / "engines.json").write_text(json.dumps(replays, indent=2))
+    start = time.perf_counter()
+    with Store.open(out / STORE_NAME) as store:
+        try:
+            run_id = execute(store, selection, executor, command=command, options=options, resume=resume)
+        except KeyboardInterrupt:
+            print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
+            return 130
+        records = store.replays(run_id)
+    wall = time.perf_counter() - start
+    samples_of = {(r.family, r.sample, r.scene_hash): r for r in records}
+    print(f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s -> {out / STORE_NAME}")
+    print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
+    print(format_coverage(_record_coverage(samples_of.values())))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
-    print(_summary(replays))
-    from .report import write_dashboard
-
-    page = write_dashboard(out, solver_rows=rows, engine_rows=replays, title="impactbench: engines against Routh")
-    print(f"wrote {out / 'engines.json'} and the dashboard {page}")
+    print(format_summary(records))
+    print("failures")
+    print(format_failures(records))
+    page = _write_report(out / STORE_NAME, out)
+    if page is not None:
+        print(f"dashboard: {page}")
+    print(f"fronts of time against error: impactbench pareto {out / STORE_NAME}")
     return 0
+
+
+def _record_coverage(records: Any) -> dict[str, dict[str, int]]:
+    table: dict[str, Counter[str]] = defaultdict(Counter)
+    for r in records:
+        for family in (r.family, "all"):
+            table[family][r.regime] += 1
+            table[family][f"4{r.diagram}"] += 1
+            table[family]["samples"] += 1
+    return {family: dict(counts) for family, counts in table.items()}

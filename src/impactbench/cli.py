@@ -16,6 +16,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from .bench_cli import add_commands as add_benchmark_commands
+
 __all__ = ["main"]
 
 
@@ -71,12 +73,6 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from .bench import run
-
-    return run(out=Path(args.out), quick=args.quick)
-
-
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -106,15 +102,11 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--json", action="store_true", help="print one JSON object")
     compare.set_defaults(run=_compare)
 
-    bench = sub.add_parser("bench", help="run the benchmark suite, write the results and the dashboard")
-    bench.add_argument("--quick", action="store_true", help="a short run")
-    bench.add_argument("--out", default="results", metavar="DIR")
-    bench.set_defaults(run=_bench)
-
     serve = sub.add_parser("serve", help="the HTTP service")
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument("--port", type=int, default=8000)
     serve.set_defaults(run=_serve)
+    add_benchmark_commands(sub)
     return parser
 
 

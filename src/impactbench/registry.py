@@ -3,8 +3,10 @@
 Each file is one family and holds ``[[scene]]`` tables in the scene shape of
 :func:`impactbench.scene.scene_from_dict`, with ``tags`` (regime ``sliding``,
 ``sticking`` or ``reversal``, ``hard`` for the difficult cases, and the shape
-family, e.g. ``rod``). Scenario names are unique across all files; a
-duplicate is an error raised when the registry is loaded.
+family, e.g. ``rod``), and optionally a ``[family]`` table: the family's
+sampled parameter space (:mod:`impactbench.sampling`). Scenario names are
+unique across all files; a duplicate is an error raised when the registry is
+loaded. A family's name is its file's name without ``.toml``.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
 
+from .sampling import Family, family_from_dict
 from .scene import Scene, scene_from_dict
 
-__all__ = ["Registry", "default_registry", "load_registry", "scenario", "scenarios", "tags"]
+__all__ = ["Registry", "default_registry", "families", "load_registry", "scenario", "scenarios", "tags"]
 
 PACKAGE = "impactbench.scenarios"
 """The package-data package that holds the scenario files."""
@@ -28,10 +31,10 @@ PACKAGE = "impactbench.scenarios"
 class Registry:
     """Scenes by name and by tag, in file order; immutable once built."""
 
-    __slots__ = ("_family", "_scenes")
+    __slots__ = ("_family", "_sampled", "_scenes")
 
-    def __init__(self, entries: Iterable[tuple[str, Scene]]) -> None:
-        """Build from ``(family, scene)`` pairs; ValueError on a duplicate scene name."""
+    def __init__(self, entries: Iterable[tuple[str, Scene]], sampled: Iterable[Family] = ()) -> None:
+        """Build from ``(family, scene)`` pairs and the sampled families; ValueError on a duplicate name."""
         scenes: dict[str, Scene] = {}
         family: dict[str, str] = {}
         for source, scene in entries:
@@ -41,6 +44,26 @@ class Registry:
             family[scene.name] = source
         self._scenes = scenes
         self._family = family
+        self._sampled: dict[str, Family] = {}
+        for spec in sampled:
+            if spec.name in self._sampled:
+                raise ValueError(f"duplicate family name {spec.name!r}")
+            self._sampled[spec.name] = spec
+
+    def families(self) -> dict[str, Family]:
+        """The sampled families by name, in file order."""
+        return dict(self._sampled)
+
+    def family_spec(self, name: str) -> Family:
+        """The sampled family called ``name``; ValueError listing the known ones."""
+        if name not in self._sampled:
+            raise ValueError(f"unknown family {name!r}; known: {', '.join(self._sampled)}")
+        return self._sampled[name]
+
+    def fixtures(self, family: str) -> tuple[Scene, ...]:
+        """The named scenes of family ``family`` (its file's ``[[scene]]`` tables)."""
+        self.family_spec(family)
+        return tuple(s for n, s in self._scenes.items() if self._family[n] == f"{family}.toml")
 
     def names(self) -> tuple[str, ...]:
         """Every scenario name, in file order."""
@@ -85,15 +108,21 @@ class Registry:
         return name in self._scenes
 
 
-def _family_scenes(text: str, label: str) -> list[Scene]:
-    """The scenes of one family file; ValueError prefixed with ``label``."""
+def _family_scenes(text: str, label: str) -> tuple[list[Scene], Family | None]:
+    """The scenes and the sampled family of one family file; ValueError prefixed with ``label``."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{label}: not valid TOML: {error}") from error
-    unknown = [key for key in data if key != "scene"]
+    unknown = [key for key in data if key not in ("scene", "family")]
     if unknown:
         raise ValueError(f"{label}: unknown top-level key {unknown[0]!r} (a family holds [[scene]] tables)")
+    spec = None
+    if "family" in data:
+        try:
+            spec = family_from_dict(label.removesuffix(".toml"), data["family"])
+        except (ValueError, TypeError) as error:
+            raise ValueError(f"{label}: {error}") from error
     tables = data.get("scene")
     if not isinstance(tables, list) or not tables:
         raise ValueError(f"{label}: a family needs at least one [[scene]] table")
@@ -105,20 +134,24 @@ def _family_scenes(text: str, label: str) -> list[Scene]:
             scenes.append(scene_from_dict(table))
         except ValueError as error:
             raise ValueError(f"{where}: {error}") from error
-    return scenes
+    return scenes, spec
 
 
 def load_registry(files: Iterable[Traversable | Path]) -> Registry:
     """A registry of the scenario files ``files`` (TOML, one family each), in order."""
     entries: list[tuple[str, Scene]] = []
+    sampled: list[Family] = []
     for file in files:
         label = file.name
         try:
             text = file.read_text(encoding="utf-8")
         except OSError as error:
             raise ValueError(f"{label}: cannot read the scenario file: {error}") from error
-        entries.extend((label, scene) for scene in _family_scenes(text, label))
-    return Registry(entries)
+        scenes, spec = _family_scenes(text, label)
+        entries.extend((label, scene) for scene in scenes)
+        if spec is not None:
+            sampled.append(spec)
+    return Registry(entries, sampled)
 
 
 @functools.cache
@@ -137,6 +170,11 @@ def scenario(name: str) -> Scene:
 def scenarios(*tags: str) -> tuple[Scene, ...]:
     """Every installed scenario having all of ``tags`` (all of them when none are given)."""
     return default_registry().scenarios(*tags)
+
+
+def families() -> dict[str, Family]:
+    """The installed sampled families by name."""
+    return default_registry().families()
 
 
 def tags() -> set[str]:

@@ -29,12 +29,12 @@ def test_the_model_gap_is_the_same_at_every_time_step(engine: str, scene) -> Non
     errors = []
     for dt in (1e-3, 1e-4, 1e-5):
         settings = dataclasses.replace(accurate, dt=dt, preset="custom")
-        entry = compare(scene, engines=[engine], settings={engine: settings})
+        entry = compare(scene, engines=[engine], settings={engine: settings}).to_dict()
         result = entry["engines"][engine]
         assert "error" not in result, result.get("error")
         errors.append(result["errors"])
     # The model gap, |newton-lcp - Routh-Poisson| over C0, from the solver alone.
-    gap = compare(scene, engines=[])
+    gap = compare(scene, engines=[]).to_dict()
     truth, model = gap["truth"], gap["model"]
     gap_u = (
         max(abs(m[k] - t[k]) for m, t in zip(model["bodies"], truth["bodies"], strict=True) for k in ("u", "v"))

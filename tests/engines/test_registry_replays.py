@@ -69,7 +69,7 @@ SCENES = scenarios()
 def results() -> dict[str, dict[str, dict]]:
     """preset -> scenario name -> the ``compare`` object, computed once."""
     return {
-        preset: {scene.name: compare(scene, engines=ENGINES, preset=preset) for scene in SCENES}
+        preset: {scene.name: compare(scene, engines=ENGINES, preset=preset).to_dict() for scene in SCENES}
         for preset in ("default", "accurate")
     }
 
