@@ -50,7 +50,7 @@ DEFAULT_N = 32
 """Samples per family when neither ``--n``, ``--quick`` nor ``--full`` is given."""
 FULL_REPLAYS = 50_000
 """``--full`` draws enough samples per family for at least this many replays."""
-FULL_MIN_N = 400
+FULL_MIN_N = 160
 """``--full`` draws at least this many samples per family."""
 SHORT_SWEEP = 3
 """Rungs of each engine's ladder in a short sweep (``--quick``): first, middle, last."""
@@ -153,9 +153,9 @@ def _short(ladder: Sequence[Settings]) -> tuple[Settings, ...]:
 
 def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...]], dict[str, str]]:
     """Per chosen engine, the settings to try and its version; ValueError for unknown names."""
-    from impactbench.engines import ENGINE_NAMES, EngineError, get_engine
+    from impactbench.engines import EngineError, engine_names, get_engine
 
-    known = tuple(ENGINE_NAMES)
+    known = engine_names()
     chosen = selection.engines or known
     _unknown("engine", chosen, known)
     _unknown("engine in --settings", tuple(selection.settings), chosen)
@@ -177,7 +177,10 @@ def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...
             ladder.extend(_short(rungs) if selection.sweep == "short" else rungs)
         if name in selection.settings:
             ladder.append(selection.settings[name])
-        settings[name] = tuple({canonical_json(s.to_dict()): s for s in reversed(ladder)}.values())[::-1]
+        unique: dict[str, Settings] = {}
+        for entry in ladder:
+            unique.setdefault(canonical_json(entry.to_dict()), entry)
+        settings[name] = tuple(unique.values())
     if preset_names:
         _unknown("preset", selection.presets, sorted(preset_names))
     return settings, versions

@@ -196,9 +196,9 @@ def compare(
     from impactbench.engines import EngineError, get_engine
 
     if engines is None:
-        from impactbench.engines import ENGINE_NAMES
+        from impactbench.engines import engine_names
 
-        engines = tuple(ENGINE_NAMES)
+        engines = engine_names()
     truth = analytic(scene)
     model = model_truth(scene)
     results: dict[str, EngineResult] = {}

@@ -103,6 +103,16 @@ def _answers(scene_json: str) -> tuple[Any, Any, Any]:
     return scene, analytic(scene), model_truth(scene)
 
 
+@functools.lru_cache(maxsize=256)
+def _settings(settings_json: str) -> Any:
+    """The Settings of a canonical settings JSON, one object per text (adapters reuse work per object)."""
+    import json
+
+    from impactbench.engines import Settings
+
+    return Settings(**json.loads(settings_json))
+
+
 def _failure(job: Job, version: str, error: BaseException, category: str) -> JobResult:
     return JobResult(job.index, version, category, reason=f"{type(error).__name__}: {error}"[:2000])
 
@@ -112,7 +122,7 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
 
     ``tick`` is called after each repeat (a worker's sign of life).
     """
-    from impactbench.engines import EngineError, Settings
+    from impactbench.engines import EngineError
 
     from .metrics import errors, replay_metrics
     from .store import FAILURE_CATEGORIES, canonical_json
@@ -123,7 +133,7 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
         return _failure(job, "unavailable", error, getattr(error, "category", "unsupported"))
     version = str(adapter.version)
     scene, truth, model = _answers(canonical_json(dict(job.scene)))
-    settings = Settings(**{**job.settings, "params": dict(job.settings.get("params", {}))})
+    settings = _settings(canonical_json(dict(job.settings)))
     replays = []
     for _ in range(max(job.repeats, 1)):
         try:

@@ -30,6 +30,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from .engine_api import FAILURE_CATEGORIES as ENGINE_FAILURES
 from .metrics import metric_columns
 from .scene import Scene, scene_from_dict, scene_to_dict
 
@@ -52,18 +53,8 @@ SCHEMA_VERSION = 1
 """The layout this module reads and writes (``PRAGMA user_version``)."""
 STORE_NAME = "results.sqlite"
 """The store's file name inside a results directory."""
-FAILURE_CATEGORIES: tuple[str, ...] = (
-    "nan",
-    "diverged",
-    "tunnelled",
-    "no-separation",
-    "no-contact",
-    "energy-gain",
-    "timeout",
-    "crashed",
-    "unsupported",
-)
-"""Why a replay has no trustworthy answer (``docs/store.md`` defines each)."""
+FAILURE_CATEGORIES: tuple[str, ...] = ENGINE_FAILURES
+"""Why a replay has no trustworthy answer (``docs/store.md`` defines each): the engines' categories."""
 STATUSES: tuple[str, ...] = ("ok", *FAILURE_CATEGORIES)
 """Every value of ``replays.status``."""
 RUN_STATES: tuple[str, ...] = ("running", "completed", "interrupted")
