@@ -22,7 +22,7 @@ def compare(request: CompareRequest) -> dict[str, Any]:
         raise HTTPException(status_code=422, detail="give exactly one of scene or scenario")
     try:
         scene = scene_from_dict(request.scene) if request.scene is not None else scenario(request.scenario or "")
-        return run_compare(scene, engines=request.engines, preset=request.preset, settings=request.settings)
+        return run_compare(scene, engines=request.engines, preset=request.preset, settings=request.settings).to_dict()
     except (ValueError, TypeError) as error:
         raise HTTPException(status_code=422, detail=str(error)) from None
 
@@ -39,14 +39,14 @@ def scenarios() -> list[dict[str, Any]]:
 @router.get("/engines")
 def engines() -> list[dict[str, Any]]:
     """Each engine adapter: name, version and presets (or why it cannot load)."""
-    from impactbench.engines import ENGINE_NAMES, get_engine
+    from impactbench.engines import EngineError, engine_names, get_engine
 
     listing: list[dict[str, Any]] = []
-    for name in ENGINE_NAMES:
+    for name in engine_names():
         try:
             adapter = get_engine(name)
             presets = {key: value.to_dict() for key, value in adapter.presets().items()}
             listing.append({"name": name, "version": adapter.version, "presets": presets})
-        except ImportError as error:
+        except (ImportError, EngineError) as error:
             listing.append({"name": name, "error": str(error)})
     return listing

@@ -16,6 +16,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from .bench_cli import add_commands as add_benchmark_commands
+
 __all__ = ["main"]
 
 
@@ -71,12 +73,6 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from .bench import run
-
-    return run(out=Path(args.out), quick=args.quick)
-
-
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -99,23 +95,20 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--diagram", metavar="OUT.svg|OUT.png", help="draw the impulse diagram")
     solve.set_defaults(run=_solve)
 
+    from impactbench.engines import engine_names
+
     compare = sub.add_parser("compare", help="replay one scene in each engine against the analytic answer")
     compare.add_argument("target", metavar="SCENE|SCENARIO", help="a scene file (.json/.toml) or a scenario name")
-    compare.add_argument("--engines", default="pymunk,pybullet,mujoco")
+    compare.add_argument("--engines", default=",".join(engine_names()), help="comma-separated registered engines")
     compare.add_argument("--preset", default="default", choices=("default", "accurate"))
     compare.add_argument("--json", action="store_true", help="print one JSON object")
     compare.set_defaults(run=_compare)
-
-    bench = sub.add_parser("bench", help="run the benchmark suite, write the results and the dashboard")
-    bench.add_argument("--quick", action="store_true", help="a short run")
-    bench.add_argument("--out", default="results", metavar="DIR")
-    bench.set_defaults(run=_bench)
 
     serve = sub.add_parser("serve", help="the HTTP service")
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument("--port", type=int, default=8000)
     serve.set_defaults(run=_serve)
-
+    add_benchmark_commands(sub)
     from .cli_results import add_commands
 
     add_commands(sub)
