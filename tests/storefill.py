@@ -121,13 +121,16 @@ def fill(
     *,
     engines: Sequence[str] = ("pymunk", "mujoco"),
     presets: Sequence[str] = ("default",),
-    settings: Mapping[str, Settings] | None = None,
+    settings: Mapping[str, Sequence[Settings]] | None = None,
     adapters: AdapterFactory = get_engine,
     repeats: int = 3,
     commit: str = "0" * 40,
     versions: Mapping[str, str] | None = None,
 ) -> int:
-    """Append one completed run; ``settings[engine]`` replaces that engine's presets. Returns the run id."""
+    """Append one completed run; ``settings[engine]`` replaces that engine's presets. Returns the run id.
+
+    ``versions`` overrides the engine versions recorded for the run (the rows keep the adapters').
+    """
     chosen = {name: adapters(name) for name in engines}
     run = RunRecord(
         started_utc=utc_now(),
@@ -143,7 +146,7 @@ def fill(
     store.add_scenes(s.scene for s in samples)
     records = []
     for name, adapter in chosen.items():
-        ladder = [settings[name]] if settings and name in settings else [adapter.presets()[p] for p in presets]
+        ladder = list(settings[name]) if settings and name in settings else [adapter.presets()[p] for p in presets]
         for rung in ladder:
             records += [replay_record(adapter, s, rung, run_id=run_id, repeats=repeats) for s in samples]
     store.add_replays(records)

@@ -23,9 +23,10 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
-from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 from matplotlib.figure import Figure
 
+from .diagram import format_number
 from .routh import Outcome
 
 __all__ = [
@@ -78,7 +79,7 @@ def _readable_log_ticks(axis: Any, limits: tuple[float, float]) -> None:
     axis.set_minor_formatter(NullFormatter())
     if math.log10(hi / lo) >= 3.0:
         axis.set_major_locator(LogLocator(base=10.0, numticks=7))
-        axis.set_major_formatter(LogFormatterSciNotation())
+        axis.set_major_formatter(FuncFormatter(lambda v, _: format_number(v)))
     else:
         axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=12))
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
@@ -260,7 +261,9 @@ def heat_map(
             ax.text(0.5 * (x_edges[i] + x_edges[i + 1]), 0.5 * (y_edges[j] + y_edges[j + 1]), f"{int(n)}",
                     ha="center", va="center", fontsize=8,
                     color="white" if norm(grid[j, i]) > 0.6 else "#333333")
-    fig.colorbar(mesh, ax=ax).set_label(f"median {metric}", fontsize=9)
+    bar = fig.colorbar(mesh, ax=ax)
+    bar.set_label(f"median {metric}", fontsize=9)
+    _readable_log_ticks(bar.ax.yaxis, (norm.vmin, norm.vmax))
     ax.set_xlabel(names[0], fontsize=10)
     ax.set_ylabel(names[1], fontsize=10)
     ax.set_title(title, fontsize=11)

@@ -507,7 +507,8 @@ def _scene_table(records: Sequence[ReplayRecord], metric: str, linked: set[str])
     head = "".join(f"<th>{_e(h)}</th>" for h in headers)
     return (
         "<section id='scenes'><h2>Every replay</h2><p class='note'>Click a column heading to sort; type to "
-        "filter (every word must appear in the row).</p>"
+        "filter (every word must appear in the row). A view can be linked as "
+        "<code>index.html#filter=mujoco%20sticking&amp;sort=7</code> (sort by the column counted from 0).</p>"
         "<input id='filter' type='search' placeholder='filter, e.g. mujoco sticking' size='40'> "
         f"<span id='shown'>{len(rows)} rows</span>"
         f"<table id='replays' class='sortable'><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody>"
@@ -633,5 +634,9 @@ _JS = """
     });
     shown.textContent = n + ' rows';
   });
+  // A view can be linked: index.html#filter=mujoco%20sticking&sort=7 (the column's index, from 0).
+  var wanted = new URLSearchParams(window.location.hash.slice(1));
+  if (wanted.get('sort') !== null && heads[+wanted.get('sort')]) { heads[+wanted.get('sort')].click(); }
+  if (wanted.get('filter')) { filter.value = wanted.get('filter'); filter.dispatchEvent(new Event('input')); }
 })();
 """

@@ -1,0 +1,112 @@
+"""The dashboard in headless Chromium: it renders (the screenshot is not blank), logs nothing
+to the console, and its table filters and sorts.
+
+Needs Debian's ``chromium`` package (``make test`` installs it when run as root with apt-get)
+or ``IMPACTBENCH_CHROMIUM`` naming a Chromium or Chrome binary; skipped, saying so, without one.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactbench.store import Store
+
+from .storefill import fill, rod_family
+
+
+def _chromium() -> str | None:
+    named = os.environ.get("IMPACTBENCH_CHROMIUM")
+    if named:
+        return named
+    return next((path for name in ("chromium", "chromium-browser") if (path := shutil.which(name))), None)
+
+
+CHROMIUM = _chromium()
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None,
+    reason="no Chromium browser found: install Debian's `chromium` package (`make test` does so when run as root "
+    "with apt-get) or set IMPACTBENCH_CHROMIUM to a Chromium binary",
+)
+
+
+def _chromium_run(url: str, profile: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    """One headless Chromium on ``url`` with a fresh profile; nothing goes to the network."""
+    assert CHROMIUM is not None
+    command = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={profile}",
+        "--enable-logging=stderr",
+        "--v=0",
+        *args,
+        url,
+    ]
+    return subprocess.run(command, capture_output=True, text=True, timeout=180, check=False)
+
+
+def _console(stderr: str) -> list[str]:
+    """The page's console messages (Chromium logs each as ``INFO:CONSOLE``, whatever its level)."""
+    return [line for line in stderr.splitlines() if ":CONSOLE" in line]
+
+
+def test_console_check_catches_a_script_error(tmp_path: Path) -> None:
+    """The check below can fail: an uncaught error in a page shows as a console line."""
+    page = tmp_path / "bad.html"
+    page.write_text("<html><body><p>x</p><script>no_such_function();</script></body></html>")
+    result = _chromium_run(page.as_uri(), tmp_path / "profile", "--dump-dom")
+    assert any("no_such_function" in line for line in _console(result.stderr))
+
+
+@pytest.fixture(scope="module")
+def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The dashboard of one run of real pymunk and MuJoCo replays of a small rod family."""
+    from impactbench.report import write_report
+
+    out = tmp_path_factory.mktemp("browser")
+    with Store.open(out / "results.sqlite") as store:
+        fill(store, rod_family(3, 2), engines=("pymunk", "mujoco"), presets=("default", "accurate"))
+    return write_report(out / "results.sqlite", out)
+
+
+def test_dashboard_renders_and_logs_nothing(dashboard: Path, tmp_path: Path) -> None:
+    from PIL import Image
+
+    shot = tmp_path / "shot.png"
+    result = _chromium_run(
+        dashboard.as_uri(), tmp_path / "profile", "--hide-scrollbars", "--window-size=1280,4000", f"--screenshot={shot}"
+    )
+    assert shot.exists(), result.stderr[-2000:]
+    assert _console(result.stderr) == []
+    pixels = np.asarray(Image.open(shot).convert("RGB"), dtype=np.int16)
+    ink = (np.abs(pixels - 255).sum(axis=2) > 60).mean()
+    colours = len(np.unique(pixels.reshape(-1, 3)[::7], axis=0))
+    # A blank or unstyled page has almost no ink and few colours; figures bring both.
+    assert ink > 0.03, f"only {100 * ink:.2f} % of the screenshot is not white"
+    assert colours > 200, f"only {colours} colours in the screenshot"
+
+
+def test_table_filters_and_sorts_in_the_browser(dashboard: Path, tmp_path: Path) -> None:
+    """``#filter=mujoco&sort=7``: only MuJoCo rows stay shown, ordered by the error column."""
+    result = _chromium_run(dashboard.as_uri() + "#filter=mujoco&sort=7", tmp_path / "profile", "--dump-dom")
+    assert _console(result.stderr) == []
+    body = result.stdout[result.stdout.index("id=\"replays\"") :]
+    rows = re.findall(r"<tr( style=\"display: none;\")?>(.*?)</tr>", body.split("<tbody>")[1].split("</tbody>")[0])
+    shown = [cells for hidden, cells in rows if not hidden]
+    assert shown and len(shown) < len(rows)
+    assert all("<td data-v=\"mujoco\">" in cells for cells in shown)
+    errors = [float(re.findall(r"<td data-v=\"([^\"]*)\"", cells)[7] or "inf") for cells in shown]
+    assert errors == sorted(errors)
