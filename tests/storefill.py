@@ -71,10 +71,32 @@ def rod_family(n_angles: int = 4, n_mu: int = 3, *, slide: float = 0.0) -> list[
 AdapterFactory = Callable[[str], EngineAdapter]
 
 
-def replay_record(
-    adapter: EngineAdapter, sample: Sample, settings: Settings, *, run_id: int, repeats: int
+def _attempt(adapter: EngineAdapter, sample: Sample, settings: Settings) -> Replay | tuple[str, str]:
+    """One replay, or (status, reason) of its failure."""
+    try:
+        return adapter.replay(sample.scene, settings)
+    except EngineError as error:
+        return getattr(error, "category", "diverged"), str(error)
+    except Exception as error:  # the in-process stand-in for a worker that died
+        return "crashed", f"{type(error).__name__}: {error}"
+
+
+def replay_records(
+    adapter: EngineAdapter, samples: Sequence[Sample], settings: Settings, *, run_id: int, repeats: int
+) -> list[ReplayRecord]:
+    """One stored row per sample: ``repeats`` passes over every sample (so each row's repeats are
+    spread over the run), the median stepping time, every metric of the last replay."""
+    results: list[list[Replay | tuple[str, str]]] = [[] for _ in samples]
+    for _ in range(repeats):
+        for sample, done in zip(samples, results):
+            if not done or isinstance(done[-1], Replay):
+                done.append(_attempt(adapter, sample, settings))
+    return [_record(adapter, s, settings, done, run_id) for s, done in zip(samples, results)]
+
+
+def _record(
+    adapter: EngineAdapter, sample: Sample, settings: Settings, done: list[Replay | tuple[str, str]], run_id: int
 ) -> ReplayRecord:
-    """One stored row: ``repeats`` replays, the median stepping time, every metric of the last one."""
     truth = analytic(sample.scene)
     model = analytic(replace(sample.scene, mu_static=None), law="newton-lcp")
     common = {
@@ -93,15 +115,10 @@ def replay_record(
         "settings": canonical_json(settings.to_dict()),
         "recorded_utc": utc_now(),
     }
-    replays: list[Replay] = []
-    try:
-        for _ in range(repeats):
-            replays.append(adapter.replay(sample.scene, settings))
-    except EngineError as error:
-        return ReplayRecord(**common, status=getattr(error, "category", "diverged"), reason=str(error))
-    except Exception as error:  # the in-process stand-in for a worker that died
-        return ReplayRecord(**common, status="crashed", reason=f"{type(error).__name__}: {error}")
-    last = replays[-1]
+    last = done[-1]
+    if not isinstance(last, Replay):
+        return ReplayRecord(**common, status=last[0], reason=last[1])
+    replays = [r for r in done if isinstance(r, Replay)]
     scored = {"physics": errors(truth, last), "model": errors(model, last)}
     return ReplayRecord(
         **common,
@@ -110,7 +127,7 @@ def replay_record(
         engine_regime=last.regime,
         time_per_impact_s=statistics.median(r.wall_s for r in replays),
         build_s=statistics.median(r.build_s for r in replays),
-        repeats=repeats,
+        repeats=len(replays),
         steps=last.steps,
     )
 
@@ -148,7 +165,7 @@ def fill(
     for name, adapter in chosen.items():
         ladder = list(settings[name]) if settings and name in settings else [adapter.presets()[p] for p in presets]
         for rung in ladder:
-            records += [replay_record(adapter, s, rung, run_id=run_id, repeats=repeats) for s in samples]
+            records += replay_records(adapter, samples, rung, run_id=run_id, repeats=repeats)
     store.add_replays(records)
     store.finish_run(run_id, "completed")
     return run_id

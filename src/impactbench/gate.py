@@ -371,15 +371,18 @@ def _time_findings(
     if ratios.size < tolerances.time_min_replays:
         return []
     shift = float(np.median(ratios))
+    floor = float(np.quantile(ratios, 0.25))  # a real slowdown shows in (nearly) every replay
     spread = 1.4826 * float(np.median(np.abs(ratios - shift)))  # robust standard deviation
     stderr = 1.2533 * spread / math.sqrt(ratios.size)  # of the median
-    slower = math.expm1(shift)
-    detail = f"median ratio {math.exp(shift):.3f}, noise {stderr:.3f} in log, n {ratios.size}"
-    if shift > math.log1p(tolerances.time_threshold) and shift > tolerances.time_z * stderr:
+    detail = (
+        f"median ratio {math.exp(shift):.3f}, lower quartile {math.exp(floor):.3f}, "
+        f"noise {stderr:.3f} in log, n {ratios.size}"
+    )
+    if floor > math.log1p(tolerances.time_threshold) and shift > tolerances.time_z * stderr:
         base = float(np.median([b.time_per_impact_s for b, _ in group if b.time_per_impact_s]))
         cur = float(np.median([c.time_per_impact_s for _, c in group if c.time_per_impact_s]))
         return [Finding("regression", engine, regime, TIME, f"(median of {ratios.size})",
-                        f"{base * 1e3:.4g} ms", f"{cur * 1e3:.4g} ms", f"{100 * slower:+.0f} %, {detail}")]
+                        f"{base * 1e3:.4g} ms", f"{cur * 1e3:.4g} ms", f"{100 * math.expm1(shift):+.0f} %, {detail}")]
     return []
 
 
