@@ -1,30 +1,114 @@
-"""``impactbench bench --quick``: files written and summaries printed."""
+"""``impactbench bench``: the store it writes, appending runs, resume, Ctrl-C, selection errors."""
 
 from __future__ import annotations
 
-import json
+import sqlite3
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pytest
 
+from impactbench.bench import Selection, execute, plan
 from impactbench.cli import main
+from impactbench.runner import Job, JobResult, run_job
+from impactbench.store import STORE_NAME, Store
+
+SMALL = ["--engines", "pymunk", "--families", "disk-disk", "--n", "2", "--jobs", "2"]
 
 
-def test_quick_bench_writes_results_and_diagrams(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bench", "--quick", "--out", str(tmp_path)]) == 0
+class InProcess:
+    """Runs jobs here, one by one; stops with KeyboardInterrupt after ``stop_after`` results."""
+
+    def __init__(self, stop_after: int | None = None) -> None:
+        self.stop_after = stop_after
+        self.ran: list[int] = []
+
+    def run(self, jobs: Sequence[Job], on_result: Callable[[JobResult], None]) -> None:
+        for job in jobs:
+            if self.stop_after is not None and len(self.ran) == self.stop_after:
+                raise KeyboardInterrupt
+            on_result(run_job(job))
+            self.ran.append(job.index)
+
+
+def test_bench_writes_the_store_and_a_second_run_appends(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["bench", *SMALL, "--sweep", "--out", str(tmp_path)]
+    assert main(args) == 0
     text = capsys.readouterr().out
-    solver = json.loads((tmp_path / "solver.json").read_text())
-    # Each Fig. 4 example is solved under every law, and its Poisson type is its own.
-    assert {(r["fig4"], r["diagram"]) for r in solver if r["law"] == "poisson"} == {(k, k) for k in "abcd"}
-    for kind in "abcd":
-        assert (tmp_path / f"fig4{kind}.svg").read_text().lstrip().startswith("<?xml")
-    engines = json.loads((tmp_path / "engines.json").read_text())
-    assert {r["engine"] for r in engines} == {"pymunk", "pybullet", "mujoco"}
-    assert {r["preset"] for r in engines} == {"default", "accurate"}
-    assert {r["regime"] for r in engines} == {"sliding", "sticking", "reversal"}
-    assert {r["group"] for r in engines} == {"sliding", "sticking", "reversal", "hard"}
-    assert "vs Routh-Poisson (physics)" in text and "pybullet" in text
-    page = (tmp_path / "index.html").read_text()
-    for name in ("errors-by-regime.svg", "cost-vs-error.svg", "fig4a.svg"):
-        assert name in page and (tmp_path / name).exists()
-    assert page.count("<tr>") >= len(solver) + 1
+    assert "samples per regime and Fig. 4 type" in text and "pymunk" in text
+    assert (tmp_path / "index.html").exists()
+    with Store.open(tmp_path, create=False) as store:
+        (run,) = store.runs()
+        rows = store.replays(run.id)
+        the_plan = plan(Selection(engines=("pymunk",), families=("disk-disk",), n=2, sweep="full"))
+        ladder = the_plan.settings["pymunk"]
+        # Every scene (2 samples + the named fixtures per family) x every setting, once.
+        assert len(rows) == len(the_plan.samples) * len(ladder)
+        assert {r.preset for r in rows} == {"default", "accurate", "sweep"}
+        assert run.status == "completed" and run.calibration_s is not None and run.calibration_s > 0
+        assert run.engine_versions["pymunk"] == rows[0].engine_version
+        assert run.commit and run.machine["cpu"]["count"]
+        assert all(r.status in ("ok", "tunnelled", "no-separation") for r in rows)
+    assert main(["bench", *SMALL, "--presets", "default", "--out", str(tmp_path)]) == 0
+    with Store.open(tmp_path) as store:
+        assert [r.id for r in store.runs()] == [1, 2]
+        assert store.count(1) == len(rows), "the first run is untouched"
+        assert store.count(2) == len(the_plan.samples)
+
+
+def test_resume_runs_only_the_missing_replays(tmp_path: Path) -> None:
+    selection = Selection(engines=("pymunk",), families=("box-ground",), n=3)
+    with Store.open(tmp_path / STORE_NAME) as store:
+        run_id = execute(store, selection, InProcess())
+        complete = {r.key for r in store.replays(run_id)}
+    db = sqlite3.connect(tmp_path / STORE_NAME)
+    db.execute("DELETE FROM replays WHERE id IN (SELECT id FROM replays ORDER BY id DESC LIMIT 3)")
+    db.execute("UPDATE runs SET status = 'interrupted'")
+    db.commit()
+    db.close()
+    again = InProcess()
+    with Store.open(tmp_path / STORE_NAME) as store:
+        assert execute(store, selection, again, resume=True) == run_id
+        assert len(again.ran) == 3
+        assert [r.key for r in store.replays(run_id)].__len__() == len(complete)
+        assert {r.key for r in store.replays(run_id)} == complete
+        assert store.run(run_id).status == "completed"
+
+
+def test_ctrl_c_leaves_a_consistent_store(tmp_path: Path) -> None:
+    selection = Selection(engines=("pymunk",), families=("disk-ground",), n=4)
+    executor = InProcess(stop_after=5)
+    with Store.open(tmp_path / STORE_NAME) as store, pytest.raises(KeyboardInterrupt):
+        execute(store, selection, executor)
+    with Store.open(tmp_path / STORE_NAME) as store:
+        (run,) = store.runs()
+        assert run.status == "interrupted"
+        rows = store.replays(run.id)
+        assert len(rows) == 5 and all(store.scene(r.scene_hash) for r in rows)
+        finish = InProcess()
+        execute(store, selection, finish, resume=True)
+        assert store.count(run.id) == len(plan(selection).samples) * 2
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--engines", "pymunk,havok"], "unknown engine 'havok'; known: "),
+        (["--families", "rod-ground,cannon"], "unknown family 'cannon'; known: box-ground"),
+        (["--tags", "stiky"], "unknown tag 'stiky'; known: "),
+        (["--presets", "fastest"], "unknown preset 'fastest'; known: accurate"),
+        (["--settings", '{"pymunk": {"dt": -1}}'], "dt must be positive"),
+        (["--n", "-1"], "--n must be >= 0"),
+    ],
+)
+def test_bad_usage_exits_2_naming_the_known_choices(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: list[str], message: str
+) -> None:
+    assert main(["bench", "--engines", "pymunk", "--n", "1", *flags, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / STORE_NAME).exists() or Store.open(tmp_path).count() == 0
+
+
+def test_tags_select_by_regime(tmp_path: Path) -> None:
+    chosen = plan(Selection(engines=("pymunk",), families=("rod-ground",), tags=("reversal",), n=10))
+    assert chosen.samples and {s.regime for s in chosen.samples} == {"reversal"}

@@ -15,7 +15,7 @@ import math
 import sys
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -376,18 +376,20 @@ def _key(job: Job, the_plan: Plan) -> tuple[str, str, str, str]:
 # ---------------------------------------------------------------------------
 
 
-def coverage(records: Sequence[Sample]) -> dict[str, dict[str, int]]:
-    """Per family, samples per regime and per Fig. 4 type (``"4a"`` .. ``"4d"``), and the total."""
+def coverage(records: Iterable[Any]) -> dict[str, dict[str, int]]:
+    """Per family (and ``all``), samples per regime and per Fig. 4 type (``"4a"`` .. ``"4d"``).
+
+    ``records`` are :class:`~impactbench.sampling.Sample` values, or anything
+    else with ``family``, ``regime`` and ``diagram`` (one per scene).
+    """
     table: dict[str, Counter[str]] = defaultdict(Counter)
-    for s in records:
-        table[s.family][s.regime] += 1
-        table[s.family][f"4{s.diagram}"] += 1
-        table[s.family]["samples"] += 1
-    for s in records:
-        table["all"][s.regime] += 1
-        table["all"][f"4{s.diagram}"] += 1
-        table["all"]["samples"] += 1
-    return {family: dict(counts) for family, counts in table.items()}
+    for r in records:
+        for family in (r.family, "all"):
+            table[family][r.regime] += 1
+            table[family][f"4{r.diagram}"] += 1
+            table[family]["samples"] += 1
+    order = sorted(f for f in table if f != "all") + ["all"] * ("all" in table)
+    return {family: dict(table[family]) for family in order}
 
 
 COVERAGE_COLUMNS = ("samples", "sliding", "sticking", "reversal", "4a", "4b", "4c", "4d")
@@ -435,14 +437,41 @@ def format_failures(records: Sequence[ReplayRecord]) -> str:
     return "".join(f"  {engine:<10}{status:<15}{count:>7}\n" for (engine, status), count in sorted(counts.items()))
 
 
-def _write_report(store_path: Path, out: Path) -> Path | None:
+def _write_report(store_path: Path, out: Path, records: Sequence[ReplayRecord]) -> Path:
+    """The dashboard: ``report.write_report(store_path, out)``, or the older
+    ``report.write_dashboard`` fed the named presets' rows where that is the one offered."""
     from . import report
 
     writer = getattr(report, "write_report", None)
-    if writer is None:
-        return None
-    page: Path = writer(store_path, out)
-    return page
+    if writer is not None:
+        page: Path = writer(store_path, out)
+        return page
+    rows = [_legacy_row(r) for r in records if r.preset in ("default", "accurate")]
+    legacy: Path = report.write_dashboard(
+        out, solver_rows=[], engine_rows=rows, title="impactbench: engines against Routh"
+    )
+    return legacy
+
+
+def _legacy_row(record: ReplayRecord) -> dict[str, Any]:
+    row: dict[str, Any] = {
+        "scene": record.scene_name,
+        "regime": record.regime,
+        "group": "hard" if record.family == "hard" else record.regime,
+        "engine": record.engine,
+        "preset": record.preset,
+    }
+    if record.status != "ok":
+        return {**row, "error": f"{record.status}: {record.reason}"}
+    return {
+        **row,
+        "engine_regime": record.engine_regime,
+        "physics": record.metrics.get("physics_velocity"),
+        "model": record.metrics.get("model_velocity"),
+        "steps": record.steps,
+        "wall_s": record.time_per_impact_s,
+        "version": record.engine_version,
+    }
 
 
 def run(
@@ -468,23 +497,11 @@ def run(
     samples_of = {(r.family, r.sample, r.scene_hash): r for r in records}
     print(f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s -> {out / STORE_NAME}")
     print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
-    print(format_coverage(_record_coverage(samples_of.values())))
+    print(format_coverage(coverage(samples_of.values())))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
     print(format_summary(records))
     print("failures")
     print(format_failures(records))
-    page = _write_report(out / STORE_NAME, out)
-    if page is not None:
-        print(f"dashboard: {page}")
+    print(f"dashboard: {_write_report(out / STORE_NAME, out, records)}")
     print(f"fronts of time against error: impactbench pareto {out / STORE_NAME}")
     return 0
-
-
-def _record_coverage(records: Any) -> dict[str, dict[str, int]]:
-    table: dict[str, Counter[str]] = defaultdict(Counter)
-    for r in records:
-        for family in (r.family, "all"):
-            table[family][r.regime] += 1
-            table[family][f"4{r.diagram}"] += 1
-            table[family]["samples"] += 1
-    return {family: dict(counts) for family, counts in table.items()}

@@ -30,11 +30,11 @@ import statistics
 import tempfile
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 __all__ = ["DaskPool", "Job", "JobResult", "LocalPool", "run_job", "stderr_tail"]
@@ -141,6 +141,8 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
         except EngineError as error:
             category = getattr(error, "category", "diverged")
             return _failure(job, version, error, category if category in FAILURE_CATEGORIES else "diverged")
+        except ValueError as error:  # the adapter refuses a scene or settings it cannot represent
+            return _failure(job, version, error, "unsupported")
         if tick is not None:
             tick()
     first = replays[0]
@@ -150,7 +152,7 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
         version,
         "ok",
         reason="; ".join(first.notes),
-        metrics=MappingProxyType(metrics),
+        metrics=metrics,
         engine_regime=first.regime,
         time_per_impact_s=statistics.median(r.wall_s for r in replays),
         build_s=statistics.median(r.build_s for r in replays),
@@ -183,6 +185,10 @@ def _worker_main(conn: Connection, stderr_path: str) -> None:
     fd = os.open(stderr_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
+    import impactbench.engines
+    import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
+
+    conn.send(("ready", None))
     last = time.monotonic()
 
     def tick() -> None:
@@ -197,7 +203,14 @@ def _worker_main(conn: Connection, stderr_path: str) -> None:
         if job is None:
             return
         last = time.monotonic()
-        conn.send(("done", run_job(job, tick)))
+        try:
+            result = run_job(job, tick)
+        except Exception as error:  # an adapter's bug: recorded, and the worker lives on
+            tail = "".join(traceback.format_exception(error)[-6:])
+            result = JobResult(
+                job.index, "unknown", "crashed", reason=f"{type(error).__name__}: {error}\n{tail}"[-4000:]
+            )
+        conn.send(("done", result))
 
 
 @dataclass
@@ -207,6 +220,8 @@ class _Worker:
     stderr: Path
     job: Job | None = None
     deadline: float = math.inf
+    ready: bool = False
+    """Whether the worker has started and said so (a job's clock starts only then)."""
 
 
 class LocalPool:
@@ -256,7 +271,7 @@ class LocalPool:
         exhausted = False
         while True:
             for worker in workers:
-                if worker.job is None and not exhausted:
+                if worker.ready and worker.job is None and not exhausted:
                     job = next(pending, None)
                     if job is None:
                         exhausted = True
@@ -264,10 +279,11 @@ class LocalPool:
                     worker.job, worker.deadline = job, time.monotonic() + self.timeout
                     worker.conn.send(job)
             busy = [w for w in workers if w.job is not None]
-            if not busy:
+            if exhausted and not busy:
                 return
-            soonest = min(w.deadline for w in busy)
-            ready = wait([w.conn for w in busy], timeout=max(soonest - time.monotonic(), 0.0))
+            watched = [w for w in workers if w.job is not None or not w.ready]
+            soonest = min((w.deadline for w in busy), default=time.monotonic() + 60.0)
+            ready = wait([w.conn for w in watched], timeout=max(soonest - time.monotonic(), 0.0))
             for i, worker in enumerate(workers):
                 result = self._collect(worker, ready)
                 if result is None:
@@ -281,22 +297,25 @@ class LocalPool:
     def _collect(self, worker: _Worker, ready: Sequence[Any]) -> JobResult | None:
         """The worker's finished job, if any: a result, a crash or a timeout."""
         job = worker.job
-        if job is None:
-            return None
         if worker.conn in ready:
             try:
                 kind, payload = worker.conn.recv()
             except (EOFError, OSError):
                 worker.process.join(5.0)
+                if job is None:
+                    raise RuntimeError(f"a worker failed to start: {_last_words(worker)}") from None
                 worker.job = None
                 return JobResult(job.index, "unknown", "crashed", reason=_last_words(worker))
+            if kind == "ready":
+                worker.ready = True
+                return None
             if kind == "tick":
                 worker.deadline = time.monotonic() + self.timeout
                 return None
             worker.job = None
             result: JobResult = payload
             return result
-        if time.monotonic() >= worker.deadline:
+        if job is not None and time.monotonic() >= worker.deadline:
             worker.process.kill()
             worker.process.join(5.0)
             worker.job = None
@@ -347,7 +366,7 @@ class DaskPool:
 
         listed = list(jobs)
         chunks = [listed[i : i + self.chunk] for i in range(0, len(listed), self.chunk)]
-        with Client(self.address, set_as_default=False) as client:
+        with Client(self.address) as client:
             futures = {client.submit(_run_chunk, c, pure=False): c for c in chunks}
             running = as_completed(futures)
             for future in running:

@@ -1,0 +1,126 @@
+"""The runner: a replay past the timeout and a dying worker are recorded and the run goes on;
+a Dask LocalCluster gives the rows of a local run."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from types import MappingProxyType
+
+import pytest
+
+from impactbench.engines import Settings
+from impactbench.registry import scenario
+from impactbench.runner import DaskPool, Job, JobResult, LocalPool, run_job
+from impactbench.scene import scene_to_dict
+
+LAST_WORDS = "fatal: the engine lost its contact manifold"
+
+
+class _Fake:
+    """An adapter with one preset and a one-rung sweep; ``replay`` is what each fake does."""
+
+    name = "fake"
+    version = "0.0-test"
+
+    def presets(self) -> MappingProxyType[str, Settings]:
+        return MappingProxyType(
+            {"default": Settings(preset="default"), "accurate": Settings(dt=1e-4, preset="accurate")}
+        )
+
+    def sweep(self) -> tuple[Settings, ...]:
+        return (Settings(dt=1e-2, preset="sweep"),)
+
+
+class Sleeper(_Fake):
+    """Never answers in time."""
+
+    name = "sleeper"
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        time.sleep(120)
+        raise AssertionError("not reached")
+
+
+class Aborter(_Fake):
+    """Dies inside the engine, as a segfault or a failed C assertion would, after a last word on stderr."""
+
+    name = "aborter"
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        sys.stderr.write(LAST_WORDS + "\n")
+        sys.stderr.flush()
+        os.abort()
+
+
+FAKES = "sleeper=tests.test_runner:Sleeper,aborter=tests.test_runner:Aborter"
+
+
+@pytest.fixture
+def fake_engines(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Register the fakes for this process and the workers it spawns."""
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", FAKES)
+
+
+def _jobs(engines: list[str]) -> list[Job]:
+    scene = scene_to_dict(scenario("rod-drop-60deg"))
+    return [Job(i, scene, engine, Settings(dt=1e-3, preset="custom").to_dict(), 3) for i, engine in enumerate(engines)]
+
+
+def _run(pool: LocalPool | DaskPool, jobs: list[Job]) -> dict[int, JobResult]:
+    results: dict[int, JobResult] = {}
+    pool.run(jobs, lambda r: results.__setitem__(r.index, r))
+    return results
+
+
+def test_timeout_and_crash_are_recorded_and_the_run_carries_on(fake_engines: None) -> None:
+    jobs = _jobs(["pymunk", "sleeper", "aborter", "pymunk", "pymunk"])
+    start = time.monotonic()
+    results = _run(LocalPool(2, timeout=6.0), jobs)
+    assert time.monotonic() - start < 60, "the sleeper's 120 s must be cut at the timeout"
+    assert sorted(results) == list(range(5))
+    assert [results[i].status for i in range(5)] == ["ok", "timeout", "crashed", "ok", "ok"]
+    assert "killed after 6 s" in results[1].reason
+    crash = results[2].reason
+    assert "SIGABRT" in crash and LAST_WORDS in crash, crash
+    assert results[3].repeats == 3 and results[3].time_per_impact_s is not None and results[3].time_per_impact_s > 0
+
+
+def test_run_job_times_repeats_and_scores_the_first() -> None:
+    (job,) = _jobs(["pymunk"])
+    result = run_job(job)
+    assert result.status == "ok" and result.repeats == 3
+    assert result.build_s is not None and result.build_s >= 0
+    # rod-drop-60deg sticks (mu 0.5 > 0.39); pymunk at 1 ms resolves it closely against newton-lcp.
+    assert result.metrics["model_velocity"] is not None and result.metrics["model_velocity"] < 1e-2
+    assert set(result.metrics) >= {"physics_velocity", "penetration", "contact_duration"}
+
+
+def test_an_unavailable_engine_is_a_row_not_a_stop(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "ghost=no_such_module_anywhere:Engine")
+    (job,) = _jobs(["ghost"])
+    result = run_job(job)
+    assert result.status == "unsupported" and "no_such_module_anywhere" in result.reason
+
+
+def test_dask_local_cluster_gives_the_rows_of_a_local_run() -> None:
+    distributed = pytest.importorskip("distributed")
+    scene = scene_to_dict(scenario("box-corner-20deg-reversal"))
+    other = scene_to_dict(scenario("disk-disk-oblique-stick"))
+    jobs = [
+        Job(i, s, engine, Settings(dt=dt, preset="custom").to_dict(), 3)
+        for i, (s, engine, dt) in enumerate(
+            (s, e, dt) for s in (scene, other) for e in ("pymunk", "mujoco") for dt in (1e-3, 1e-4)
+        )
+    ]
+    local = _run(LocalPool(2, timeout=60.0), jobs)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = _run(DaskPool(cluster.scheduler_address, chunk=3), jobs)
+
+    def timeless(r: JobResult) -> tuple[object, ...]:
+        return (r.index, r.engine_version, r.status, r.reason, dict(r.metrics), r.engine_regime, r.repeats, r.steps)
+
+    assert sorted(remote) == sorted(local) == list(range(len(jobs)))
+    assert all(local[i].status == "ok" for i in local)
+    assert [timeless(remote[i]) for i in sorted(remote)] == [timeless(local[i]) for i in sorted(local)]
