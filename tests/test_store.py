@@ -160,3 +160,33 @@ def test_a_metric_column_missing_from_an_older_store_is_added(tmp_path):
         (old,) = store.replays()
     assert old.metrics["contact_duration"] is None
     assert old.metrics["physics_velocity"] == 0.25
+
+
+def test_export_carries_the_run_context(tmp_path):
+    import csv
+    import io
+    import json
+
+    from impactbench.export import export
+
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        store.add_replays([_replay(run_id, scene_hash(scene)), _replay(run_id, scene_hash(scene), status="timeout")])
+        document = json.loads(export(store, "json"))
+        rows = list(csv.DictReader(io.StringIO(export(store, "csv"))))
+        with pytest.raises(ValueError, match="csv, json"):
+            export(store, "xml")
+    assert {"machine_info", "commit_info", "datetime", "version"} <= set(document)
+    assert document["schema_version"] == SCHEMA_VERSION and len(document["replays"]) == 2
+    assert document["runs"][0]["commit"] == "abc123"
+    assert [r["status"] for r in rows] == ["ok", "timeout"]
+    assert rows[0]["run_commit"] == "abc123" and rows[0]["run_machine"] == "test"
+    assert rows[0]["run_started_utc"] and rows[0]["physics_velocity"] == "0.25"
+
+
+def test_statuses_are_the_engines_categories():
+    from impactbench.engines import FAILURE_CATEGORIES
+
+    assert STATUSES == ("ok", *FAILURE_CATEGORIES)

@@ -85,7 +85,7 @@ def _records(store_arg: str, run: str) -> list[Any]:
 def _pareto(args: argparse.Namespace) -> int:
     from .pareto import REGIMES, format_fronts, fronts
 
-    records = _records(args.store, args.run)
+    records = _records(args.store, args.run_id)
     if args.regime is not None and args.regime not in REGIMES:
         raise ValueError(f"regime must be one of {', '.join(REGIMES)}; got {args.regime!r}")
     engines = sorted({r.engine for r in records})
@@ -114,7 +114,7 @@ def _advise(args: argparse.Namespace) -> int:
     from .pareto import advise
 
     advice = advise(
-        _records(args.store, args.run), engine=args.engine, regime=args.regime, error=args.error, metric=args.metric
+        _records(args.store, args.run_id), engine=args.engine, regime=args.regime, error=args.error, metric=args.metric
     )
     if args.json:
         json.dump(advice.to_dict(), sys.stdout, indent=2)
@@ -205,7 +205,7 @@ def _add_analysis(sub: Any) -> None:
         "default": "physics",
         "help": "error against Routh-Poisson or newton-lcp",
     }
-    run = {"default": "latest", "help": "run id, latest (default) or all"}
+    run = {"dest": "run_id", "default": "latest", "help": "run id, latest (default) or all"}
     pareto = sub.add_parser("pareto", help="per engine x regime, the front of time per impact against p90 error")
     pareto.add_argument("store", metavar="STORE")
     pareto.add_argument("--engine")

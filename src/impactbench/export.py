@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from dataclasses import asdict
+from dataclasses import fields
 from typing import Any
 
 from .store import SCHEMA_VERSION, RunRecord, Store
@@ -23,9 +23,9 @@ FORMATS = ("csv", "json")
 
 
 def _run_dict(run: RunRecord) -> dict[str, Any]:
-    data = asdict(run)
+    data = {f.name: getattr(run, f.name) for f in fields(run)}
     for key in ("machine", "engine_versions", "options"):
-        data[key] = dict(getattr(run, key))
+        data[key] = dict(data[key])
     return data
 
 

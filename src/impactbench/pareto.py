@@ -91,7 +91,7 @@ def points(records: Iterable[ReplayRecord], *, metric: str = "physics") -> list[
                 settings=settings,
                 preset=rows[0].preset,
                 time_per_impact_s=float(np.median(times)) if times else math.inf,
-                error_p90=float(np.percentile(errors, 90, method="higher")),
+                error_p90=float(np.percentile(errors, 90, method="inverted_cdf")),
                 replays=len(rows),
                 failed=sum(r.status != "ok" for r in rows),
             )
