@@ -93,19 +93,28 @@ class Plan:
     """Engine -> version ("unavailable: reason" for one that cannot load)."""
     n: int
 
+    def order(self) -> list[tuple[int, str, Settings | None]]:
+        """(sample index, engine, settings) of every job: family by family, then engine, settings and
+        sample, so that consecutive jobs share an engine and its settings (adapters reuse their worlds)."""
+        families = list(dict.fromkeys(s.family for s in self.samples))
+        out: list[tuple[int, str, Settings | None]] = []
+        for family in families:
+            mine = [i for i, s in enumerate(self.samples) if s.family == family]
+            for engine, ladder in self.settings.items():
+                for settings in ladder or (None,):
+                    out.extend((i, engine, settings) for i in mine)
+        return out
+
     def jobs(self, repeats: int) -> list[Job]:
-        """Every sample x engine x settings, family by family."""
+        """Every sample x engine x settings, in :meth:`order`."""
         from .runner import Job
         from .scene import scene_to_dict
 
-        jobs: list[Job] = []
-        for sample in self.samples:
-            scene = scene_to_dict(sample.scene)
-            for engine, ladder in self.settings.items():
-                for settings in ladder or (None,):
-                    data = settings.to_dict() if settings is not None else {}
-                    jobs.append(Job(len(jobs), scene, engine, data, repeats))
-        return jobs
+        scenes = [scene_to_dict(s.scene) for s in self.samples]
+        return [
+            Job(index, scenes[i], engine, settings.to_dict() if settings is not None else {}, repeats)
+            for index, (i, engine, settings) in enumerate(self.order())
+        ]
 
 
 def _unknown(kind: str, given: Sequence[str], known: Sequence[str]) -> None:
@@ -207,13 +216,13 @@ class Executor(Protocol):
     def run(self, jobs: Sequence[Job], on_result: Callable[[JobResult], None]) -> None: ...
 
 
-def _record(run_id: int, sample: Sample, job: Job, result: JobResult, version: str) -> ReplayRecord:
+def _record(run_id: int, sample: Sample, hash_: str, job: Job, result: JobResult, version: str) -> ReplayRecord:
     return ReplayRecord(
         run_id=run_id,
         family=sample.family,
         sample=sample.index,
         params=sample.params,
-        scene_hash=scene_hash(sample.scene),
+        scene_hash=hash_,
         scene_name=sample.scene.name,
         regime=sample.regime,
         diagram=sample.diagram,
@@ -237,7 +246,7 @@ def _record(run_id: int, sample: Sample, job: Job, result: JobResult, version: s
 class _Progress:
     """Rate and ETA on a terminal (tqdm); else one line per family as it completes."""
 
-    def __init__(self, jobs: Sequence[Job], samples: Sequence[Sample], family_of: Mapping[int, str]) -> None:
+    def __init__(self, jobs: Sequence[Job], family_of: Mapping[int, str]) -> None:
         self._family_of = family_of
         self._left = Counter(family_of[j.index] for j in jobs)
         self._failed: Counter[str] = Counter()
@@ -272,16 +281,19 @@ class _Sink:
     run_id: int
     jobs: Sequence[Job]
     samples: Sequence[Sample]
+    hashes: Sequence[str]
+    """Scene hash per sample."""
     versions: Mapping[str, str]
     progress: _Progress
+    job_sample: Mapping[int, int]
     buffer: list[ReplayRecord] = field(default_factory=list)
     last_flush: float = field(default_factory=time.monotonic)
-    job_sample: dict[int, int] = field(default_factory=dict)
 
     def __call__(self, result: JobResult) -> None:
         job = self.jobs[result.index]
-        sample = self.samples[self.job_sample[result.index]]
-        self.buffer.append(_record(self.run_id, sample, job, result, self.versions.get(job.engine, "unknown")))
+        i = self.job_sample[result.index]
+        version = self.versions.get(job.engine, "unknown")
+        self.buffer.append(_record(self.run_id, self.samples[i], self.hashes[i], job, result, version))
         self.progress.update(result)
         if len(self.buffer) >= 500 or time.monotonic() - self.last_flush > 2.0:
             self.flush()
@@ -334,17 +346,18 @@ def execute(
     ``interrupted`` and the interrupt is raised again.
     """
     the_plan = plan(selection)
-    jobs = the_plan.jobs(selection.repeats)
+    everything = the_plan.jobs(selection.repeats)
     store.add_scenes(s.scene for s in the_plan.samples)
     run_id = _begin(store, selection, the_plan, command, {**(options or {}), "n": the_plan.n}, resume)
     sample_of = _job_samples(the_plan)
+    hashes = [scene_hash(s.scene) for s in the_plan.samples]
+    jobs = everything
     if resume:
         done = store.keys(run_id)
-        jobs = [j for j in jobs if _key(j, the_plan) not in done]
+        jobs = [j for j in jobs if _key(j, hashes[sample_of[j.index]], the_plan) not in done]
     family_of = {j.index: the_plan.samples[sample_of[j.index]].family for j in jobs}
-    progress = _Progress(jobs, the_plan.samples, family_of)
-    all_jobs = the_plan.jobs(selection.repeats)
-    sink = _Sink(store, run_id, all_jobs, the_plan.samples, the_plan.versions, progress, job_sample=sample_of)
+    progress = _Progress(jobs, family_of)
+    sink = _Sink(store, run_id, everything, the_plan.samples, hashes, the_plan.versions, progress, sample_of)
     try:
         executor.run(jobs, sink)
     except KeyboardInterrupt:
@@ -360,15 +373,12 @@ def execute(
 
 def _job_samples(the_plan: Plan) -> dict[int, int]:
     """Job index -> sample index, in :meth:`Plan.jobs` order."""
-    per_sample = sum(max(len(s), 1) for s in the_plan.settings.values())
-    return {i: i // per_sample for i in range(per_sample * len(the_plan.samples))}
+    return {index: i for index, (i, _, _) in enumerate(the_plan.order())}
 
 
-def _key(job: Job, the_plan: Plan) -> tuple[str, str, str, str]:
-    from .scene import scene_from_dict
-
+def _key(job: Job, hash_: str, the_plan: Plan) -> tuple[str, str, str, str]:
     version = the_plan.versions.get(job.engine, "unknown")
-    return (scene_hash(scene_from_dict(job.scene)), job.engine, version, canonical_json(dict(job.settings)))
+    return (hash_, job.engine, version, canonical_json(dict(job.settings)))
 
 
 # ---------------------------------------------------------------------------
