@@ -382,12 +382,15 @@ def impulse_overlay(outcome: Outcome, engine_path: npt.ArrayLike, *, engine: str
     ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=2.0, alpha=0.9, zorder=8,
             marker="." if steps <= 60 else None, ms=4, label=f"{engine}: {steps} step{'s' * (steps != 1)}")
     ax.plot([path[-1, 0]], [path[-1, 1]], "X", color=colour, ms=10, mec="white", zorder=9, label=f"{engine} end")
-    legend = fig.legends[0] if fig.legends else None
-    if legend is not None:
-        legend.remove()
+    # Redraw the diagram's legend at its place with the engine's entries added.
+    old = fig.legends[0]
+    anchor = old.get_bbox_to_anchor()
+    x, y = fig.transFigure.inverted().transform((anchor.x0, anchor.y0))
+    loc = old._loc  # the diagram's own placement (upper left, or upper center below the axes)
+    old.remove()
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=8.5, framealpha=1.0, loc="upper left",
-               bbox_to_anchor=legend.get_bbox_to_anchor() if legend is not None else None)
+    fig.legend(handles, labels, fontsize=8.5, framealpha=1.0, loc=loc, bbox_to_anchor=(x, y),
+               ncols=old._ncols, borderaxespad=0.0)
     if not math.isfinite(float(path[-1, 1])):
         raise ValueError(f"{engine}: impulse path is not finite")
     return fig
