@@ -446,7 +446,7 @@ def markdown(result: GateResult, *, limit: int = 50) -> str:
         lines += ["", "</details>", ""]
     if result.notes:
         lines += ["Notes:", ""] + [f"- {_md(f.line())}" for f in result.notes[:limit]] + [""]
-    return "\n".join(lines)
+    return "\n".join(lines).rstrip("\n") + "\n"
 
 
 def _md(text: str) -> str:
