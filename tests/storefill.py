@@ -63,7 +63,9 @@ def rod_family(n_angles: int = 4, n_mu: int = 3, *, slide: float = 0.0) -> list[
             angle = math.radians(15 + 60 * i / max(n_angles - 1, 1))
             mu = 0.1 + 0.7 * j / max(n_mu - 1, 1)
             samples.append(
-                Sample("rod-ground", len(samples), {"angle": angle, "mu": mu, "u": slide}, rod_drop(angle, mu, slide=slide))
+                Sample(
+                    "rod-ground", len(samples), {"angle": angle, "mu": mu, "u": slide}, rod_drop(angle, mu, slide=slide)
+                )
             )
     return samples
 

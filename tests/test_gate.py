@@ -129,7 +129,9 @@ def test_a_slowed_adapter_is_caught_by_the_time_check_only(store: Path) -> None:
 def test_a_crashing_replay_is_a_new_failure(store: Path) -> None:
     victim = SAMPLES[4].scene.name
     crashing = open_run(
-        _run(store, adapters=lambda name: Crashing(get_engine(name), {victim}) if name == "mujoco" else get_engine(name))
+        _run(
+            store, adapters=lambda name: Crashing(get_engine(name), {victim}) if name == "mujoco" else get_engine(name)
+        )
     )
     result = gate(open_run(f"{store}:1"), crashing, time=False)
     failures = [f for f in result.regressions if f.metric == "status"]

@@ -19,7 +19,9 @@ from impactbench.store import ReplayRecord, Store
 from .storefill import fill, rod_drop, rod_family
 
 
-def _record(engine: str, value: float | None, *, status: str = "ok", regime: str = "sliding", **kw: object) -> ReplayRecord:
+def _record(
+    engine: str, value: float | None, *, status: str = "ok", regime: str = "sliding", **kw: object
+) -> ReplayRecord:
     fields: dict[str, object] = {
         "run_id": 1,
         "family": "rod-ground",
@@ -63,7 +65,12 @@ def test_summary_keeps_hard_scenes_apart_and_leaves_sweep_rungs_out() -> None:
 
 def test_pareto_front_keeps_only_undominated_settings() -> None:
     P = figures.ParetoPoint
-    points = [P("e", "sweep", 1.0, 0.5), P("e", "sweep", 2.0, 0.6), P("e", "sweep", 3.0, 0.1), P("e", "default", 0.5, 0.9)]
+    points = [
+        P("e", "sweep", 1.0, 0.5),
+        P("e", "sweep", 2.0, 0.6),
+        P("e", "sweep", 3.0, 0.1),
+        P("e", "default", 0.5, 0.9),
+    ]
     front = figures.pareto_front(points)
     assert [(p.time_s, p.error) for p in front] == [(0.5, 0.9), (1.0, 0.5), (3.0, 0.1)]
 

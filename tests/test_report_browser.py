@@ -103,10 +103,10 @@ def test_table_filters_and_sorts_in_the_browser(dashboard: Path, tmp_path: Path)
     """``#filter=mujoco&sort=7``: only MuJoCo rows stay shown, ordered by the error column."""
     result = _chromium_run(dashboard.as_uri() + "#filter=mujoco&sort=7", tmp_path / "profile", "--dump-dom")
     assert _console(result.stderr) == []
-    body = result.stdout[result.stdout.index("id=\"replays\"") :]
+    body = result.stdout[result.stdout.index('id="replays"') :]
     rows = re.findall(r"<tr( style=\"display: none;\")?>(.*?)</tr>", body.split("<tbody>")[1].split("</tbody>")[0])
     shown = [cells for hidden, cells in rows if not hidden]
     assert shown and len(shown) < len(rows)
-    assert all("<td data-v=\"mujoco\">" in cells for cells in shown)
+    assert all('<td data-v="mujoco">' in cells for cells in shown)
     errors = [float(re.findall(r"<td data-v=\"([^\"]*)\"", cells)[7] or "inf") for cells in shown]
     assert errors == sorted(errors)

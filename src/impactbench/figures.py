@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import base64
 import io
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,8 +24,8 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from .diagram import format_number
 from .routh import Outcome
@@ -132,7 +133,12 @@ def pareto(points_by_regime: Mapping[str, Sequence[ParetoPoint]], *, metric: str
             colour = engine_colour(engine)
             front = pareto_front(mine)
             ax.plot(
-                [p.time_s * 1e3 for p in front], _floor([p.error for p in front]), "-", color=colour, lw=1.6, label=engine
+                [p.time_s * 1e3 for p in front],
+                _floor([p.error for p in front]),
+                "-",
+                color=colour,
+                lw=1.6,
+                label=engine,
             )
             for p in mine:
                 named = p.preset not in ("sweep",)
@@ -164,9 +170,7 @@ def pareto(points_by_regime: Mapping[str, Sequence[ParetoPoint]], *, metric: str
 # -- where the engines fail -------------------------------------------------------
 
 
-def error_distributions(
-    errors: Mapping[str, Mapping[str, npt.ArrayLike]], *, metric: str
-) -> Figure:
+def error_distributions(errors: Mapping[str, Mapping[str, npt.ArrayLike]], *, metric: str) -> Figure:
     """Cumulative distribution of the error per regime: ``errors[regime][series] = values``.
 
     A series is ``"engine preset"``; its colour is the engine's, the line
@@ -183,8 +187,9 @@ def error_distributions(
                 continue
             engine, _, preset = series.partition(" ")
             share = np.arange(1, data.size + 1) / data.size
-            ax.step(data, share, where="post", color=engine_colour(engine), ls=styles.get(preset, ":"),
-                    lw=1.6, label=series)
+            ax.step(
+                data, share, where="post", color=engine_colour(engine), ls=styles.get(preset, ":"), lw=1.6, label=series
+            )
         ax.set_xscale("log")
         _readable_log_ticks(ax.xaxis, ax.get_xlim())
         ax.set_title(f"{regime}", fontsize=12)
@@ -216,8 +221,15 @@ def confusion_matrices(counts: Mapping[str, npt.ArrayLike], columns: Sequence[st
         share = table / np.maximum(table.sum(axis=1, keepdims=True), 1.0)
         ax.imshow(share, cmap="Blues", vmin=0.0, vmax=1.0, aspect="auto")
         for (i, j), n in np.ndenumerate(table):
-            ax.text(j, i, f"{int(n)}", ha="center", va="center", fontsize=11,
-                    color="white" if share[i, j] > 0.6 else "black")
+            ax.text(
+                j,
+                i,
+                f"{int(n)}",
+                ha="center",
+                va="center",
+                fontsize=11,
+                color="white" if share[i, j] > 0.6 else "black",
+            )
         ax.set_xticks(range(len(columns)), columns, fontsize=9, rotation=20)
         ax.set_yticks(range(len(REGIMES)), REGIMES, fontsize=9)
         ax.set_title(engine, fontsize=12, color=engine_colour(engine))
@@ -258,12 +270,18 @@ def heat_map(
     mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(grid), cmap="magma_r", norm=norm)
     for (j, i), n in np.ndenumerate(count):
         if n:
-            ax.text(0.5 * (x_edges[i] + x_edges[i + 1]), 0.5 * (y_edges[j] + y_edges[j + 1]), f"{int(n)}",
-                    ha="center", va="center", fontsize=8,
-                    color="white" if norm(grid[j, i]) > 0.6 else "#333333")
+            ax.text(
+                0.5 * (x_edges[i] + x_edges[i + 1]),
+                0.5 * (y_edges[j] + y_edges[j + 1]),
+                f"{int(n)}",
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="white" if norm(grid[j, i]) > 0.6 else "#333333",
+            )
     bar = fig.colorbar(mesh, ax=ax)
     bar.set_label(f"median {metric}", fontsize=9)
-    _readable_log_ticks(bar.ax.yaxis, (norm.vmin, norm.vmax))
+    _readable_log_ticks(bar.ax.yaxis, (float(norm.vmin or FLOOR), float(norm.vmax or 1.0)))
     ax.set_xlabel(names[0], fontsize=10)
     ax.set_ylabel(names[1], fontsize=10)
     ax.set_title(title, fontsize=11)
@@ -327,14 +345,22 @@ def history(series: Mapping[str, Mapping[str, Sequence[HistoryPoint]]], *, ylabe
     for ax, regime in zip(axes, regimes):
         for engine, points in sorted(series[regime].items()):
             colour = engine_colour(engine)
-            ax.plot([p.run_id for p in points], _floor([p.value for p in points]), "-o", color=colour, ms=4,
-                    label=engine)
-            for before, after in zip(points, points[1:]):
+            ax.plot(
+                [p.run_id for p in points], _floor([p.value for p in points]), "-o", color=colour, ms=4, label=engine
+            )
+            for before, after in itertools.pairwise(points):
                 if after.engine_version != before.engine_version:
                     ax.axvline(after.run_id - 0.5, color=colour, ls=":", lw=1.2)
-                    ax.annotate(f"{engine} {after.engine_version}", (after.run_id - 0.5, 0.98),
-                                xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
-                                fontsize=8, color=colour)
+                    ax.annotate(
+                        f"{engine} {after.engine_version}",
+                        (after.run_id - 0.5, 0.98),
+                        xycoords=("data", "axes fraction"),
+                        rotation=90,
+                        va="top",
+                        ha="right",
+                        fontsize=8,
+                        color=colour,
+                    )
         ax.set_yscale("log")
         _readable_log_ticks(ax.yaxis, ax.get_ylim())
         ax.set_title(regime, fontsize=12)
@@ -368,8 +394,18 @@ def impulse_overlay(outcome: Outcome, engine_path: npt.ArrayLike, *, engine: str
     path = np.asarray(engine_path, dtype=np.float64).reshape(-1, 2)
     colour = engine_colour(engine)
     if path.size == 0:
-        ax.text(0.02, 0.98, f"{engine} reports no impulses", transform=ax.transAxes, ha="left", va="top",
-                fontsize=10, color=colour, zorder=10, bbox={"facecolor": "white", "edgecolor": colour})
+        ax.text(
+            0.02,
+            0.98,
+            f"{engine} reports no impulses",
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=10,
+            color=colour,
+            zorder=10,
+            bbox={"facecolor": "white", "edgecolor": colour},
+        )
         return fig
     path = np.vstack([[0.0, 0.0], path])
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
@@ -379,18 +415,36 @@ def impulse_overlay(outcome: Outcome, engine_path: npt.ArrayLike, *, engine: str
         ax.set_xlim(min(lo[0] - pad_x, x0), max(hi[0] + pad_x, x1))
         ax.set_ylim(min(lo[1] - pad_y, y0), max(hi[1] + pad_y, y1))
     steps = len(path) - 1
-    ax.plot(path[:, 0], path[:, 1], "-", color=colour, lw=2.0, alpha=0.9, zorder=8,
-            marker="." if steps <= 60 else None, ms=4, label=f"{engine}: {steps} step{'s' * (steps != 1)}")
+    ax.plot(
+        path[:, 0],
+        path[:, 1],
+        "-",
+        color=colour,
+        lw=2.0,
+        alpha=0.9,
+        zorder=8,
+        marker="." if steps <= 60 else None,
+        ms=4,
+        label=f"{engine}: {steps} step{'s' * (steps != 1)}",
+    )
     ax.plot([path[-1, 0]], [path[-1, 1]], "X", color=colour, ms=10, mec="white", zorder=9, label=f"{engine} end")
     # Redraw the diagram's legend at its place with the engine's entries added.
-    old = fig.legends[0]
+    old: Any = fig.legends[0]
     anchor = old.get_bbox_to_anchor()
     x, y = fig.transFigure.inverted().transform((anchor.x0, anchor.y0))
     loc = old._loc  # the diagram's own placement (upper left, or upper center below the axes)
     old.remove()
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=8.5, framealpha=1.0, loc=loc, bbox_to_anchor=(x, y),
-               ncols=old._ncols, borderaxespad=0.0)
+    fig.legend(
+        handles,
+        labels,
+        fontsize=8.5,
+        framealpha=1.0,
+        loc=loc,
+        bbox_to_anchor=(x, y),
+        ncols=old._ncols,
+        borderaxespad=0.0,
+    )
     if not math.isfinite(float(path[-1, 1])):
         raise ValueError(f"{engine}: impulse path is not finite")
     return fig

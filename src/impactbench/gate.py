@@ -46,10 +46,10 @@ __all__ = [
     "Tolerance",
     "Tolerances",
     "gate",
+    "junit_xml",
     "load_tolerances",
     "markdown",
     "open_run",
-    "junit_xml",
 ]
 
 REGIMES = ("sliding", "sticking", "reversal")
@@ -260,7 +260,9 @@ def _higher_is_better(column: str) -> bool:
     return any(column in m.columns() and m.better == "higher" for m in METRICS)
 
 
-def gate(baseline: RunData, current: RunData, tolerances: Tolerances = DEFAULT_TOLERANCES, *, time: bool = True) -> GateResult:
+def gate(
+    baseline: RunData, current: RunData, tolerances: Tolerances = DEFAULT_TOLERANCES, *, time: bool = True
+) -> GateResult:
     """Compare ``current`` against ``baseline``; ValueError when no replay matches."""
     base, cur = _index(baseline.replays), _index(current.replays)
     pairs = [(base[k], cur[k]) for k in base if k in cur]
@@ -322,8 +324,16 @@ def _status_findings(pairs: Sequence[tuple[ReplayRecord, ReplayRecord]]) -> list
             continue
         if b.status == "ok":
             findings.append(
-                Finding("regression", c.engine, c.regime, FAILURES, c.scene_name, "ok", c.status,
-                        f"new failure: {c.reason[:200]}" if c.reason else "new failure")
+                Finding(
+                    "regression",
+                    c.engine,
+                    c.regime,
+                    FAILURES,
+                    c.scene_name,
+                    "ok",
+                    c.status,
+                    f"new failure: {c.reason[:200]}" if c.reason else "new failure",
+                )
             )
         else:
             kind = "fixed" if c.status == "ok" else "failure category changed"
@@ -341,20 +351,43 @@ def _metric_findings(
         before, after = b.metrics.get(column), c.metrics.get(column)
         if before is None or after is None:
             if before is not None:
-                findings.append(Finding("note", c.engine, c.regime, column, c.scene_name, _fmt(before), "null",
-                                        "no longer measured"))
+                findings.append(
+                    Finding(
+                        "note", c.engine, c.regime, column, c.scene_name, _fmt(before), "null", "no longer measured"
+                    )
+                )
             continue
         groups.setdefault((c.engine, c.regime), []).append((before, after))
         if not tol.allows(before, after, higher_is_better=higher):
-            findings.append(Finding("regression", c.engine, c.regime, column, c.scene_name, _fmt(before), _fmt(after),
-                                    f"tolerance abs {tol.abs:g} + rel {tol.rel:g}"))
+            findings.append(
+                Finding(
+                    "regression",
+                    c.engine,
+                    c.regime,
+                    column,
+                    c.scene_name,
+                    _fmt(before),
+                    _fmt(after),
+                    f"tolerance abs {tol.abs:g} + rel {tol.rel:g}",
+                )
+            )
     q = tolerances.quantile
     for (engine, regime), values in sorted(groups.items()):
         arr = np.abs(np.array(values))
         before, after = (float(np.quantile(arr[:, i], 1.0 - q if higher else q)) for i in (0, 1))
         if not tol.allows(before, after, higher_is_better=higher):
-            findings.append(Finding("regression", engine, regime, column, f"(p{100 * q:.0f} of {len(values)})",
-                                    _fmt(before), _fmt(after), f"tolerance abs {tol.abs:g} + rel {tol.rel:g}"))
+            findings.append(
+                Finding(
+                    "regression",
+                    engine,
+                    regime,
+                    column,
+                    f"(p{100 * q:.0f} of {len(values)})",
+                    _fmt(before),
+                    _fmt(after),
+                    f"tolerance abs {tol.abs:g} + rel {tol.rel:g}",
+                )
+            )
     return findings
 
 
@@ -381,8 +414,18 @@ def _time_findings(
     if floor > math.log1p(tolerances.time_threshold) and shift > tolerances.time_z * stderr:
         base = float(np.median([b.time_per_impact_s for b, _ in group if b.time_per_impact_s]))
         cur = float(np.median([c.time_per_impact_s for _, c in group if c.time_per_impact_s]))
-        return [Finding("regression", engine, regime, TIME, f"(median of {ratios.size})",
-                        f"{base * 1e3:.4g} ms", f"{cur * 1e3:.4g} ms", f"{100 * math.expm1(shift):+.0f} %, {detail}")]
+        return [
+            Finding(
+                "regression",
+                engine,
+                regime,
+                TIME,
+                f"(median of {ratios.size})",
+                f"{base * 1e3:.4g} ms",
+                f"{cur * 1e3:.4g} ms",
+                f"{100 * math.expm1(shift):+.0f} %, {detail}",
+            )
+        ]
     return []
 
 
@@ -436,7 +479,9 @@ def markdown(result: GateResult, *, limit: int = 50) -> str:
     ]
     failing = sorted({(f.engine, f.regime, f.metric) for f in result.regressions})
     if failing:
-        counts = {case: sum(1 for f in result.regressions if (f.engine, f.regime, f.metric) == case) for case in failing}
+        counts = {
+            case: sum(1 for f in result.regressions if (f.engine, f.regime, f.metric) == case) for case in failing
+        }
         lines += ["| engine | regime | metric | regressions |", "|---|---|---|---|"]
         lines += [f"| {e} | {r} | {m} | {counts[(e, r, m)]} |" for e, r, m in failing]
         lines += ["", "<details><summary>every regression</summary>", ""]
@@ -451,4 +496,3 @@ def markdown(result: GateResult, *, limit: int = 50) -> str:
 
 def _md(text: str) -> str:
     return text.replace("|", "\\|").replace("<", "&lt;")
-

@@ -84,8 +84,8 @@ def summarise(records: Sequence[ReplayRecord], metric: str = DEFAULT_METRIC) -> 
     groups: dict[tuple[str, str, str], list[ReplayRecord]] = {}
     for record in records:
         if record.preset != "sweep":
-            group = "hard" if record.family == "hard" else record.regime
-            groups.setdefault((record.engine, group, record.preset), []).append(record)
+            regime = "hard" if record.family == "hard" else record.regime
+            groups.setdefault((record.engine, regime, record.preset), []).append(record)
     order = {r: i for i, r in enumerate((*figures.REGIMES, "hard"))}
     summaries = []
     for (engine, regime, preset), group in sorted(groups.items(), key=lambda kv: (order[kv[0][1]], kv[0])):
@@ -226,7 +226,9 @@ def _pareto(records: Sequence[ReplayRecord], metric: str) -> str:
         f"impact, its p90 <code>{_e(metric)}</code>); the line joins the settings no other settings of the same "
         "engine beats in both. Named presets are outlined; small dots are rungs of the engine's settings ladder."
     )
-    return f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, width=1100, alt='Pareto')}</section>"
+    return (
+        f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, width=1100, alt='Pareto')}</section>"
+    )
 
 
 def _named(records: Sequence[ReplayRecord]) -> list[ReplayRecord]:
@@ -480,8 +482,19 @@ def _history(store: Store, runs: Sequence[RunRecord], metric: str) -> str:
 
 
 def _scene_table(records: Sequence[ReplayRecord], metric: str, linked: set[str]) -> str:
-    headers = ("scene", "family", "regime", "Fig. 4", "engine", "preset", "status", metric, "engine regime",
-               "ms / impact", "figure")
+    headers = (
+        "scene",
+        "family",
+        "regime",
+        "Fig. 4",
+        "engine",
+        "preset",
+        "status",
+        metric,
+        "engine regime",
+        "ms / impact",
+        "figure",
+    )
     rows = []
     for r in records:
         value = r.metrics.get(metric)
@@ -500,9 +513,7 @@ def _scene_table(records: Sequence[ReplayRecord], metric: str, linked: set[str])
             (time_ms, _num(time_ms)),
             ("", f"<a href='#{anchor}'>figure</a>" if anchor in linked else ""),
         )
-        tds = "".join(
-            f"<td data-v='{_sort_key(key)}'>{text}</td>" for key, text in cells
-        )
+        tds = "".join(f"<td data-v='{_sort_key(key)}'>{text}</td>" for key, text in cells)
         rows.append(f"<tr>{tds}</tr>")
     head = "".join(f"<th>{_e(h)}</th>" for h in headers)
     return (
@@ -576,8 +587,15 @@ def write_report(
 
 
 def _nav() -> str:
-    links = (("summary", "Summary"), ("pareto", "Speed vs error"), ("where", "Where engines fail"),
-             ("cases", "Worst cases"), ("failures", "Failures"), ("history", "History"), ("scenes", "Every replay"))
+    links = (
+        ("summary", "Summary"),
+        ("pareto", "Speed vs error"),
+        ("where", "Where engines fail"),
+        ("cases", "Worst cases"),
+        ("failures", "Failures"),
+        ("history", "History"),
+        ("scenes", "Every replay"),
+    )
     return "<nav>" + " &middot; ".join(f"<a href='#{a}'>{t}</a>" for a, t in links) + "</nav>"
 
 
