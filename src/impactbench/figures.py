@@ -362,6 +362,10 @@ def history(series: Mapping[str, Mapping[str, Sequence[HistoryPoint]]], *, ylabe
                         color=colour,
                     )
         ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        if hi < 2.0 * lo:  # a flat trend: show it flat in a x/÷1.5 window, not its rounding magnified
+            mid = math.sqrt(lo * hi)
+            ax.set_ylim(mid / 1.5, mid * 1.5)
         _readable_log_ticks(ax.yaxis, ax.get_ylim())
         ax.set_title(regime, fontsize=12)
         ax.set_xlabel("run", fontsize=10)
