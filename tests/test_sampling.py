@@ -49,6 +49,7 @@ def test_parameters_stay_in_their_declared_ranges(name: str) -> None:
         for parameter in regions[sample.region].parameters:
             value = sample.params[parameter.name]
             assert parameter.low <= value <= parameter.high, (sample.scene.name, parameter.name, value)
+            assert not parameter.values or value in parameter.values
 
 
 def test_every_sample_is_classified_by_routh() -> None:

@@ -11,11 +11,14 @@ far and marks the run ``interrupted``; ``--resume`` continues it.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
 import sys
+import threading
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -95,15 +98,19 @@ class Plan:
 
     def order(self) -> list[tuple[int, str, Settings | None]]:
         """(sample index, engine, settings) of every job: family by family, then engine, settings and
-        sample, so that consecutive jobs share an engine and its settings (adapters reuse their worlds)."""
+        sample, the samples grouped by their bodies' shapes and masses, so that consecutive jobs share
+        an engine, its settings and the bodies (adapters reuse the world they built)."""
         families = list(dict.fromkeys(s.family for s in self.samples))
         out: list[tuple[int, str, Settings | None]] = []
         for family in families:
-            mine = [i for i, s in enumerate(self.samples) if s.family == family]
+            mine = sorted((i for i, s in enumerate(self.samples) if s.family == family), key=self._bodies_key)
             for engine, ladder in self.settings.items():
                 for settings in ladder or (None,):
                     out.extend((i, engine, settings) for i in mine)
         return out
+
+    def _bodies_key(self, index: int) -> str:
+        return repr([(b.shape, b.mass, b.k) for b in self.samples[index].scene.bodies])
 
     def jobs(self, repeats: int) -> list[Job]:
         """Every sample x engine x settings, in :meth:`order`."""
@@ -484,6 +491,23 @@ def _legacy_row(record: ReplayRecord) -> dict[str, Any]:
     }
 
 
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run as Ctrl-C does (rows kept, run marked interrupted); only in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(
     *,
     out: Path,
@@ -496,7 +520,7 @@ def run(
     """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard."""
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    with Store.open(out / STORE_NAME) as store:
+    with Store.open(out / STORE_NAME) as store, _terminate_as_interrupt():
         try:
             run_id = execute(store, selection, executor, command=command, options=options, resume=resume)
         except KeyboardInterrupt:

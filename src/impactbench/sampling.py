@@ -4,9 +4,11 @@ low-discrepancy design and turned into scenes.
 A family (the ``[family]`` table of its ``scenarios/<family>.toml``) declares
 its ``builder``, the regimes it means to exercise and one or more
 ``[[family.region]]`` tables: a share of the samples, the ranges of the
-builder's parameters there (and a region's own ``builder`` if it differs). A parameter is a constant (a number), a uniform
-range ``[low, high]`` or a log-uniform one ``{low = .., high = .., scale =
-"log"}``. Each region's points come from a scrambled Halton design
+builder's parameters there (and a region's own ``builder`` if it differs).
+A parameter is a constant (a number), a uniform range ``[low, high]``, a
+log-uniform one ``{low = .., high = .., scale = "log"}`` or a choice
+``{values = [..]}``: sizes and masses are drawn from a few values, so that
+engines can reuse a world built for one sample in the next. Each region's points come from a scrambled Halton design
 (``scipy.stats.qmc.Halton``) seeded from (family, region, seed): the samples
 are a function of (family, seed, n) alone, and the first points do not
 depend on n.
@@ -48,13 +50,15 @@ __all__ = ["BUILDERS", "Family", "Parameter", "Region", "Sample", "classify", "f
 
 @dataclass(frozen=True, slots=True)
 class Parameter:
-    """One parameter of a region: a constant, or a uniform / log-uniform range."""
+    """One parameter of a region: a constant, a uniform / log-uniform range, or a choice of values."""
 
     name: str
     low: float
     high: float
     scale: str = "linear"
     """``linear`` or ``log``; ``low == high`` is a constant."""
+    values: tuple[float, ...] = ()
+    """When given, the parameter takes one of these (each with the same share); low, high are their bounds."""
 
     def __post_init__(self) -> None:
         if self.scale not in ("linear", "log"):
@@ -71,6 +75,8 @@ class Parameter:
 
     def value(self, unit: float) -> float:
         """The parameter at ``unit`` in [0, 1) of its range."""
+        if self.values:
+            return self.values[min(int(unit * len(self.values)), len(self.values) - 1)]
         if self.scale == "log":
             return float(math.exp(math.log(self.low) + unit * (math.log(self.high) - math.log(self.low))))
         return float(self.low + unit * (self.high - self.low))
@@ -136,7 +142,10 @@ def _parameter(name: str, spec: Any, where: str) -> Parameter:
         return Parameter(name, float(spec[0]), float(spec[1]))
     if isinstance(spec, Mapping) and {"low", "high"} <= set(spec) <= {"low", "high", "scale"}:
         return Parameter(name, float(spec["low"]), float(spec["high"]), str(spec.get("scale", "linear")))
-    raise ValueError(f"{where}.{name}: a number, [low, high] or {{low, high, scale}}, got {spec!r}")
+    if isinstance(spec, Mapping) and set(spec) == {"values"} and isinstance(spec["values"], list) and spec["values"]:
+        values = tuple(float(v) for v in spec["values"])
+        return Parameter(name, min(values), max(values), values=values)
+    raise ValueError(f"{where}.{name}: a number, [low, high], {{low, high, scale}} or {{values}}, got {spec!r}")
 
 
 def family_from_dict(name: str, data: Mapping[str, Any]) -> Family:

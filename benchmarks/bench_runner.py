@@ -1,0 +1,90 @@
+"""Speed of the benchmark itself: replays per second per core, the share of the
+wall time spent inside the engines' own stepping, and the speed-up of
+``--jobs 2`` over ``--jobs 1`` (goal >= 1.7x on 2 cores).
+
+    .venv/bin/python benchmarks/bench_runner.py            # the quick suite, 3 rounds
+    .venv/bin/python benchmarks/bench_runner.py --full     # and the full suite once (about 10 min)
+
+Each round runs the suite into a fresh store in a temporary directory, as
+``impactbench bench`` does (sampling, workers, store writes), and reads the
+stepping time back from the store: sum over rows of ``time_per_impact_s x
+repeats``. Medians over the rounds are printed; the baseline of the speed-up
+is ``--jobs 1`` measured in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from impactbench.bench import QUICK_N, Selection, execute
+from impactbench.runner import LocalPool
+from impactbench.store import STORE_NAME, Store
+
+
+@dataclass(frozen=True)
+class Measurement:
+    jobs: int
+    replays: int
+    wall_s: float
+    stepping_s: float
+    """Time inside the engines' stepping loops, summed over every timed replay, s."""
+
+    @property
+    def per_core(self) -> float:
+        """Replays (rows) per second per worker."""
+        return self.replays / self.wall_s / self.jobs
+
+    @property
+    def stepping_share(self) -> float:
+        """Share of the workers' wall time spent stepping the engines."""
+        return self.stepping_s / (self.wall_s * self.jobs)
+
+
+def measure(selection: Selection, jobs: int) -> Measurement:
+    """One run of ``selection`` on ``jobs`` workers into a fresh store."""
+    with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
+        start = time.perf_counter()
+        run_id = execute(store, selection, LocalPool(jobs, timeout=30.0))
+        wall = time.perf_counter() - start
+        rows = store.replays(run_id)
+    stepping = sum((r.time_per_impact_s or 0.0) * r.repeats for r in rows)
+    return Measurement(jobs, len(rows), wall, stepping)
+
+
+def report(label: str, rounds: list[Measurement]) -> None:
+    wall = statistics.median(m.wall_s for m in rounds)
+    per_core = statistics.median(m.per_core for m in rounds)
+    share = statistics.median(m.stepping_share for m in rounds)
+    print(
+        f"{label:<14} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {wall:7.1f} s  "
+        f"{per_core:6.1f} replays/s/core  stepping {share:6.1%} of worker time  ({len(rounds)} rounds, medians)"
+    )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--full", action="store_true", help="also time the full suite once on 2 workers")
+    args = parser.parse_args()
+    quick = Selection(n=QUICK_N, mode="quick", sweep="short")
+    one = [measure(quick, 1) for _ in range(args.rounds)]
+    two = [measure(quick, 2) for _ in range(args.rounds)]
+    report("quick", one)
+    report("quick", two)
+    speedup = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
+    print(f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {speedup:.2f}x (goal >= 1.7x)")
+    if args.full:
+        full = measure(Selection(mode="full", sweep="full"), 2)
+        report("full", [full])
+        print(f"full suite: {full.replays} replays in {full.wall_s / 60:.1f} min (goal: >= 50,000 within 15 min)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
