@@ -8,13 +8,16 @@ wall time spent inside the engines' own stepping, and the speed-up of
 Each round runs the suite into a fresh store in a temporary directory, as
 ``impactbench bench`` does (sampling, workers, store writes), and reads the
 stepping time back from the store: sum over rows of ``time_per_impact_s x
-repeats``. Medians over the rounds are printed; the baseline of the speed-up
+repeats``. Replays per CPU-second (the workers' user + system time) is the
+rate an idle core would give; the wall-clock figures depend on what else the
+machine runs. Medians over the rounds are printed; the baseline of the speed-up
 is ``--jobs 1`` measured in the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import sys
 import tempfile
@@ -34,11 +37,18 @@ class Measurement:
     wall_s: float
     stepping_s: float
     """Time inside the engines' stepping loops, summed over every timed replay, s."""
+    cpu_s: float
+    """CPU time (user + system) of the worker processes, s."""
 
     @property
     def per_core(self) -> float:
         """Replays (rows) per second per worker."""
         return self.replays / self.wall_s / self.jobs
+
+    @property
+    def per_cpu_second(self) -> float:
+        """Replays per CPU-second of the workers: the rate of an idle core."""
+        return self.replays / self.cpu_s
 
     @property
     def stepping_share(self) -> float:
@@ -48,22 +58,27 @@ class Measurement:
 
 def measure(selection: Selection, jobs: int) -> Measurement:
     """One run of ``selection`` on ``jobs`` workers into a fresh store."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
         start = time.perf_counter()
         run_id = execute(store, selection, LocalPool(jobs, timeout=30.0))
         wall = time.perf_counter() - start
         rows = store.replays(run_id)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     stepping = sum((r.time_per_impact_s or 0.0) * r.repeats for r in rows)
-    return Measurement(jobs, len(rows), wall, stepping)
+    return Measurement(jobs, len(rows), wall, stepping, cpu)
 
 
 def report(label: str, rounds: list[Measurement]) -> None:
     wall = statistics.median(m.wall_s for m in rounds)
     per_core = statistics.median(m.per_core for m in rounds)
     share = statistics.median(m.stepping_share for m in rounds)
+    per_cpu = statistics.median(m.per_cpu_second for m in rounds)
     print(
-        f"{label:<14} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {wall:7.1f} s  "
-        f"{per_core:6.1f} replays/s/core  stepping {share:6.1%} of worker time  ({len(rounds)} rounds, medians)"
+        f"{label:<6} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {wall:7.1f} s  "
+        f"{per_core:6.1f} replays/s/core (wall)  {per_cpu:6.1f} replays/CPU-s  "
+        f"stepping {share:6.1%} of worker wall time  ({len(rounds)} rounds, medians)"
     )
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import resource
 import signal
 import sys
 import threading
@@ -204,6 +205,8 @@ def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...
 
 def plan(selection: Selection) -> Plan:
     """The run's samples and settings; ValueError for unknown names or a bad count."""
+    from .registry import default_registry
+
     settings, versions = engine_settings(selection)
     n = selection.n
     if n is None:
@@ -212,7 +215,7 @@ def plan(selection: Selection) -> Plan:
         raise ValueError(f"--n must be >= 0, got {n}")
     if selection.mode == "full" and selection.n is None:
         per_scene = max(sum(max(len(s), 1) for s in settings.values()), 1)
-        families = len(selection.families) or 5
+        families = len(selection.families) or len(default_registry().families())
         n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))
     return Plan(samples(selection, n), MappingProxyType(settings), MappingProxyType(versions), n)
 
@@ -491,6 +494,12 @@ def _legacy_row(record: ReplayRecord) -> dict[str, Any]:
     }
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds (user + system) of this process's finished children: the local workers."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM ends a run as Ctrl-C does (rows kept, run marked interrupted); only in the main thread."""
@@ -519,7 +528,7 @@ def run(
 ) -> int:
     """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard."""
     out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
+    start, children = time.perf_counter(), _children_cpu_s()
     with Store.open(out / STORE_NAME) as store, _terminate_as_interrupt():
         try:
             run_id = execute(store, selection, executor, command=command, options=options, resume=resume)
@@ -527,9 +536,12 @@ def run(
             print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
             return 130
         records = store.replays(run_id)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, _children_cpu_s() - children
     samples_of = {(r.family, r.sample, r.scene_hash): r for r in records}
-    print(f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s -> {out / STORE_NAME}")
+    print(
+        f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s "
+        f"(local workers' CPU time {cpu:.1f} s) -> {out / STORE_NAME}"
+    )
     print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
     print(format_coverage(coverage(samples_of.values())))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
