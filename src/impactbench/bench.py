@@ -11,11 +11,15 @@ far and marks the run ``interrupted``; ``--resume`` continues it.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import resource
+import signal
 import sys
+import threading
 import time
 from collections import Counter, defaultdict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -95,15 +99,19 @@ class Plan:
 
     def order(self) -> list[tuple[int, str, Settings | None]]:
         """(sample index, engine, settings) of every job: family by family, then engine, settings and
-        sample, so that consecutive jobs share an engine and its settings (adapters reuse their worlds)."""
+        sample, the samples grouped by their bodies' shapes and masses, so that consecutive jobs share
+        an engine, its settings and the bodies (adapters reuse the world they built)."""
         families = list(dict.fromkeys(s.family for s in self.samples))
         out: list[tuple[int, str, Settings | None]] = []
         for family in families:
-            mine = [i for i, s in enumerate(self.samples) if s.family == family]
+            mine = sorted((i for i, s in enumerate(self.samples) if s.family == family), key=self._bodies_key)
             for engine, ladder in self.settings.items():
                 for settings in ladder or (None,):
                     out.extend((i, engine, settings) for i in mine)
         return out
+
+    def _bodies_key(self, index: int) -> str:
+        return repr([(b.shape, b.mass, b.k) for b in self.samples[index].scene.bodies])
 
     def jobs(self, repeats: int) -> list[Job]:
         """Every sample x engine x settings, in :meth:`order`."""
@@ -197,6 +205,8 @@ def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...
 
 def plan(selection: Selection) -> Plan:
     """The run's samples and settings; ValueError for unknown names or a bad count."""
+    from .registry import default_registry
+
     settings, versions = engine_settings(selection)
     n = selection.n
     if n is None:
@@ -205,7 +215,7 @@ def plan(selection: Selection) -> Plan:
         raise ValueError(f"--n must be >= 0, got {n}")
     if selection.mode == "full" and selection.n is None:
         per_scene = max(sum(max(len(s), 1) for s in settings.values()), 1)
-        families = len(selection.families) or 5
+        families = len(selection.families) or len(default_registry().families())
         n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))
     return Plan(samples(selection, n), MappingProxyType(settings), MappingProxyType(versions), n)
 
@@ -484,6 +494,29 @@ def _legacy_row(record: ReplayRecord) -> dict[str, Any]:
     }
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds (user + system) of this process's finished children: the local workers."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run as Ctrl-C does (rows kept, run marked interrupted); only in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(
     *,
     out: Path,
@@ -495,17 +528,20 @@ def run(
 ) -> int:
     """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard."""
     out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    with Store.open(out / STORE_NAME) as store:
+    start, children = time.perf_counter(), _children_cpu_s()
+    with Store.open(out / STORE_NAME) as store, _terminate_as_interrupt():
         try:
             run_id = execute(store, selection, executor, command=command, options=options, resume=resume)
         except KeyboardInterrupt:
             print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
             return 130
         records = store.replays(run_id)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, _children_cpu_s() - children
     samples_of = {(r.family, r.sample, r.scene_hash): r for r in records}
-    print(f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s -> {out / STORE_NAME}")
+    print(
+        f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s "
+        f"(local workers' CPU time {cpu:.1f} s) -> {out / STORE_NAME}"
+    )
     print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
     print(format_coverage(coverage(samples_of.values())))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
