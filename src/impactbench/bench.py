@@ -458,40 +458,10 @@ def format_failures(records: Sequence[ReplayRecord]) -> str:
 
 
 def _write_report(store_path: Path, out: Path, records: Sequence[ReplayRecord]) -> Path:
-    """The dashboard: ``report.write_report(store_path, out)``, or the older
-    ``report.write_dashboard`` fed the named presets' rows where that is the one offered."""
-    from . import report
+    """The dashboard of the store: ``report.write_report(store_path, out)``."""
+    from .report import write_report
 
-    writer = getattr(report, "write_report", None)
-    if writer is not None:
-        page: Path = writer(store_path, out)
-        return page
-    rows = [_legacy_row(r) for r in records if r.preset in ("default", "accurate")]
-    legacy: Path = report.write_dashboard(
-        out, solver_rows=[], engine_rows=rows, title="impactbench: engines against Routh"
-    )
-    return legacy
-
-
-def _legacy_row(record: ReplayRecord) -> dict[str, Any]:
-    row: dict[str, Any] = {
-        "scene": record.scene_name,
-        "regime": record.regime,
-        "group": "hard" if record.family == "hard" else record.regime,
-        "engine": record.engine,
-        "preset": record.preset,
-    }
-    if record.status != "ok":
-        return {**row, "error": f"{record.status}: {record.reason}"}
-    return {
-        **row,
-        "engine_regime": record.engine_regime,
-        "physics": record.metrics.get("physics_velocity"),
-        "model": record.metrics.get("model_velocity"),
-        "steps": record.steps,
-        "wall_s": record.time_per_impact_s,
-        "version": record.engine_version,
-    }
+    return write_report(store_path, out)
 
 
 def _children_cpu_s() -> float:
