@@ -277,7 +277,7 @@ def heat_map(
                 ha="center",
                 va="center",
                 fontsize=8,
-                color="white" if norm(grid[j, i]) > 0.6 else "#333333",
+                color="white" if norm(grid[j, i]) > 0.45 else "#333333",
             )
     bar = fig.colorbar(mesh, ax=ax)
     bar.set_label(f"median {metric}", fontsize=9)

@@ -129,7 +129,9 @@ def _table(headers: Sequence[str], rows: Sequence[Sequence[str]], *, css: str = 
     return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _figure(fig: figures.Figure, caption: str, *, width: int, alt: str, fmt: str = "svg") -> str:
+def _figure(fig: figures.Figure, caption: str, *, alt: str, fmt: str = "svg") -> str:
+    """A figure shown at its natural size (inches x dpi; narrower on a narrow screen), captioned."""
+    width = round(fig.get_figwidth() * fig.dpi)
     uri = figures.data_uri(fig, fmt)
     return (
         f'<figure><img src="{uri}" alt="{_e(alt)}" style="width:min({width}px,100%)">'
@@ -226,9 +228,7 @@ def _pareto(records: Sequence[ReplayRecord], metric: str) -> str:
         f"impact, its p90 <code>{_e(metric)}</code>); the line joins the settings no other settings of the same "
         "engine beats in both. Named presets are outlined; small dots are rungs of the engine's settings ladder."
     )
-    return (
-        f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, width=1100, alt='Pareto')}</section>"
-    )
+    return f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, alt='Pareto')}</section>"
 
 
 def _named(records: Sequence[ReplayRecord]) -> list[ReplayRecord]:
@@ -247,7 +247,7 @@ def _distributions(records: Sequence[ReplayRecord], metric: str) -> str:
         f"Distribution of <code>{_e(metric)}</code> per Routh regime: the share of an engine's replays whose "
         f"error is at most x. Errors below {figures.FLOOR:g} (rounding) are drawn at {figures.FLOOR:g}."
     )
-    return _figure(fig, caption, width=1100, alt="error distributions")
+    return _figure(fig, caption, alt="error distributions")
 
 
 def _confusion(records: Sequence[ReplayRecord]) -> str:
@@ -268,7 +268,7 @@ def _confusion(records: Sequence[ReplayRecord]) -> str:
         f"Regime confusion, preset <i>{_e(preset)}</i>: rows are Routh's regime for the scene, columns the regime "
         "read from the engine's slip history (<i>none</i>: no slip history to read); the shade is the row's share."
     )
-    return _figure(fig, caption, width=1100, alt="regime confusion matrices")
+    return _figure(fig, caption, alt="regime confusion matrices")
 
 
 def _ranked_params(group: Sequence[tuple[float, ReplayRecord]]) -> list[str]:
@@ -303,9 +303,10 @@ def _heat_maps(records: Sequence[ReplayRecord], metric: str) -> str:
             names=(x, y),
             title=f"{engine}, {family}",
             metric=metric,
+            bins=max(3, min(8, math.isqrt(len(group) // 2))),
         )
         caption = f"{_e(engine)} on <i>{_e(family)}</i> (preset default): the two parameters the error follows most."
-        parts.append(_figure(fig, caption, width=540, alt=f"heat map {engine} {family}"))
+        parts.append(_figure(fig, caption, alt=f"heat map {engine} {family}"))
     if not parts:
         return ""
     return "<h3>Error over the family's parameters</h3><div class='grid'>" + "".join(parts) + "</div>"
@@ -328,7 +329,7 @@ def _failures(records: Sequence[ReplayRecord]) -> str:
         css="left",
     )
     more = f"<p class='note'>{len(failed) - 30} more in the per-scene table.</p>" if len(failed) > 30 else ""
-    fig = _figure(figures.failure_bars(counts), "Failed replays per engine by category.", width=700, alt="failures")
+    fig = _figure(figures.failure_bars(counts), "Failed replays per engine by category.", alt="failures")
     return f"<section id='failures'><h2>Failures</h2>{fig}{table}{reasons}{more}</section>"
 
 
@@ -413,7 +414,7 @@ def _case_html(store: Store, case: _Case, metric: str) -> str:
         + (f" <b>{_e(note)}</b>" if note else "")
     )
     return (
-        f"<article class='case' id='{case.anchor}'>{_figure(fig, caption, width=800, alt=title)}"
+        f"<article class='case' id='{case.anchor}'>{_figure(fig, caption, alt=title)}"
         f"<div class='numbers'>{numbers}<details><summary>scene JSON</summary><pre>{scene}</pre></details></div></article>"
     )
 
@@ -452,13 +453,11 @@ def _history(store: Store, runs: Sequence[RunRecord], metric: str) -> str:
         _figure(
             figures.history(errors, ylabel=f"median {metric}", title="error, preset default"),
             "Median error per engine and regime in each run; a dotted line marks a new engine version.",
-            width=1100,
             alt="error history",
         ),
         _figure(
             figures.history(times, ylabel="ms per impact", title="time per impact, preset default"),
             "Median time per impact per engine and regime in each run (machines differ: see each run's header).",
-            width=1100,
             alt="time history",
         ),
     ]
