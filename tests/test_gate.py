@@ -142,6 +142,17 @@ def test_a_crashing_replay_is_a_new_failure(store: Path) -> None:
     assert fixed.exit_status == 0 and any(n.detail == "fixed" for n in fixed.notes)
 
 
+def test_replays_missing_from_the_current_run_fail_the_gate(store: Path) -> None:
+    """The current run lacks the last 3 rods: a suite that shrank (or a run cut short) is caught."""
+    with Store.open(store) as s:
+        run_id = fill(s, SAMPLES[:-3], engines=("pymunk",), repeats=1)
+    result = gate(open_run(f"{store}:1"), open_run(f"{store}:{run_id}"), time=False)
+    missing = [f for f in result.regressions if f.current == "missing"]
+    assert {f.engine for f in missing} == {"pymunk", "mujoco"}
+    assert sum(int(f.scene.split()[0][1:]) for f in missing) == 3 + len(SAMPLES)
+    assert all(f.metric == "status" for f in result.regressions)
+
+
 def test_a_changed_engine_version_is_reported(store: Path) -> None:
     result = gate(open_run(f"{store}:1"), open_run(_run(store, versions={"pymunk": "99.0", "mujoco": "3.0"})))
     notes = {(n.engine, n.current) for n in result.notes if n.metric == "engine_version"}

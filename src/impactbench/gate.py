@@ -15,10 +15,11 @@ differently, shows up as a regression of the same replay. The gate finds
   below ``log(1 + time.threshold)`` or within ``time.z`` standard errors of
   zero, the standard error measured from the scatter of those log ratios
   (which comes from the repeat noise of both runs);
-- **new failures**: a replay ``ok`` in the baseline and failed now.
+- **new failures**: a replay ``ok`` in the baseline and failed now, or a
+  baseline replay missing from the current run.
 
-Changed engine versions, fixed failures and replays found in only one run
-are reported, not failed. Tolerances come from a TOML file (``--tolerances``;
+Changed engine versions, fixed failures and replays found in the current
+run only are reported, not failed. Tolerances come from a TOML file (``--tolerances``;
 defaults in :data:`DEFAULT_TOLERANCES`, documented in ``docs/ci.md``).
 Exit status: 0 clean, 1 regression, 2 bad usage.
 """
@@ -271,7 +272,7 @@ def gate(
             f"no replay of {current.label} matches one of {baseline.label} (by scene hash, engine and preset): "
             "is it the same suite?"
         )
-    findings = [*_version_notes(baseline.run, current.run), *_unmatched_notes(base, cur)]
+    findings = [*_version_notes(baseline.run, current.run), *_unmatched(base, cur)]
     findings += _status_findings(pairs)
     checked: set[tuple[str, str, str]] = set()
     ok_pairs = [(b, c) for b, c in pairs if b.status == "ok" and c.status == "ok"]
@@ -306,15 +307,23 @@ def _version_notes(baseline: RunRecord, current: RunRecord) -> list[Finding]:
     return notes
 
 
-def _unmatched_notes(base: Mapping[Any, ReplayRecord], cur: Mapping[Any, ReplayRecord]) -> list[Finding]:
-    notes = []
-    for label, only in (("baseline only", set(base) - set(cur)), ("current only", set(cur) - set(base))):
-        per_engine: dict[str, int] = {}
+def _unmatched(base: Mapping[Any, ReplayRecord], cur: Mapping[Any, ReplayRecord]) -> list[Finding]:
+    """A baseline replay missing from the current run is a regression (it may hide a crash the
+    runner did not record, or a suite that silently shrank); a new replay is a note."""
+    findings = []
+    for kind, only, source in (
+        ("regression", set(base) - set(cur), base),
+        ("note", set(cur) - set(base), cur),
+    ):
+        counts: dict[tuple[str, str], int] = {}
         for key in only:
-            per_engine[key[1]] = per_engine.get(key[1], 0) + 1
-        for engine, n in sorted(per_engine.items()):
-            notes.append(Finding("note", engine, "", "replays", "", "", f"{n} {label}", "not compared"))
-    return notes
+            group = (source[key].engine, source[key].regime)
+            counts[group] = counts.get(group, 0) + 1
+        for (engine, regime), n in sorted(counts.items()):
+            before, after = ("present", "missing") if kind == "regression" else ("absent", "new")
+            detail = "in the baseline only" if kind == "regression" else "in the current run only, not compared"
+            findings.append(Finding(kind, engine, regime, FAILURES, f"({n} replays)", before, after, detail))
+    return findings
 
 
 def _status_findings(pairs: Sequence[tuple[ReplayRecord, ReplayRecord]]) -> list[Finding]:
