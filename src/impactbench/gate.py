@@ -287,6 +287,7 @@ def gate(
         if time:
             checked.add((engine, regime, TIME))
             findings += _time_findings(engine, regime, group, tolerances)
+    checked.update((f.engine, f.regime, f.metric) for f in findings if f.kind == "regression")
     return GateResult(
         baseline=baseline.label,
         current=current.label,
