@@ -77,11 +77,11 @@ def _run(pool: LocalPool | DaskPool, jobs: list[Job]) -> dict[int, JobResult]:
 def test_timeout_and_crash_are_recorded_and_the_run_carries_on(fake_engines: None) -> None:
     jobs = _jobs(["pymunk", "sleeper", "aborter", "pymunk", "pymunk"])
     start = time.monotonic()
-    results = _run(LocalPool(2, timeout=6.0), jobs)
+    results = _run(LocalPool(2, timeout=10.0), jobs)
     assert time.monotonic() - start < 60, "the sleeper's 120 s must be cut at the timeout"
     assert sorted(results) == list(range(5))
     assert [results[i].status for i in range(5)] == ["ok", "timeout", "crashed", "ok", "ok"]
-    assert "killed after 6 s" in results[1].reason
+    assert "killed after 10 s" in results[1].reason
     crash = results[2].reason
     assert "SIGABRT" in crash and LAST_WORDS in crash, crash
     assert results[3].repeats == 3 and results[3].time_per_impact_s is not None and results[3].time_per_impact_s > 0

@@ -5,7 +5,7 @@ it. Two executors:
 
 - :class:`LocalPool` (the default): ``jobs`` worker processes of this
   machine, one job at a time each. A job past ``timeout`` seconds (counted
-  from its start, or from its last finished repeat) kills its worker and is
+  from the engine's loading, or from its last finished repeat) kills its worker and is
   recorded as ``timeout``; a worker that dies (a segfault or an abort inside
   an engine) is recorded as ``crashed`` with the last lines it wrote to
   stderr. A new worker takes the dead one's place and the run carries on.
@@ -120,7 +120,7 @@ def _failure(job: Job, version: str, error: BaseException, category: str) -> Job
 def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     """Replay ``job.scene`` ``job.repeats`` times; score the first, time them all.
 
-    ``tick`` is called after each repeat (a worker's sign of life).
+    ``tick`` is called once the engine is loaded and after each repeat (a worker's sign of life).
     """
     from impactbench.engines import EngineError
 
@@ -131,6 +131,8 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
         adapter = _adapter(job.engine)
     except EngineError as error:
         return _failure(job, "unavailable", error, getattr(error, "category", "unsupported"))
+    if tick is not None:
+        tick()  # loading the engine is not the replay: the timeout counts from here
     version = str(adapter.version)
     scene, truth, model = _answers(canonical_json(dict(job.scene)))
     settings = _settings(canonical_json(dict(job.settings)))

@@ -40,7 +40,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from .routh import impact_constants
 from .scene import Box, Disk, Ground, Rod, Scene, SceneBody, analytic, contact, validate_scene
@@ -187,6 +186,8 @@ def _counts(regions: Sequence[Region], n: int) -> list[int]:
 
 def _design(family: str, region: Region, seed: int, n: int) -> list[dict[str, float]]:
     """``n`` parameter sets of ``region`` from its seeded scrambled Halton design."""
+    from scipy.stats import qmc  # imported here: scipy.stats takes a second to import
+
     varying = [p for p in region.parameters if not p.constant]
     rng = np.random.default_rng([seed, zlib.crc32(family.encode()), zlib.crc32(region.name.encode())])
     units = qmc.Halton(d=max(len(varying), 1), scramble=True, rng=rng).random(n) if n else np.empty((0, 1))
