@@ -10,7 +10,7 @@ LOCK   := requirements.lock
 OUT    ?= results
 UV_ARGS ?=
 
-.PHONY: install lock test lint figures bench bench-speed clean
+.PHONY: install lock test lint figures bench bench-speed clean chromium
 
 install: $(STAMP)
 
@@ -31,7 +31,7 @@ lock:
 	$(BIN)/uv pip compile pyproject.toml --all-extras --universal --python-version 3.11 \
 		--quiet $(UV_ARGS) -o $(LOCK)
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
@@ -42,6 +42,14 @@ lint: $(STAMP)
 # Redraw the impulse diagrams of docs/equations.md (docs/figures/*.svg).
 figures: $(STAMP)
 	$(BIN)/python docs/figures/draw.py
+
+# Headless Chromium for the dashboard's browser test: installed with apt-get when run as root,
+# else left alone (the test then skips and says why).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+		{ [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+		  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1; } || \
+		echo "chromium not installed: the dashboard's browser test will skip"
 
 bench: $(STAMP)
 	$(BIN)/impactbench bench --quick --out $(OUT)

@@ -29,7 +29,8 @@ COMMANDS: tuple[str, ...] = (
     "impactbench.commands.solve",
     "impactbench.commands.compare",
     "impactbench.commands.scenarios",
-    "impactbench.commands.bench",
+    "impactbench.bench_cli",
+    "impactbench.cli_results",
     "impactbench.commands.serve",
     "impactbench.measured.cli",
 )
