@@ -55,6 +55,11 @@ class Measurement:
         """Share of the workers' wall time spent stepping the engines."""
         return self.stepping_s / (self.wall_s * self.jobs)
 
+    @property
+    def stepping_cpu_share(self) -> float:
+        """Share of the workers' CPU time spent stepping the engines."""
+        return self.stepping_s / self.cpu_s
+
 
 def measure(selection: Selection, jobs: int) -> Measurement:
     """One run of ``selection`` on ``jobs`` workers into a fresh store."""
@@ -75,10 +80,11 @@ def report(label: str, rounds: list[Measurement]) -> None:
     per_core = statistics.median(m.per_core for m in rounds)
     share = statistics.median(m.stepping_share for m in rounds)
     per_cpu = statistics.median(m.per_cpu_second for m in rounds)
+    cpu_share = statistics.median(m.stepping_cpu_share for m in rounds)
     print(
         f"{label:<6} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {wall:7.1f} s  "
         f"{per_core:6.1f} replays/s/core (wall)  {per_cpu:6.1f} replays/CPU-s  "
-        f"stepping {share:6.1%} of worker wall time  ({len(rounds)} rounds, medians)"
+        f"stepping {share:5.1%} of worker wall, {cpu_share:5.1%} of worker CPU  ({len(rounds)} rounds, medians)"
     )
 
 
@@ -93,7 +99,12 @@ def main() -> int:
     report("quick", one)
     report("quick", two)
     speedup = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
-    print(f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {speedup:.2f}x (goal >= 1.7x)")
+    print(f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {speedup:.2f}x wall (goal >= 1.7x)")
+    efficiency = statistics.median(b.per_cpu_second for b in two) / statistics.median(a.per_cpu_second for a in one)
+    print(
+        f"replays per CPU-second, --jobs 2 over --jobs 1: {efficiency:.2f} "
+        f"(on 2 otherwise idle cores the wall speed-up would be about {2 * efficiency:.2f}x)"
+    )
     if args.full:
         full = measure(Selection(mode="full", sweep="full"), 2)
         report("full", [full])
