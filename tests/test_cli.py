@@ -378,13 +378,19 @@ def test_scenarios_filters_by_tags(capsys: pytest.CaptureFixture[str]) -> None:
     assert "unknown tag 'revresal'" in capsys.readouterr().err
 
 
-def test_bench_json_prints_the_rows_it_wrote(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """``bench --json``: one JSON object on stdout holding the rows of the files
-    written, the human summary on stderr."""
-    assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
+def test_bench_json_prints_the_run_it_wrote(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``bench --json``: one JSON object on stdout naming the store and the run
+    it wrote, with counts that match the store; the human summary on stderr."""
+    from impactbench.store import Store
+
+    args = ["bench", "--engines", "pymunk", "--families", "disk-ground", "--n", "2", "--jobs", "1"]
+    assert main([*args, "--json", "--out", str(tmp_path)]) == 0
     captured = capsys.readouterr()
     out = json.loads(captured.out)
-    assert out["solver"] == json.loads((tmp_path / "solver.json").read_text())
-    assert out["engines"] == json.loads((tmp_path / "engines.json").read_text())
+    with Store.open(out["store"], create=False) as store:
+        rows = store.replays(out["run"])
+    assert out["replays"] == len(rows) > 0
+    assert sum(out["status"].values()) == len(rows)
     assert Path(out["dashboard"]).exists()
+    assert set(out["coverage"]) == {"disk-ground", "all"}
     assert "vs Routh-Poisson (physics)" in captured.err

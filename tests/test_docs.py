@@ -209,7 +209,7 @@ def test_cli_reference_tables_match_the_parser() -> None:
 
     (subparsers,) = [a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)]
     sections = _cli_sections()
-    assert {"solve", "compare", "scenarios", "bench", "serve"} <= set(sections)
+    assert set(sections) == set(subparsers.choices), "every sub-command has a section"
     for name, body in sections.items():
         assert name in subparsers.choices, f"docs/cli.md documents {name!r}, which is no sub-command"
         rows = _option_rows(body)

@@ -1,5 +1,4 @@
-"""The benchmark's sub-commands: ``bench``, ``pareto``, ``advise``, ``export``,
-and ``compare --settings``. :func:`add_commands` adds them to the
+"""The benchmark's sub-commands: ``bench``, ``pareto``, ``advise`` and ``export``. :func:`add_commands` adds them to the
 ``impactbench`` parser; each only translates arguments into library calls.
 Bad usage (an unknown name, a bad value) raises ValueError, which the
 command line turns into exit status 2.
@@ -8,12 +7,15 @@ command line turns into exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
 import sys
 from pathlib import Path
 from typing import Any
+
+from .commands import add_json_flag, comma_list, print_json
 
 __all__ = ["add_commands"]
 
@@ -31,9 +33,9 @@ def _selection(args: argparse.Namespace) -> Any:
     mode = "quick" if args.quick else "full" if args.full else "default"
     sweep = "full" if args.sweep or mode == "full" else "short" if mode == "quick" else "none"
     return Selection(
-        engines=_names(args.engines),
-        families=_names(args.families),
-        tags=_names(args.tags),
+        engines=args.engines or (),
+        families=args.families or (),
+        tags=args.tags or (),
         presets=_names(args.presets) if args.presets is not None else ("default", "accurate"),
         sweep=sweep,
         settings=load_settings(args.settings) if args.settings else {},
@@ -64,9 +66,38 @@ def _bench(args: argparse.Namespace) -> int:
         "executor": f"dask {args.dask}" if args.dask else "local",
     }
     command = shlex.join(["impactbench", *sys.argv[1:]]) if sys.argv[1:2] == ["bench"] else "impactbench bench"
-    return run(
-        out=Path(args.out), selection=selection, executor=executor, command=command, options=options, resume=args.resume
-    )
+    out = Path(args.out)
+    if not args.json:
+        return run(
+            out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
+        )
+    with contextlib.redirect_stdout(sys.stderr):  # the summary tables, for a person watching
+        status = run(
+            out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
+        )
+    print_json(_run_summary(out))
+    return status
+
+
+def _run_summary(out: Path) -> dict[str, Any]:
+    """What ``bench --json`` prints: where the results are, and the run's counts."""
+    from collections import Counter
+
+    from .bench import coverage
+    from .store import STORE_NAME, Store
+
+    with Store.open(out / STORE_NAME, create=False) as store:
+        run_id = store.latest_run_id()
+        records = store.replays(run_id) if run_id is not None else []
+    scenes = {(r.family, r.sample, r.scene_hash): r for r in records}
+    return {
+        "store": str(out / STORE_NAME),
+        "dashboard": str(out / "index.html"),
+        "run": run_id,
+        "replays": len(records),
+        "status": dict(Counter(r.status for r in records)),
+        "coverage": coverage(scenes.values()),
+    }
 
 
 def _records(store_arg: str, run: str) -> list[Any]:
@@ -103,8 +134,7 @@ def _pareto(args: argparse.Namespace) -> int:
                 {"engine": e, "regime": r, "points": [p.to_dict() for p in pts]} for (e, r), pts in table.items()
             ],
         }
-        json.dump(document, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        print_json(document)
     else:
         sys.stdout.write(format_fronts(table, args.metric))
     return 0
@@ -117,8 +147,7 @@ def _advise(args: argparse.Namespace) -> int:
         _records(args.store, args.run_id), engine=args.engine, regime=args.regime, error=args.error, metric=args.metric
     )
     if args.json:
-        json.dump(advice.to_dict(), sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        print_json(advice.to_dict())
     elif advice.point is not None:
         p = advice.point
         print(
@@ -154,21 +183,6 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _compare(args: argparse.Namespace) -> int:
-    from .compare import compare, format_table, load_settings, load_target
-
-    scene = load_target(args.target)
-    engines = _names(args.engines) if args.engines else None
-    settings = load_settings(args.settings) if getattr(args, "settings", None) else None
-    result = compare(scene, engines=engines, preset=args.preset, settings=settings)
-    if args.json:
-        json.dump(result.to_dict(), sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    else:
-        sys.stdout.write(format_table(result))
-    return 0
-
-
 def _add_bench(sub: Any) -> None:
     bench = sub.add_parser(
         "bench", help="sampled impacts x engines x settings into DIR/results.sqlite, then the dashboard"
@@ -178,9 +192,13 @@ def _add_bench(sub: Any) -> None:
         "--quick", action="store_true", help="every engine and family, few samples, presets and a short sweep"
     )
     mode.add_argument("--full", action="store_true", help="the full suite: >= 50,000 replays, every sweep rung")
-    bench.add_argument("--engines", metavar="E,..", help="engines (default: every registered one)")
-    bench.add_argument("--families", metavar="F,..", help="scenario families (default: all)")
-    bench.add_argument("--tags", metavar="T,..", help="keep scenes carrying every tag (regimes count as tags)")
+    bench.add_argument(
+        "--engines", type=comma_list("engine"), metavar="E,..", help="engines (default: every registered one)"
+    )
+    bench.add_argument("--families", type=comma_list("family"), metavar="F,..", help="scenario families (default: all)")
+    bench.add_argument(
+        "--tags", type=comma_list("tag"), metavar="T,..", help="keep scenes carrying every tag (regimes count as tags)"
+    )
     bench.add_argument("--presets", metavar="P,..", help="named presets (default: default,accurate; empty: none)")
     bench.add_argument("--sweep", action="store_true", help="each engine's settings ladder too")
     bench.add_argument(
@@ -195,7 +213,10 @@ def _add_bench(sub: Any) -> None:
     bench.add_argument("--dask", metavar="ADDRESS", help="run on the Dask distributed scheduler at ADDRESS")
     bench.add_argument("--timeout", type=float, default=30.0, help="seconds before a replay's worker is killed")
     bench.add_argument("--resume", action="store_true", help="continue the store's latest run")
-    bench.add_argument("--out", default="results", metavar="DIR")
+    bench.add_argument("--out", default="results", metavar="DIR", help="folder of the store and the dashboard")
+    add_json_flag(
+        bench, 'print {"store", "dashboard", "run", "replays", "status", "coverage"} (the summary goes to stderr)'
+    )
     bench.set_defaults(run=_bench)
 
 
@@ -207,47 +228,32 @@ def _add_analysis(sub: Any) -> None:
     }
     run = {"dest": "run_id", "default": "latest", "help": "run id, latest (default) or all"}
     pareto = sub.add_parser("pareto", help="per engine x regime, the front of time per impact against p90 error")
-    pareto.add_argument("store", metavar="STORE")
-    pareto.add_argument("--engine")
-    pareto.add_argument("--regime")
+    pareto.add_argument("store", metavar="STORE", help="a results store (DIR or DIR/results.sqlite)")
+    pareto.add_argument("--engine", help="only this engine (default: every engine in the store)")
+    pareto.add_argument("--regime", help="only this Routh regime: sliding, sticking or reversal (default: all)")
     pareto.add_argument("--metric", **metric)
     pareto.add_argument("--run", **run)
-    pareto.add_argument("--json", action="store_true")
+    add_json_flag(pareto, "print the fronts as one JSON object")
     pareto.set_defaults(run=_pareto)
 
     advise = sub.add_parser("advise", help="the cheapest settings tried reaching a p90 error in a regime")
-    advise.add_argument("store", metavar="STORE")
-    advise.add_argument("--engine", required=True)
-    advise.add_argument("--regime", required=True)
+    advise.add_argument("store", metavar="STORE", help="a results store (DIR or DIR/results.sqlite)")
+    advise.add_argument("--engine", required=True, help="the engine to advise on")
+    advise.add_argument("--regime", required=True, help="the Routh regime: sliding, sticking or reversal")
     advise.add_argument("--error", type=float, required=True, help="p90 velocity error over C0 to reach, e.g. 0.01")
     advise.add_argument("--metric", **metric)
     advise.add_argument("--run", **run)
-    advise.add_argument("--json", action="store_true")
+    add_json_flag(advise, 'print {"engine", "regime", "metric", "error_p90", "time_per_impact_s", "settings"}')
     advise.set_defaults(run=_advise)
 
     export = sub.add_parser("export", help="the store as CSV or JSON")
-    export.add_argument("store", metavar="STORE")
-    export.add_argument("--format", choices=("csv", "json"), required=True)
-    export.add_argument("--out", metavar="FILE")
+    export.add_argument("store", metavar="STORE", help="a results store (DIR or DIR/results.sqlite)")
+    export.add_argument("--format", choices=("csv", "json"), required=True, help="one row per replay, with its run")
+    export.add_argument("--out", metavar="FILE", help="write here instead of standard output")
     export.set_defaults(run=_export)
 
 
-def _extend_compare(sub: Any) -> None:
-    compare = sub.choices.get("compare")
-    if compare is None:
-        compare = sub.add_parser("compare", help="replay one scene in each engine against the analytic answer")
-        compare.add_argument("target", metavar="SCENE|SCENARIO")
-        compare.add_argument("--engines", default=None)
-        compare.add_argument("--preset", default="default")
-        compare.add_argument("--json", action="store_true")
-    compare.add_argument(
-        "--settings", metavar="FILE|JSON", help='{"engine": {Settings fields}} replaces that engine\'s preset'
-    )
-    compare.set_defaults(run=_compare)
-
-
 def add_commands(sub: Any) -> None:
-    """Add ``bench``, ``pareto``, ``advise``, ``export`` and ``compare --settings`` to the sub-parsers ``sub``."""
+    """Add ``bench``, ``pareto``, ``advise`` and ``export`` to the sub-parsers ``sub``."""
     _add_bench(sub)
     _add_analysis(sub)
-    _extend_compare(sub)

@@ -74,6 +74,7 @@ adapter (one exact step, 40 lines); the pymunk adapter
 from __future__ import annotations
 
 import abc
+import atexit
 import math
 import threading
 import time
@@ -605,6 +606,9 @@ class EngineBase(abc.ABC, Generic[W]):
         super().__init_subclass__(**kwargs)
         cls._worlds = OrderedDict()
         cls._lock = threading.Lock()
+        # Release the cached worlds while the interpreter is whole: engines whose
+        # objects call back into Python when freed (pymunk) complain when freed later.
+        atexit.register(cls.clear_cache)
 
     def __init__(self) -> None:
         self._checked: OrderedDict[int, tuple[Any, Any]] = OrderedDict()

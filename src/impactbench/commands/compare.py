@@ -12,12 +12,13 @@ __all__ = ["add_commands", "run"]
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..compare import compare, format_table, load_target
+    from ..compare import compare, format_table, load_settings, load_target
 
     scene = load_target(args.target)
-    result = compare(scene, engines=args.engines, preset=args.preset)
+    settings = load_settings(args.settings) if args.settings else None
+    result = compare(scene, engines=args.engines, preset=args.preset, settings=settings)
     if args.json:
-        print_json(result)
+        print_json(result.to_dict())
     else:
         sys.stdout.write(format_table(result))
     return 0
@@ -44,6 +45,11 @@ def add_commands(commands: Any) -> None:
     )
     parser.add_argument(
         "--preset", default="default", choices=("default", "accurate"), help="each engine's settings preset"
+    )
+    parser.add_argument(
+        "--settings",
+        metavar="FILE|JSON",
+        help='{"engine": {Settings fields}} replaces that engine\'s preset (a file, or the JSON itself)',
     )
     add_json_flag(parser, "print one JSON object (scene, truth, model, engines) instead of a table")
     parser.set_defaults(run=run)
