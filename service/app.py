@@ -2,39 +2,87 @@
 
 from __future__ import annotations
 
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi_offline import FastAPIOffline
+from pydantic.json_schema import models_json_schema
 
 import impactbench
 
-from .routes import scenes, solve
+from .bodies import DOCUMENTED
+from .config import ServiceConfig
+from .errors import install_handlers
+from .limits import BodyLimit
+from .pool import ReplayPool
+from .routes import batch, engines, scenes, solve
+from .schemas import Health
 
 __all__ = ["create_app"]
 
+_DESCRIPTION = """Routh's exact planar impact with friction, and engine comparisons.
 
-def create_app() -> FastAPI:
-    """Build the app: solve, batch, diagram, compare, scenarios, engines, healthz."""
-    app = FastAPI(
-        title="impactbench",
-        version=impactbench.__version__,
-        description="Routh's exact planar impact with friction, and engine comparisons.",
+Every error is `{"detail": "...", "errors": [{"field": "body1.k", "message": "..."}]}`.
+Limits come from `IMPACTBENCH_*` environment variables (see docs/http.md); each field of
+each model gives its unit as `x-unit`."""
+
+
+def create_app(config: ServiceConfig | None = None) -> FastAPI:
+    """Build the app: solve, batch, diagram, compare, scenarios, engines, healthz; docs at /docs and /redoc."""
+    config = ServiceConfig.from_env() if config is None else config
+    pool = ReplayPool(
+        size=config.workers,
+        budget_s=config.compare_budget_s,
+        target=config.compare_target,
+        max_waiting=config.max_waiting,
+        wait_s=config.worker_wait_s,
     )
-    app.include_router(solve.router)
-    app.include_router(scenes.router)
 
-    @app.get("/healthz", tags=["health"])
-    def healthz() -> dict[str, str]:
-        return {"status": "ok", "version": impactbench.__version__}
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        pool.start()
+        try:
+            yield
+        finally:
+            pool.close()
 
-    @app.exception_handler(RequestValidationError)
-    async def validation_error(_: Request, error: RequestValidationError) -> JSONResponse:
-        # Name each offending field by its path, e.g. "body1.mass".
-        problems = [
-            {"field": ".".join(str(p) for p in item["loc"] if p != "body"), "message": item["msg"]}
-            for item in error.errors()
-        ]
-        detail = "; ".join(f"{p['field']}: {p['message']}" for p in problems)
-        return JSONResponse(status_code=422, content={"detail": detail, "errors": problems})
+    app = FastAPIOffline(
+        title="impactbench", version=impactbench.__version__, description=_DESCRIPTION, lifespan=lifespan
+    )
+    app.state.config = config
+    app.state.pool = pool
+    for router in (solve.router, batch.router, engines.router, scenes.router):
+        app.include_router(router)
 
+    @app.get("/healthz", tags=["health"], response_model=Health)
+    async def healthz() -> dict[str, Any]:
+        """Liveness: answered by the event loop at once, whatever the workers are doing."""
+        return {"status": "ok", "version": impactbench.__version__, "workers": pool.ready}
+
+    install_handlers(app)
+    if config.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=list(config.cors_origins), allow_methods=["GET", "POST"],
+                           allow_headers=["Authorization", "Content-Type"])  # fmt: skip
+    app.add_middleware(BodyLimit, max_bytes=config.max_body_bytes, max_batch_bytes=config.max_batch_body_bytes)
+    _document_extra_models(app)
     return app
+
+
+def _document_extra_models(app: FastAPI) -> None:
+    """Add the models that routes reference by hand (``openapi_extra``) to the document's components."""
+    build = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            document = build()
+            _, extra = models_json_schema(DOCUMENTED, ref_template="#/components/schemas/{model}")  # type: ignore[arg-type]
+            schemas = document.setdefault("components", {}).setdefault("schemas", {})
+            for name, schema in extra.get("$defs", {}).items():
+                schemas.setdefault(name, schema)
+            app.openapi_schema = document
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]

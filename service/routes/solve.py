@@ -1,47 +1,112 @@
-"""``POST /solve``, ``POST /solve/batch`` and ``POST /diagram``."""
+"""``POST /solve`` and ``POST /diagram``: one impact by Routh's method."""
 
 from __future__ import annotations
 
-from typing import Any
-
-from fastapi import APIRouter, HTTPException
+import math
+from fastapi import APIRouter, Query, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
-from impactbench.routh import Outcome
+from impactbench.impact import Impact
+from impactbench.routh import Outcome, approach_velocities
 
-from ..schemas import BatchRequest, SolveRequest
+from ..bodies import body_doc, parse
+from ..errors import ApiError, json_response
+from ..schemas import BodyIn, DiagramFormat, SolveRequest
+from ..schemas import Outcome as OutcomeModel
+from . import INVALID
 
 router = APIRouter(tags=["solve"])
 
+_C0_INPUTS = (("body2", "v"), ("body2", "omega"), ("body2", "x"), ("body1", "v"), ("body1", "omega"), ("body1", "x"))
 
-def _solve(request: SolveRequest) -> Outcome:
+
+def solve_request(request: SolveRequest) -> Outcome:
+    """The outcome of one request; ApiError (422) for input the library refuses
+    or an outcome that is not finite (a solver failure at the edge of float range)."""
     try:
-        return request.to_impact().solve()
+        impact = request.to_impact()
     except ValueError as error:
-        raise HTTPException(status_code=422, detail=str(error)) from None
+        field, _, message = str(error).partition(": ")
+        raise ApiError.invalid(field, message) from None
+    try:
+        outcome = impact.solve()
+    except ValueError as error:
+        if "not approaching" in str(error):
+            raise ApiError.invalid(None, _not_approaching(request, impact)) from None
+        raise ApiError.invalid(None, str(error)) from None
+    except (ArithmeticError, RuntimeError) as error:  # the solver's own failure on extreme input
+        raise ApiError.invalid(None, f"the solver failed on this input ({type(error).__name__}: {error})") from None
+    bad = _non_finite(outcome)
+    if bad:
+        raise ApiError.invalid(
+            None,
+            f"the solution is not finite in {', '.join(bad)}: the inputs are beyond the solver's floating-point range",
+        )
+    return outcome
 
 
-@router.post("/solve")
-def solve(request: SolveRequest) -> dict[str, Any]:
-    """Solve one impact by Routh's method; the outcome with every field of the Python API."""
-    return _solve(request).to_dict()
+def _non_finite(outcome: Outcome) -> list[str]:
+    names = ["I_N", "I_F", "energy_loss", "S0", "C0", "a", "b", "c", "S_end", "C_end"]
+    names += ["work_compression", "work_restitution"]
+    bad = [name for name in names if not math.isfinite(getattr(outcome, name))]
+    for label, body in (("body1", outcome.body1), ("body2", outcome.body2)):
+        bad += [f"{label}.{key}" for key in ("u", "v", "omega") if not math.isfinite(getattr(body, key))]
+    if not bool(((outcome.path - outcome.path) == 0).all()):
+        bad.append("path")
+    if not all(math.isfinite(value) for value in outcome.compression):
+        bad.append("compression")
+    return bad
 
 
-@router.post("/solve/batch")
-def solve_batch(request: BatchRequest) -> dict[str, Any]:
-    """Solve many impacts; a bad impact gets ``{"error": reason}`` in its place."""
-    results: list[dict[str, Any]] = []
-    for i, item in enumerate(request.impacts):
-        try:
-            results.append(item.to_impact().solve().to_dict())
-        except ValueError as error:
-            results.append({"error": f"impacts[{i}]: {error}"})
-    return {"results": results, "count": len(results), "errors": sum("error" in r for r in results)}
+def _not_approaching(request: SolveRequest, impact: Impact) -> str:
+    """Name every input of C0 (eq. 10), saying which were not given (default 0)."""
+    _, C0 = approach_velocities(impact.body1, impact.body2)
+    given: dict[str, BodyIn] = {"body1": request.body1, "body2": request.body2}
+    parts = []
+    for body, key in _C0_INPUTS:
+        value = getattr(given[body], key)
+        note = "" if key in given[body].model_fields_set else " (not given: default 0)"
+        parts.append(f"{body}.{key} = {value!r}{note}")
+    return (
+        f"not approaching: C0 = v2 - omega2*x2 - v1 + omega1*x1 = {C0!r} m/s must be > 0 (eq. 10); "
+        f"from {', '.join(parts)}"
+    )
 
 
-@router.post("/diagram", response_class=Response, responses={200: {"content": {"image/svg+xml": {}}}})
-def diagram(request: SolveRequest) -> Response:
-    """The impulse diagram of one impact, as SVG."""
-    from impactbench.diagram import to_svg
+def solve_body(body: bytes) -> Response:
+    """The whole of ``POST /solve`` after the body is read (shared with the edge's fast path)."""
+    return json_response(solve_request(parse(SolveRequest, body)).to_dict())
 
-    return Response(content=to_svg(_solve(request)), media_type="image/svg+xml")
+
+@router.post("/solve", response_model=OutcomeModel, responses=INVALID, openapi_extra=body_doc(SolveRequest))
+async def solve(http: Request) -> Response:
+    """Solve one impact by Routh's method: every field of the Python ``Outcome``."""
+    return solve_body(await http.body())
+
+
+@router.post(
+    "/diagram",
+    response_class=Response,
+    responses={200: {"content": {"image/svg+xml": {}, "image/png": {}}, "description": "the figure"}, **INVALID},
+    openapi_extra=body_doc(SolveRequest),
+)
+async def diagram(
+    http: Request,
+    format: DiagramFormat = Query("svg", description="svg (text) or png (96 dpi image); unit: none",
+                                  examples=["svg"], json_schema_extra={"x-unit": "none"}),  # fmt: skip
+) -> Response:
+    """The impulse diagram of one impact (the seed's Figs. 3 and 4), as SVG or PNG."""
+    outcome = solve_request(parse(SolveRequest, await http.body()))
+    return await run_in_threadpool(_draw, outcome, format)
+
+
+def _draw(outcome: Outcome, format: str) -> Response:
+    from impactbench.diagram import to_png, to_svg
+
+    try:
+        if format == "png":
+            return Response(content=to_png(outcome), media_type="image/png")
+        return Response(content=to_svg(outcome), media_type="image/svg+xml")
+    except (ArithmeticError, ValueError, RuntimeError) as error:
+        raise ApiError.invalid(None, f"the diagram cannot be drawn for this impact ({error})") from None

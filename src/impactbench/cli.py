@@ -78,11 +78,9 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _serve(args: argparse.Namespace) -> int:
-    import uvicorn
+    from impactbench.service.server import serve
 
-    from impactbench.service.app import create_app
-
-    uvicorn.run(create_app(), host=args.host, port=args.port)
+    serve(args.host, args.port)  # limits from the IMPACTBENCH_* environment (docs/http.md)
     return 0
 
 

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from collections.abc import Iterator
 
 import pytest
 from fastapi.testclient import TestClient
@@ -20,8 +21,9 @@ REQUEST = {"body1": ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}
 
 
 @pytest.fixture(scope="module")
-def client() -> TestClient:
-    return TestClient(create_app())
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as client:  # one event loop, lifespan run: the worker pool lives in it
+        yield client
 
 
 def test_solve_returns_the_python_outcome(client: TestClient) -> None:
