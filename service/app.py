@@ -15,6 +15,7 @@ import impactbench
 
 from .bodies import DOCUMENTED
 from .config import ServiceConfig
+from .edge import FastPath
 from .errors import install_handlers
 from .limits import BodyLimit
 from .pool import ReplayPool
@@ -66,9 +67,21 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
     if config.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(config.cors_origins), allow_methods=["GET", "POST"],
                            allow_headers=["Authorization", "Content-Type"])  # fmt: skip
-    app.add_middleware(BodyLimit, max_bytes=config.max_body_bytes, max_batch_bytes=config.max_batch_body_bytes)
+    _add_edge(app, config)
     _document_extra_models(app)
     return app
+
+
+def _add_edge(app: FastAPI, config: ServiceConfig) -> None:
+    """Put the body limit and the fast path outside all of FastAPI's own middleware."""
+    build = app.build_middleware_stack
+    fast_routes = {} if config.cors_origins else {("POST", "/solve"): solve.solve_body}  # CORS needs FastAPI's path
+
+    def build_with_edge() -> Any:
+        inner = FastPath(build(), fast_routes)
+        return BodyLimit(inner, max_bytes=config.max_body_bytes, max_batch_bytes=config.max_batch_body_bytes)
+
+    app.build_middleware_stack = build_with_edge  # type: ignore[method-assign]
 
 
 def _document_extra_models(app: FastAPI) -> None:

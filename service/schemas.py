@@ -196,6 +196,10 @@ class BatchColumnsRequest(BaseModel):
                                                        "v1": [-2.0, -1.0], "e": 0.5, "mu": 0.3},
     )  # fmt: skip
     law: Law = doc("restitution law, one for the batch", "none", "poisson", default="poisson")
+    outputs: Literal["basic", "all"] = doc(
+        "basic: impulses, velocities, regime, valid, reason; all: also S_end, C_end, energy_loss, diagram, "
+        "energy_gain_warning", "none", "basic", default="basic",
+    )  # fmt: skip
 
 
 class BatchImpactsRequest(BaseModel):
@@ -217,12 +221,14 @@ class BatchColumnsOut(BaseModel):
     u2: list[float | None] = doc("body 2 velocity along +x after the impact", "m/s", [0.0, None])
     v2: list[float | None] = doc("body 2 velocity along +y after the impact", "m/s", [0.0, None])
     w2: list[float | None] = doc("body 2 angular velocity after the impact", "rad/s", [0.0, None])
-    S_end: list[float | None] = doc("sliding velocity after the impact (eq. 11)", "m/s", [0.0, None])
-    C_end: list[float | None] = doc("compression velocity after the impact (eq. 12)", "m/s", [-1.0, None])
-    energy_loss: list[float | None] = doc("kinetic energy lost", "J", [3.1, None])
+    S_end: list[float | None] | None = doc("sliding velocity after the impact (eq. 11)", "m/s", [0.0, None], default=None)
+    C_end: list[float | None] | None = doc("compression velocity after the impact (eq. 12)", "m/s", [-1.0, None], default=None)
+    energy_loss: list[float | None] | None = doc("kinetic energy lost", "J", [3.1, None], default=None)
     regime: list[Literal["sliding", "sticking", "reversal"] | None] = doc("regime", "none", ["sticking", None])
-    diagram: list[Literal["a", "b", "c", "d"] | None] = doc("the seed's Fig. 4 type", "none", ["b", None])
-    energy_gain_warning: list[bool] = doc("the law gained energy beyond rounding", "none", [False, False])
+    diagram: list[Literal["a", "b", "c", "d"] | None] | None = doc("the seed's Fig. 4 type (outputs all)", "none",
+                                                                 ["b", None], default=None)  # fmt: skip
+    energy_gain_warning: list[bool] | None = doc("the law gained energy beyond rounding (outputs all)", "none",
+                                                 [False, False], default=None)  # fmt: skip
     valid: list[bool] = doc("false for a row the solver refused", "none", [True, False])
     reason: list[str | None] = doc("why a row was refused; null for a valid row", "none", [None, "not approaching"])
 

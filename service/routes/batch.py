@@ -29,7 +29,7 @@ from pydantic import ValidationError
 
 import impactbench
 from impactbench.batch import DIAGRAMS, REASONS
-from impactbench.routh import REGIMES
+from impactbench.routh import LAWS, REGIMES
 
 from ..access import get_config, require_token
 from ..config import ServiceConfig
@@ -43,6 +43,8 @@ router = APIRouter(tags=["solve"])
 
 NPZ = "application/x-npz"
 _COLUMNS = tuple(BatchColumnsRequest.model_fields["columns"].annotation.model_fields)  # type: ignore[union-attr]
+_REQUIRED = ("m1", "k1", "m2", "k2", "e", "mu")
+_DEFAULTS = {name: 0.0 for name in ("x1", "y1", "u1", "v1", "w1", "x2", "y2", "u2", "v2", "w2")}
 _OUTPUTS = ("I_N", "I_F", "u1", "v1", "w1", "u2", "v2", "w2", "S_end", "C_end", "energy_loss")
 _REGIME_NAMES = np.array([*REGIMES, None], dtype=object)  # code -1 (invalid) picks the last
 _DIAGRAM_NAMES = np.array([*DIAGRAMS, *([None] * (256 - len(DIAGRAMS)))], dtype=object)
@@ -86,7 +88,7 @@ def _json_batch(body: bytes, config: ServiceConfig) -> Response:
     except orjson.JSONDecodeError as error:
         raise ApiError.invalid(None, f"not valid JSON: {error}") from None
     if isinstance(data, dict) and "columns" in data:
-        return json_response(_columns_batch(data, config))
+        return json_response(_columns_batch(data, config, body))
     if isinstance(data, dict) and "impacts" in data:
         return json_response(_impacts_batch(data, config))
     raise ApiError.invalid(None, "give either columns (column-wise) or impacts (a list of impacts)")
@@ -104,20 +106,52 @@ def _check_rows(name: str, rows: int, limit: int, variable: str) -> None:
         raise ApiError.invalid(name, f"{rows} rows, more than the limit of {limit} ({variable})")
 
 
-def _columns_batch(data: dict[str, Any], config: ServiceConfig) -> dict[str, Any]:
+def _columns_batch(data: dict[str, Any], config: ServiceConfig, body: bytes) -> dict[str, Any]:
     columns = data.get("columns")
     if isinstance(columns, dict):
         for name, value in columns.items():
             if isinstance(value, list):
                 _check_rows(f"columns.{name}", len(value), config.max_batch_rows, "IMPACTBENCH_MAX_BATCH_ROWS")
-    request = _validate(BatchColumnsRequest, data)
-    arrays = {name: _column(name, getattr(request.columns, name)) for name in _COLUMNS}
+    arrays = _fast_columns(data, body)
+    if arrays is None:  # anything unusual: full validation, which names the offending field
+        request = _validate(BatchColumnsRequest, data)
+        arrays = {name: _column(name, getattr(request.columns, name)) for name in _COLUMNS}
+        law, outputs = request.law, request.outputs
+    else:
+        law, outputs = data.get("law", "poisson"), data.get("outputs", "basic")
     _same_length(arrays)
-    result = _solve(arrays, request.law)
-    return _columns_answer(result)
+    return _columns_answer(_solve(arrays, law), everything=outputs == "all")
+
+
+def _fast_columns(data: dict[str, Any], body: bytes) -> dict[str, Any] | None:
+    """The columns as float64 arrays straight from the parsed lists, or None when
+    the request needs the full validation: a JSON boolean anywhere in the body
+    (numpy would take it as 0 or 1), a list that is not all numbers, a key or
+    value of another kind, a missing column."""
+    columns = data.get("columns")
+    if set(data) - {"columns", "law", "outputs"} or not isinstance(columns, dict) or b"true" in body or b"false" in body:
+        return None
+    if data.get("outputs", "basic") not in ("basic", "all"):
+        return None
+    if set(columns) - set(_COLUMNS) or not set(_REQUIRED) <= set(columns) or data.get("law", "poisson") not in LAWS:
+        return None
+    arrays: dict[str, Any] = {}
+    for name in _COLUMNS:
+        value = columns.get(name, _DEFAULTS.get(name))
+        if isinstance(value, list):
+            array = np.array(value)
+            if array.ndim != 1 or array.dtype.kind not in "iuf":
+                return None
+            arrays[name] = array.astype(np.float64, copy=False)
+        elif isinstance(value, (int, float)) or (value is None and name in ("m1", "m2", "mu_static")):
+            arrays[name] = _column(name, value)
+        else:
+            return None
+    return arrays
 
 
 def _column(name: str, value: Any) -> Any:
+    """One validated column: a float, an array, ``inf`` for an immovable body, None for mu_static = mu."""
     if value is None:
         return math.inf if name in ("m1", "m2") else None
     if value == "inf":
@@ -143,16 +177,17 @@ def _solve(arrays: dict[str, Any], law: str) -> dict[str, np.ndarray]:
         raise ApiError.invalid(None, str(error)) from None
 
 
-def _columns_answer(result: dict[str, np.ndarray]) -> dict[str, Any]:
-    regime = np.atleast_1d(result["regime"])
+def _columns_answer(result: dict[str, np.ndarray], *, everything: bool) -> dict[str, Any]:
     reason = np.atleast_1d(result["reason"])
-    columns: dict[str, Any] = {name: np.atleast_1d(result[name]) for name in _OUTPUTS}
-    columns["regime"] = _REGIME_NAMES[regime].tolist()
-    columns["diagram"] = _DIAGRAM_NAMES[np.atleast_1d(result["diagram"])].tolist()
-    columns["energy_gain_warning"] = np.atleast_1d(result["energy_gain_warning"])
+    names = _OUTPUTS if everything else _OUTPUTS[:8]
+    columns: dict[str, Any] = {name: np.atleast_1d(result[name]) for name in names}
+    columns["regime"] = _REGIME_NAMES[np.atleast_1d(result["regime"])].tolist()
+    if everything:
+        columns["diagram"] = _DIAGRAM_NAMES[np.atleast_1d(result["diagram"])].tolist()
+        columns["energy_gain_warning"] = np.atleast_1d(result["energy_gain_warning"])
     columns["valid"] = np.atleast_1d(result["valid"])
     columns["reason"] = _REASON_NAMES[reason].tolist()
-    return {"columns": columns, "count": int(regime.size), "invalid": int((reason != 0).sum())}
+    return {"columns": columns, "count": int(reason.size), "invalid": int((reason != 0).sum())}
 
 
 def _impacts_batch(data: dict[str, Any], config: ServiceConfig) -> dict[str, Any]:
