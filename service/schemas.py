@@ -311,7 +311,7 @@ class EngineEntry(BaseModel):
     version: str | None = doc("engine version", "none", "7.0.0", default=None)
     settings: dict[str, Any] | None = doc("settings used", "none", {"dt": 1e-3}, default=None)
     bodies: list[State] | None = doc("each body after the replay, world frame", "none", [], default=None)
-    errors: dict[str, dict[str, float | None]] | None = doc(
+    errors: dict[str, dict[str, Any]] | None = doc(
         "errors over C0 against the physics (Routh) and the engine model (newton-lcp)", "1", {}, default=None
     )
     regime: str | None = doc("the replay's regime read from its slip history", "none", "sticking", default=None)

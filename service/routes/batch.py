@@ -139,7 +139,10 @@ def _fast_columns(data: dict[str, Any], body: bytes) -> dict[str, Any] | None:
     for name in _COLUMNS:
         value = columns.get(name, _DEFAULTS.get(name))
         if isinstance(value, list):
-            array = np.array(value)
+            try:
+                array = np.array(value)
+            except (ValueError, TypeError, OverflowError):  # ragged or mixed: let validation name it
+                return None
             if array.ndim != 1 or array.dtype.kind not in "iuf":
                 return None
             arrays[name] = array.astype(np.float64, copy=False)
@@ -245,5 +248,6 @@ def _read_npz(body: bytes, max_rows: int) -> tuple[dict[str, Any], str]:
     for name, array in raw.items():
         if array.dtype.kind not in "iuf" or array.ndim > 1:
             raise ApiError.invalid(name, f"must be a 0-d or 1-d array of real numbers, got {array.dtype} {array.shape}")
+        _check_rows(name, array.size, max_rows, "IMPACTBENCH_MAX_BATCH_ROWS")
         arrays[name] = array.astype(np.float64, copy=False)
     return arrays, law

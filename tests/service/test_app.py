@@ -8,22 +8,13 @@ import subprocess
 import sys
 import time
 import urllib.request
-from collections.abc import Iterator
 
 import pytest
 from fastapi.testclient import TestClient
 
 import impactbench as ib
-from impactbench.service.app import create_app
 
-ROD = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
-REQUEST = {"body1": ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}
-
-
-@pytest.fixture(scope="module")
-def client() -> Iterator[TestClient]:
-    with TestClient(create_app()) as client:  # one event loop, lifespan run: the worker pool lives in it
-        yield client
+from .conftest import REQUEST, ROD
 
 
 def test_solve_returns_the_python_outcome(client: TestClient) -> None:
