@@ -55,7 +55,9 @@ class Client:
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.buffer = b""
 
-    def request(self, method: str, path: str, body: bytes = b"", content_type: str = "application/json") -> tuple[int, bytes]:
+    def request(
+        self, method: str, path: str, body: bytes = b"", content_type: str = "application/json"
+    ) -> tuple[int, bytes]:
         head = (
             f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: {content_type}\r\n"
             f"Content-Length: {len(body)}\r\n\r\n"
@@ -239,7 +241,11 @@ def render_table(results: dict[str, Any]) -> str:
     ]  # fmt: skip
     lines = ["| what | figure | detail | beside it |", "|---|---|---|---|"]
     lines += [f"| {' | '.join(row)} |" for row in rows]
-    lines.append(f"\nMeasured {results['date']} on {results['machine']} by `python benchmarks/bench_service.py --write`.")
+    lines.append(
+        f"\nMeasured {results['date']} on {results['machine']} by `python benchmarks/bench_service.py --write`, "
+        f"1-minute load average {results['load_before']:g} before and {results['load_after']:g} after (other "
+        "processes on the machine slow both columns alike: compare each figure with the one beside it)."
+    )
     return "\n".join(lines)
 
 
@@ -265,6 +271,8 @@ def main() -> None:
             "date": time.strftime("%Y-%m-%d"),
             "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
             "workers": workers,
+            "load_before": round(os.getloadavg()[0], 2),
+            "load_before": round(os.getloadavg()[0], 2),
             "solve": bench_solve(port, 2000 if args.quick else 5000, repeat),
             "batch": bench_batch(port, 100_000, repeat),
             "compare": bench_compare(port, 8, max(1, repeat // 2)),
@@ -272,6 +280,8 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=10)
+    results["load_after"] = round(os.getloadavg()[0], 2)
+    results["load_after"] = round(os.getloadavg()[0], 2)
     print(json.dumps(results, indent=2))
     print(render_table(results))
     if args.write:

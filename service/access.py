@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hmac
+from typing import Annotated
 
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -25,7 +26,7 @@ def get_config(request: Request) -> ServiceConfig:
 
 
 async def require_token(
-    request: Request, credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)
+    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 ) -> None:
     """When IMPACTBENCH_TOKEN is set, the bearer token must equal it (constant-time comparison); else 401."""
     token = get_config(request).token
@@ -33,5 +34,8 @@ async def require_token(
         return
     given = b"" if credentials is None else credentials.credentials.encode("utf-8", "surrogateescape")
     if not hmac.compare_digest(given, token.encode("utf-8", "surrogateescape")):
-        raise ApiError(401, "a valid bearer token is required (Authorization: Bearer <token>)",
-                       headers={"WWW-Authenticate": "Bearer"})  # fmt: skip
+        raise ApiError(
+            401,
+            "a valid bearer token is required (Authorization: Bearer <token>)",
+            headers={"WWW-Authenticate": "Bearer"},
+        )

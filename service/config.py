@@ -51,7 +51,15 @@ class ServiceConfig:
     """``module:function`` a worker calls for one compare job (tests inject fakes)."""
 
     def __post_init__(self) -> None:
-        for name in ("max_body_bytes", "max_batch_body_bytes", "max_batch_rows", "max_batch_impacts", "max_steps", "max_iterations", "workers"):
+        for name in (
+            "max_body_bytes",
+            "max_batch_body_bytes",
+            "max_batch_rows",
+            "max_batch_impacts",
+            "max_steps",
+            "max_iterations",
+            "workers",
+        ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{_PREFIX}{name.upper()} must be >= 1, got {getattr(self, name)!r}")
         for name in ("min_dt", "compare_budget_s", "worker_wait_s"):

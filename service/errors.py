@@ -135,4 +135,3 @@ def install_handlers(app: FastAPI) -> None:
     @app.exception_handler(Exception)
     async def unexpected(_: Request, error: Exception) -> Response:  # a bug: still the documented shape
         return error_response(500, f"internal error: {type(error).__name__}: {error}")
-

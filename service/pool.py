@@ -110,6 +110,7 @@ class ReplayPool:
         self._log_dir = tempfile.mkdtemp(prefix="impactbench-workers-")
         self._workers: set[_Worker] = set()
         self._idle: asyncio.Queue[_Worker] | None = None
+        self._admitting: set[asyncio.Task[None]] = set()
         self._waiting = 0
         self._closed = False
 
@@ -128,7 +129,9 @@ class ReplayPool:
     def _spawn(self) -> None:
         worker = _Worker(self._context, self.target, self._log_dir)
         self._workers.add(worker)
-        asyncio.get_running_loop().create_task(self._admit(worker))
+        task = asyncio.get_running_loop().create_task(self._admit(worker))
+        self._admitting.add(task)  # keep a reference until it is done
+        task.add_done_callback(self._admitting.discard)
 
     async def _admit(self, worker: _Worker) -> None:
         """Put a new worker in the idle queue once it says it is ready."""
@@ -212,9 +215,14 @@ class ReplayPool:
 async def _receive(conn: Connection) -> Any:
     """``conn.recv()`` once the pipe is readable, without blocking the event loop."""
     loop = asyncio.get_running_loop()
-    readable = loop.create_future()
+    readable: asyncio.Future[None] = loop.create_future()
     fd = conn.fileno()
-    loop.add_reader(fd, lambda: readable.done() or readable.set_result(None))
+
+    def wake() -> None:
+        if not readable.done():
+            readable.set_result(None)
+
+    loop.add_reader(fd, wake)
     try:
         await readable
     finally:

@@ -37,11 +37,15 @@ class BodyIn(BaseModel):
     normal into body 1, +x the tangent; ``fixed`` (or ``mass`` null) for the ground."""
 
     model_config = _STRICT
-    fixed: StrictBool = doc("true for an immovable body (infinite mass); its mass, k, x, y are ignored", "none", False, default=False)
+    fixed: StrictBool = doc(
+        "true for an immovable body (infinite mass); its mass, k, x, y are ignored", "none", False, default=False
+    )
     mass: Number | None = doc("mass M; null (or fixed=true) for an immovable body", "kg", 2.0, default=None, gt=0)
     k: Number | None = doc("radius of gyration about the cg; required for a movable body", "m", 0.3, default=None, gt=0)
     x: Number = doc("tangential distance of the cg from the point of impact (default 0)", "m", 0.1, default=0.0)
-    y: Number = doc("normal distance of the cg from the point of impact, into the body (default 0)", "m", 0.5, default=0.0)
+    y: Number = doc(
+        "normal distance of the cg from the point of impact, into the body (default 0)", "m", 0.5, default=0.0
+    )
     u: Number = doc("velocity of the cg along the tangent +x (default 0)", "m/s", 1.0, default=0.0)
     v: Number = doc("velocity of the cg along the normal +y (default 0)", "m/s", -2.0, default=0.0)
     omega: Number = doc("angular velocity, counter-clockwise (default 0)", "rad/s", 0.0, default=0.0)
@@ -55,22 +59,25 @@ class BodyIn(BaseModel):
         return Body(mass=self.mass, k=self.k, x=self.x, y=self.y, u=self.u, v=self.v, omega=self.omega)
 
 
-_ROD = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
+_ROD: dict[str, Any] = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
 
 
 class SolveRequest(BaseModel):
     """One impact: ``POST /solve`` and ``POST /diagram``."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
-        {"body1": _ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}
-    ]})  # fmt: skip
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        json_schema_extra={"examples": [{"body1": _ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}]},
+    )
     body1: BodyIn = doc("body 1, the upper body (the normal +y points into it)", "none", _ROD)
-    body2: BodyIn = doc("body 2, the lower body; {\"fixed\": true} for the ground", "none", {"fixed": True})
+    body2: BodyIn = doc('body 2, the lower body; {"fixed": true} for the ground', "none", {"fixed": True})
     e: Number = doc("coefficient of restitution, in [0, 1] (its meaning set by law)", "1", 0.5, ge=0.0, le=1.0)
     mu: Number = doc("coefficient of sliding friction, >= 0", "1", 0.3, ge=0.0)
     mu_static: Number | None = doc("coefficient of static friction, >= mu; null: mu", "1", None, default=None)
-    law: Law = doc("restitution law: poisson (the seed's), newton, stronge or newton-lcp", "none", "poisson",
-                     default="poisson")  # fmt: skip
+    law: Law = doc(
+        "restitution law: poisson (the seed's), newton, stronge or newton-lcp", "none", "poisson", default="poisson"
+    )
 
     def to_impact(self) -> Impact:
         """The library's Impact; ValueError names the field."""
@@ -146,14 +153,14 @@ Column = Number | list[Number]
 MassColumn = Number | Literal["inf"] | None | list[Number | Literal["inf"] | None]
 
 _COLUMN_DOCS: dict[str, tuple[str, str, Any]] = {
-    "m1": ("mass of body 1; null or \"inf\" for an immovable body", "kg", [2.0, 1.0]),
+    "m1": ('mass of body 1; null or "inf" for an immovable body', "kg", [2.0, 1.0]),
     "k1": ("radius of gyration of body 1 (positive, also for an immovable body)", "m", 0.3),
     "x1": ("tangential cg offset of body 1 (default 0)", "m", 0.1),
     "y1": ("normal cg offset of body 1, into it (default 0)", "m", 0.5),
     "u1": ("velocity of body 1 along +x (default 0)", "m/s", [1.0, 0.5]),
     "v1": ("velocity of body 1 along +y (default 0)", "m/s", [-2.0, -1.0]),
     "w1": ("angular velocity of body 1, counter-clockwise (default 0)", "rad/s", 0.0),
-    "m2": ("mass of body 2; null or \"inf\" for an immovable body", "kg", None),
+    "m2": ('mass of body 2; null or "inf" for an immovable body', "kg", None),
     "k2": ("radius of gyration of body 2", "m", 1.0),
     "x2": ("tangential cg offset of body 2 (default 0)", "m", 0.0),
     "y2": ("normal cg offset of body 2, into it (default 0)", "m", 0.0),
@@ -178,9 +185,12 @@ def _columns_in() -> type[BaseModel]:
     from pydantic import create_model
 
     model: type[BaseModel] = create_model(  # type: ignore[call-overload]
-        "BatchColumns", __config__=_STRICT, __doc__="The inputs of ``impactbench.solve_batch``, one list per quantity "
-        "(all lists of one length) or a number for every row.", **fields,
-    )  # fmt: skip
+        "BatchColumns",
+        __config__=_STRICT,
+        __doc__="The inputs of ``impactbench.solve_batch``, one list per quantity "
+        "(all lists of one length) or a number for every row.",
+        **fields,
+    )
     return model
 
 
@@ -192,22 +202,27 @@ class BatchColumnsRequest(BaseModel):
 
     model_config = _STRICT
     columns: BatchColumns = doc(  # type: ignore[valid-type]
-        "one list (or a number) per input", "none", {"m1": 2.0, "k1": 0.3, "m2": None, "k2": 1.0,
-                                                       "v1": [-2.0, -1.0], "e": 0.5, "mu": 0.3},
-    )  # fmt: skip
+        "one list (or a number) per input",
+        "none",
+        {"m1": 2.0, "k1": 0.3, "m2": None, "k2": 1.0, "v1": [-2.0, -1.0], "e": 0.5, "mu": 0.3},
+    )
     law: Law = doc("restitution law, one for the batch", "none", "poisson", default="poisson")
     outputs: Literal["basic", "all"] = doc(
         "basic: impulses, velocities, regime, valid, reason; all: also S_end, C_end, energy_loss, diagram, "
-        "energy_gain_warning", "none", "basic", default="basic",
-    )  # fmt: skip
+        "energy_gain_warning",
+        "none",
+        "basic",
+        default="basic",
+    )
 
 
 class BatchImpactsRequest(BaseModel):
     """List-form batch: ``/solve`` requests, answered one by one."""
 
     model_config = _STRICT
-    impacts: list[SolveRequest] = doc("the impacts", "none", [{"body1": _ROD, "body2": {"fixed": True}, "e": 0.5,
-                                                                  "mu": 0.3}], min_length=1)  # fmt: skip
+    impacts: list[SolveRequest] = doc(
+        "the impacts", "none", [{"body1": _ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}], min_length=1
+    )
 
 
 class BatchColumnsOut(BaseModel):
@@ -221,14 +236,20 @@ class BatchColumnsOut(BaseModel):
     u2: list[float | None] = doc("body 2 velocity along +x after the impact", "m/s", [0.0, None])
     v2: list[float | None] = doc("body 2 velocity along +y after the impact", "m/s", [0.0, None])
     w2: list[float | None] = doc("body 2 angular velocity after the impact", "rad/s", [0.0, None])
-    S_end: list[float | None] | None = doc("sliding velocity after the impact (eq. 11)", "m/s", [0.0, None], default=None)
-    C_end: list[float | None] | None = doc("compression velocity after the impact (eq. 12)", "m/s", [-1.0, None], default=None)
+    S_end: list[float | None] | None = doc(
+        "sliding velocity after the impact (eq. 11)", "m/s", [0.0, None], default=None
+    )
+    C_end: list[float | None] | None = doc(
+        "compression velocity after the impact (eq. 12)", "m/s", [-1.0, None], default=None
+    )
     energy_loss: list[float | None] | None = doc("kinetic energy lost", "J", [3.1, None], default=None)
     regime: list[Literal["sliding", "sticking", "reversal"] | None] = doc("regime", "none", ["sticking", None])
-    diagram: list[Literal["a", "b", "c", "d"] | None] | None = doc("the seed's Fig. 4 type (outputs all)", "none",
-                                                                 ["b", None], default=None)  # fmt: skip
-    energy_gain_warning: list[bool] | None = doc("the law gained energy beyond rounding (outputs all)", "none",
-                                                 [False, False], default=None)  # fmt: skip
+    diagram: list[Literal["a", "b", "c", "d"] | None] | None = doc(
+        "the seed's Fig. 4 type (outputs all)", "none", ["b", None], default=None
+    )
+    energy_gain_warning: list[bool] | None = doc(
+        "the law gained energy beyond rounding (outputs all)", "none", [False, False], default=None
+    )
     valid: list[bool] = doc("false for a row the solver refused", "none", [True, False])
     reason: list[str | None] = doc("why a row was refused; null for a valid row", "none", [None, "not approaching"])
 
@@ -245,8 +266,12 @@ class BatchImpactResult(BaseModel):
     """One list-form result: the outcome's fields, or ``error`` alone."""
 
     model_config = ConfigDict(extra="allow")
-    error: str | None = doc("why this impact was refused (the other fields are then absent)", "none",
-                              "impacts[1]: not approaching", default=None)  # fmt: skip
+    error: str | None = doc(
+        "why this impact was refused (the other fields are then absent)",
+        "none",
+        "impacts[1]: not approaching",
+        default=None,
+    )
 
 
 class BatchImpactsResponse(BaseModel):
@@ -265,29 +290,36 @@ class SettingsIn(BaseModel):
 
     model_config = _STRICT
     dt: Number = doc("time step (bounded below by IMPACTBENCH_MIN_DT)", "s", 1e-3, default=1e-3, gt=0)
-    iterations: StrictInt = doc("solver iterations per step (<= IMPACTBENCH_MAX_ITERATIONS)", "1", 10, default=10,
-                                  ge=1)  # fmt: skip
+    iterations: StrictInt = doc("solver iterations per step (<= IMPACTBENCH_MAX_ITERATIONS)", "1", 10, default=10, ge=1)
     max_steps: StrictInt = doc("step budget of the replay (<= IMPACTBENCH_MAX_STEPS)", "1", 5000, default=5000, ge=1)
-    params: dict[StrictStr, Any] = doc("the engine's own contact knobs, by the engine's names", "none", {},
-                                         default_factory=dict)  # fmt: skip
+    params: dict[StrictStr, Any] = doc(
+        "the engine's own contact knobs, by the engine's names", "none", {}, default_factory=dict
+    )
 
 
 class CompareRequest(BaseModel):
     """``POST /compare``: a scene object or a scenario name."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [
-        {"scenario": "rod-drop-40deg", "engines": ["pymunk"], "preset": "default"}
-    ]})  # fmt: skip
-    scene: dict[str, Any] | None = doc("a scene (geometry, pose, velocity, material: the scene JSON)", "none",
-                                         None, default=None)  # fmt: skip
-    scenario: StrictStr | None = doc("the name of a registered scenario (GET /scenarios)", "none",
-                                       "rod-drop-40deg", default=None)  # fmt: skip
-    engines: list[StrictStr] | None = doc("engines to replay in (GET /engines); null: every available one",
-                                            "none", ["pymunk"], default=None, min_length=1)  # fmt: skip
-    preset: StrictStr = doc("settings preset of each engine (default, accurate, ...)", "none", "default",
-                              default="default")  # fmt: skip
-    settings: dict[StrictStr, SettingsIn] | None = doc("per engine: settings replacing the preset", "none",
-                                                         {"pymunk": {"dt": 1e-3, "iterations": 5}}, default=None)  # fmt: skip
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        json_schema_extra={"examples": [{"scenario": "rod-drop-40deg", "engines": ["pymunk"], "preset": "default"}]},
+    )
+    scene: dict[str, Any] | None = doc(
+        "a scene (geometry, pose, velocity, material: the scene JSON)", "none", None, default=None
+    )
+    scenario: StrictStr | None = doc(
+        "the name of a registered scenario (GET /scenarios)", "none", "rod-drop-40deg", default=None
+    )
+    engines: list[StrictStr] | None = doc(
+        "engines to replay in (GET /engines); null: every available one", "none", ["pymunk"], default=None, min_length=1
+    )
+    preset: StrictStr = doc(
+        "settings preset of each engine (default, accurate, ...)", "none", "default", default="default"
+    )
+    settings: dict[StrictStr, SettingsIn] | None = doc(
+        "per engine: settings replacing the preset", "none", {"pymunk": {"dt": 1e-3, "iterations": 5}}, default=None
+    )
 
 
 class State(BaseModel):

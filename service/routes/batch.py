@@ -32,9 +32,9 @@ from impactbench.batch import DIAGRAMS, REASONS
 from impactbench.routh import LAWS, REGIMES
 
 from ..access import get_config, require_token
+from ..bodies import body_doc, ref
 from ..config import ServiceConfig
 from ..errors import ApiError, json_response
-from ..bodies import body_doc, ref
 from ..schemas import BatchColumnsRequest, BatchColumnsResponse, BatchImpactsRequest, BatchImpactsResponse
 from . import PROTECTED
 from .solve import solve_request
@@ -62,8 +62,14 @@ _NPZ_BODY = {"schema": {"type": "string", "format": "binary", "description": "nu
         200: {
             "description": "column-wise, list-form or NPZ answer (the form of the request)",
             "content": {
-                "application/json": {"schema": {"anyOf": [ref(BatchColumnsResponse, "serialization"),
-                                                           ref(BatchImpactsResponse, "serialization")]}},  # fmt: skip
+                "application/json": {
+                    "schema": {
+                        "anyOf": [
+                            ref(BatchColumnsResponse, "serialization"),
+                            ref(BatchImpactsResponse, "serialization"),
+                        ]
+                    }
+                },
                 NPZ: {"schema": {"type": "string", "format": "binary"}},
             },
         },
@@ -129,7 +135,12 @@ def _fast_columns(data: dict[str, Any], body: bytes) -> dict[str, Any] | None:
     (numpy would take it as 0 or 1), a list that is not all numbers, a key or
     value of another kind, a missing column."""
     columns = data.get("columns")
-    if set(data) - {"columns", "law", "outputs"} or not isinstance(columns, dict) or b"true" in body or b"false" in body:
+    if (
+        set(data) - {"columns", "law", "outputs"}
+        or not isinstance(columns, dict)
+        or b"true" in body
+        or b"false" in body
+    ):
         return None
     if data.get("outputs", "basic") not in ("basic", "all"):
         return None
@@ -215,7 +226,7 @@ def _npz_batch(body: bytes, config: ServiceConfig) -> Response:
     _same_length(arrays)
     result = _solve(arrays, law)
     out = io.BytesIO()
-    np.savez(out, **{name: np.atleast_1d(value) for name, value in result.items()})
+    np.savez(out, **{name: np.atleast_1d(value) for name, value in result.items()})  # type: ignore[arg-type]
     return Response(out.getvalue(), media_type=NPZ)
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from typing import Annotated
+
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
@@ -93,8 +95,10 @@ async def solve(http: Request) -> Response:
 )
 async def diagram(
     http: Request,
-    format: DiagramFormat = Query("svg", description="svg (text) or png (96 dpi image); unit: none",
-                                  examples=["svg"], json_schema_extra={"x-unit": "none"}),  # fmt: skip
+    format: Annotated[
+        DiagramFormat,
+        Query(description="svg (text) or png (image)", examples=["svg"], json_schema_extra={"x-unit": "none"}),
+    ] = "svg",
 ) -> Response:
     """The impulse diagram of one impact (the seed's Figs. 3 and 4), as SVG or PNG."""
     outcome = solve_request(parse(SolveRequest, await http.body()))

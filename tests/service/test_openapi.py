@@ -51,7 +51,11 @@ def test_every_operation_is_fuzzed_without_a_server_error_and_matches_its_schema
     paths = {operation.path for operation in operations}
     assert {"/solve", "/solve/batch", "/diagram", "/compare", "/scenarios", "/engines", "/healthz"} <= paths
     for operation in operations:
-        modes = list(schemathesis.GenerationMode) if operation.method.upper() == "POST" else [schemathesis.GenerationMode.POSITIVE]
+        modes = (
+            list(schemathesis.GenerationMode)
+            if operation.method.upper() == "POST"
+            else [schemathesis.GenerationMode.POSITIVE]
+        )
         for mode in modes:  # a GET without parameters has no invalid form
 
             @settings(max_examples=30, deadline=None, database=None, suppress_health_check=list(HealthCheck))
@@ -69,7 +73,9 @@ def _walk_properties(schema: dict[str, Any], where: str) -> Iterator[tuple[str, 
 
 def test_every_field_has_a_description_a_unit_and_an_example(client: TestClient) -> None:
     document = client.get("/openapi.json").json()
-    ours = [name for name in document["components"]["schemas"] if not re.match(r"HTTPValidationError|ValidationError", name)]
+    ours = [
+        name for name in document["components"]["schemas"] if not re.match(r"HTTPValidationError|ValidationError", name)
+    ]
     checked = 0
     for name in ours:
         for where, prop in _walk_properties(document["components"]["schemas"][name], name):

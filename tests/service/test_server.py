@@ -105,7 +105,9 @@ def test_a_declared_content_length_over_the_limit_is_refused_before_any_body_is_
 def test_a_chunked_body_is_refused_as_soon_as_it_passes_the_limit(live: Live) -> None:
     chunk = b"x" * 10_000
     with socket.create_connection(("127.0.0.1", live.port), timeout=5) as sock:
-        sock.sendall(b"POST /solve HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n")
+        sock.sendall(
+            b"POST /solve HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"
+        )
         sent = 0
         try:
             while sent < 100 * BODY_LIMIT:  # the server answers long before this
@@ -140,3 +142,17 @@ def test_sigterm_stops_the_server_within_5_s_cancelling_a_running_replay() -> No
         assert "shutting down" in out["body"]["detail"]
     for pid in workers:  # no worker outlives the server
         assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+
+
+def test_two_compares_run_at_once_in_two_workers(live: Live) -> None:
+    """Both replays sleep past the budget; run side by side, both end at about one budget, not two."""
+    deadline = time.monotonic() + 30
+    while live.request("GET", "/healthz")[1]["workers"] < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    t0 = time.monotonic()
+    runs = [_in_thread(live, SLEEPER) for _ in range(2)]
+    for thread, _ in runs:
+        thread.join(timeout=30)
+    elapsed = time.monotonic() - t0
+    assert [out["status"] for _, out in runs] == [504, 504]
+    assert elapsed < 2 * BUDGET_S
