@@ -112,7 +112,13 @@ def validation_response(items: Iterable[Mapping[str, Any]]) -> Response:
         message = _message(item)
         if message not in messages:
             messages.append(message)
-    problems = [(field, " or ".join(messages)) for field, messages in merged.items()]
+    # A union that failed deeper down (columns.v1[3]) says more than its other branches (columns.v1).
+    deeper = [field for field in merged if field]
+    problems = [
+        (field, " or ".join(messages))
+        for field, messages in merged.items()
+        if not field or not any(other.startswith((f"{field}[", f"{field}.")) for other in deeper)
+    ]
     detail = "; ".join(f"{field}: {message}" if field else message for field, message in problems)
     return error_response(422, detail or "invalid request", problems)
 
