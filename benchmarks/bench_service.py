@@ -272,7 +272,6 @@ def main() -> None:
             "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
             "workers": workers,
             "load_before": round(os.getloadavg()[0], 2),
-            "load_before": round(os.getloadavg()[0], 2),
             "solve": bench_solve(port, 2000 if args.quick else 5000, repeat),
             "batch": bench_batch(port, 100_000, repeat),
             "compare": bench_compare(port, 8, max(1, repeat // 2)),
@@ -280,7 +279,6 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(timeout=10)
-    results["load_after"] = round(os.getloadavg()[0], 2)
     results["load_after"] = round(os.getloadavg()[0], 2)
     print(json.dumps(results, indent=2))
     print(render_table(results))

@@ -88,7 +88,20 @@ async def solve_batch(request: Request) -> Response:
     return await run_in_threadpool(_json_batch, body, config)
 
 
+VALUES_PER_ROW = 20
+"""A JSON batch may hold at most this many values per allowed row (17 columns, or about 20 per
+impact of the list form), counted by its commas before it is parsed: the parse then stays within
+a few hundred bytes of memory per allowed row, whatever the body's shape."""
+
+
 def _json_batch(body: bytes, config: ServiceConfig) -> Response:
+    limit = VALUES_PER_ROW * config.max_batch_rows + 1000
+    if body.count(b",") > limit:
+        detail = (
+            f"request body holds more than {limit} JSON values, {VALUES_PER_ROW} per allowed row "
+            "(IMPACTBENCH_MAX_BATCH_ROWS)"
+        )
+        raise ApiError(413, detail, headers={"Connection": "close"})
     try:
         data = orjson.loads(body)
     except orjson.JSONDecodeError as error:

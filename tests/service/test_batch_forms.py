@@ -162,3 +162,14 @@ def test_neither_form_is_422(client: TestClient) -> None:
         response = client.post("/solve/batch", json=body)
         assert response.status_code == 422
         assert_error_shape(response.json())
+
+
+def test_a_batch_of_many_tiny_values_is_refused_before_it_is_parsed(small: TestClient) -> None:
+    """60 rows allowed -> at most 20 * 60 + 1000 = 2200 values (commas) in the body."""
+    body = b'{"impacts": [' + b",".join([b"{}"] * 2202) + b"]}"
+    response = small.post("/solve/batch", content=body, headers={"Content-Type": "application/json"})
+    assert response.status_code == 413
+    assert_error_shape(response.json())
+    assert "IMPACTBENCH_MAX_BATCH_ROWS" in response.json()["detail"]
+    fewer = b'{"impacts": [' + b",".join([b"{}"] * 2000) + b"]}"
+    assert small.post("/solve/batch", content=fewer, headers={"Content-Type": "application/json"}).status_code == 422
