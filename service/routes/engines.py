@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import functools
 import math
-from collections.abc import Iterator, Mapping
-from typing import Any
+from collections.abc import Coroutine, Iterator, Mapping
+from typing import Any, TypeVar
 
 from fastapi import APIRouter, Depends, Request
 from fastapi.responses import Response
@@ -20,6 +22,7 @@ from ..worker import INVALID_INPUT, CompareJob
 from . import COMPARE_ERRORS
 
 router = APIRouter(tags=["engines"])
+_T = TypeVar("_T")
 
 _CAPPED_PARAMS = ("iteration", "substep")
 """``params`` knobs whose name holds one of these are capped like ``iterations``."""
@@ -38,13 +41,34 @@ async def compare(http: Request) -> Response:
     job = _job(parse(CompareRequest, await http.body()), get_config(http))
     pool: ReplayPool = http.app.state.pool
     try:
-        status, payload = await pool.run(job)
+        status, payload = await _unless_client_leaves(http, pool.run(job))
     except PoolError as error:
         raise _pool_error(error) from None
     if status != "ok":
         raise ApiError.invalid(None, payload if status == "invalid" else f"the compare failed: {payload}")
     _require_finite(payload)
     return json_response(payload)
+
+
+async def _unless_client_leaves(http: Request, work: Coroutine[Any, Any, _T]) -> _T:
+    """Await ``work``; if the client disconnects first, cancel it (the pool kills the worker)."""
+    job = asyncio.ensure_future(work)
+    gone = asyncio.ensure_future(_disconnected(http))
+    try:
+        await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        gone.cancel()
+    if not job.done():
+        job.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await job
+        raise ApiError(503, "the client disconnected; the replay was cancelled")
+    return job.result()
+
+
+async def _disconnected(http: Request) -> None:
+    while (await http.receive())["type"] != "http.disconnect":
+        pass
 
 
 def _pool_error(error: PoolError) -> ApiError:

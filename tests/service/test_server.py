@@ -156,3 +156,23 @@ def test_two_compares_run_at_once_in_two_workers(live: Live) -> None:
     elapsed = time.monotonic() - t0
     assert [out["status"] for _, out in runs] == [504, 504]
     assert elapsed < 2 * BUDGET_S
+
+
+def test_a_client_that_leaves_cancels_its_replay(live: Live) -> None:
+    """The worker is killed when the client disconnects, well before the budget would end it."""
+    deadline = time.monotonic() + 30
+    while live.request("GET", "/healthz")[1]["workers"] < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    before = set(live.children())
+    body = b'{"scenario": "rod-drop-40deg", "engines": ["sleeper"]}'
+    with socket.create_connection(("127.0.0.1", live.port), timeout=5) as sock:
+        sock.sendall(
+            b"POST /compare HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+            + f"Content-Length: {len(body)}\r\n\r\n".encode()
+            + body
+        )
+        time.sleep(0.3)
+    t0 = time.monotonic()
+    while set(live.children()) >= before and time.monotonic() - t0 < BUDGET_S:
+        time.sleep(0.05)
+    assert time.monotonic() - t0 < 0.7 * BUDGET_S  # replaced on the disconnect, not by the budget
