@@ -37,7 +37,6 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
     pool = ReplayPool(
         size=config.workers,
         budget_s=config.compare_budget_s,
-        target=config.compare_target,
         max_waiting=config.max_waiting,
         wait_s=config.worker_wait_s,
     )
@@ -55,6 +54,7 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
     )
     app.state.config = config
     app.state.pool = pool
+    app.state.engine_listing = {}  # engine names -> the listing a worker gave
     for router in (solve.router, batch.router, engines.router, scenes.router):
         app.include_router(router)
 

@@ -47,8 +47,6 @@ class ServiceConfig:
     """Bearer token required by ``/compare`` and ``/solve/batch``; None: open."""
     cors_origins: tuple[str, ...] = ()
     """Origins allowed by CORS (comma-separated in the variable); empty: CORS off."""
-    compare_target: str = "impactbench.service.worker:run_compare"
-    """``module:function`` a worker calls for one compare job (tests inject fakes)."""
 
     def __post_init__(self) -> None:
         for name in (

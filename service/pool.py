@@ -53,11 +53,11 @@ class PoolClosed(PoolError):
 class _Worker:
     """One process, its pipe and its log file."""
 
-    def __init__(self, context: Any, target: str, log_dir: str) -> None:
+    def __init__(self, context: Any, log_dir: str) -> None:
         fd, self.log_path = tempfile.mkstemp(prefix="worker-", suffix=".log", dir=log_dir)
         os.close(fd)
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=serve, args=(child, target, self.log_path), daemon=True)
+        self.process = context.Process(target=serve, args=(child, self.log_path), daemon=True)
         self.process.start()
         child.close()
 
@@ -98,12 +98,11 @@ class _Worker:
 
 
 class ReplayPool:
-    """``size`` worker processes, each running ``target`` (``module:function``) on one job at a time."""
+    """``size`` worker processes, each running one job (a picklable callable) at a time."""
 
-    def __init__(self, *, size: int, budget_s: float, target: str, max_waiting: int, wait_s: float) -> None:
+    def __init__(self, *, size: int, budget_s: float, max_waiting: int, wait_s: float) -> None:
         self.size = size
         self.budget_s = budget_s
-        self.target = target
         self.max_waiting = max_waiting
         self.wait_s = wait_s
         self._context = multiprocessing.get_context("spawn")
@@ -127,7 +126,7 @@ class ReplayPool:
                 self._spawn()
 
     def _spawn(self) -> None:
-        worker = _Worker(self._context, self.target, self._log_dir)
+        worker = _Worker(self._context, self._log_dir)
         self._workers.add(worker)
         task = asyncio.get_running_loop().create_task(self._admit(worker))
         self._admitting.add(task)  # keep a reference until it is done

@@ -11,17 +11,16 @@ from __future__ import annotations
 
 import ctypes
 import faulthandler
-import importlib
 import os
 import signal
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
 from impactbench.scene import Scene
 
-__all__ = ["CompareJob", "resolve", "run_compare", "serve"]
+__all__ = ["CompareJob", "EngineListing", "serve"]
 
 INVALID_INPUT = (ValueError, TypeError, ArithmeticError)
 """Exceptions of a compare that mean the request cannot be answered (422), not a broken server."""
@@ -36,21 +35,33 @@ class CompareJob:
     preset: str
     settings: Mapping[str, Mapping[str, Any]] | None
 
+    def __call__(self) -> dict[str, Any]:
+        """``impactbench.compare.compare`` for the job, as its JSON object (the one conversion point)."""
+        from impactbench.compare import compare
 
-def run_compare(job: CompareJob) -> dict[str, Any]:
-    """``impactbench.compare.compare`` for the job, as its JSON object (the one conversion point)."""
-    from impactbench.compare import compare
-
-    result: Any = compare(job.scene, engines=job.engines, preset=job.preset, settings=job.settings)
-    data: dict[str, Any] = result.to_dict() if hasattr(result, "to_dict") else result
-    return data
+        result: Any = compare(self.scene, engines=self.engines, preset=self.preset, settings=self.settings)
+        data: dict[str, Any] = result.to_dict() if hasattr(result, "to_dict") else result
+        return data
 
 
-def resolve(target: str) -> Callable[[Any], Any]:
-    """The function named ``module:function``."""
-    module_name, _, function_name = target.partition(":")
-    function: Callable[[Any], Any] = getattr(importlib.import_module(module_name), function_name)
-    return function
+@dataclass(frozen=True, slots=True)
+class EngineListing:
+    """``GET /engines``: each registered engine's name, version and presets, or why it cannot load.
+
+    Run in a worker, so that no engine library is ever loaded into the server process."""
+
+    def __call__(self) -> list[dict[str, Any]]:
+        from impactbench.engines import engine_names, get_engine
+
+        listing: list[dict[str, Any]] = []
+        for name in engine_names():
+            try:
+                adapter = get_engine(name)
+                presets = {key: value.to_dict() for key, value in adapter.presets().items()}
+                listing.append({"name": name, "version": adapter.version, "presets": presets})
+            except Exception as error:  # an engine that cannot load is listed with its reason
+                listing.append({"name": name, "error": f"{type(error).__name__}: {error}"})
+        return listing
 
 
 def _die_with_parent() -> None:
@@ -65,9 +76,9 @@ def _preload() -> None:
     """Import the engines now, so that the first replay is not charged for it."""
     try:
         from impactbench import compare  # noqa: F401
-        from impactbench.engines import get_engine
+        from impactbench.engines import engine_names, get_engine
 
-        for name in ("pymunk", "pybullet", "mujoco"):
+        for name in engine_names():
             try:
                 get_engine(name)
             except Exception:  # an engine that cannot load reports it in its compare entry
@@ -76,10 +87,10 @@ def _preload() -> None:
         pass
 
 
-def serve(conn: Connection, target: str, log_path: str) -> None:
-    """Worker main loop: receive a job, answer ``(status, payload)``, until the pipe closes.
+def serve(conn: Connection, log_path: str) -> None:
+    """Worker main loop: receive a job (a callable), answer ``(status, payload)``, until the pipe closes.
 
-    status: ``"ok"`` (payload: the function's result), ``"invalid"`` (payload:
+    status: ``"ok"`` (payload: the job's result), ``"invalid"`` (payload:
     the message of a ValueError, TypeError or ArithmeticError) or ``"failed"``
     (any other exception: its type and message).
     """
@@ -89,9 +100,7 @@ def serve(conn: Connection, target: str, log_path: str) -> None:
     os.dup2(log_fd, 1)
     os.dup2(log_fd, 2)
     faulthandler.enable(file=os.fdopen(os.dup(log_fd), "w"), all_threads=False)
-    function = resolve(target)
-    if target.endswith(":run_compare"):
-        _preload()
+    _preload()
     conn.send(("ready", os.getpid()))
     while True:
         try:
@@ -99,7 +108,7 @@ def serve(conn: Connection, target: str, log_path: str) -> None:
         except (EOFError, OSError):
             return
         try:
-            answer: tuple[str, Any] = ("ok", function(job))
+            answer: tuple[str, Any] = ("ok", job())
         except INVALID_INPUT as error:
             answer = ("invalid", str(error))
         except Exception as error:

@@ -6,7 +6,7 @@ from typing import Any
 
 from ..schemas import ErrorResponse
 
-__all__ = ["COMPARE_ERRORS", "INVALID", "PROTECTED"]
+__all__ = ["COMPARE_ERRORS", "INVALID", "PROTECTED", "WORKER_ERRORS"]
 
 
 def _error(description: str) -> dict[str, Any]:
@@ -25,11 +25,13 @@ PROTECTED: dict[int | str, dict[str, Any]] = {
 }
 """Answers of a route behind the optional bearer token."""
 
-COMPARE_ERRORS: dict[int | str, dict[str, Any]] = {
-    **PROTECTED,
-    429: _error("too many compares waiting for a worker (IMPACTBENCH_MAX_WAITING)"),
-    502: _error("the worker process running the replay crashed; detail carries its last output"),
-    503: _error("no replay worker became free in time, or the server is shutting down"),
-    504: _error("the compare ran past its wall-clock budget (IMPACTBENCH_COMPARE_BUDGET_S); its worker was killed"),
+WORKER_ERRORS: dict[int | str, dict[str, Any]] = {
+    429: _error("too many requests waiting for a worker (IMPACTBENCH_MAX_WAITING)"),
+    502: _error("the worker process running the job crashed; detail carries its last output"),
+    503: _error("no worker became free in time, or the server is shutting down"),
+    504: _error("the job ran past its wall-clock budget (IMPACTBENCH_COMPARE_BUDGET_S); its worker was killed"),
 }
+"""Answers of a route whose work runs in a worker process."""
+
+COMPARE_ERRORS: dict[int | str, dict[str, Any]] = {**PROTECTED, **WORKER_ERRORS}
 """Answers of ``POST /compare``."""

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import functools
 import math
 from collections.abc import Coroutine, Iterator, Mapping
 from typing import Any, TypeVar
@@ -18,8 +17,8 @@ from ..config import ServiceConfig
 from ..errors import ApiError, json_response
 from ..pool import BudgetExceeded, PoolBusy, PoolClosed, PoolError, PoolUnavailable, ReplayPool, WorkerCrashed
 from ..schemas import CompareRequest, CompareResponse, EngineInfo, SettingsIn
-from ..worker import INVALID_INPUT, CompareJob
-from . import COMPARE_ERRORS
+from ..worker import INVALID_INPUT, CompareJob, EngineListing
+from . import COMPARE_ERRORS, WORKER_ERRORS
 
 router = APIRouter(tags=["engines"])
 _T = TypeVar("_T")
@@ -168,24 +167,21 @@ def _named_floats(payload: Mapping[str, Any]) -> Iterator[tuple[str, float]]:
         yield from _floats(payload.get(part), part)
 
 
-@router.get("/engines", response_model=list[EngineInfo])
-def engines() -> list[dict[str, Any]]:
-    """Each registered engine: name, version and presets, or why it cannot load."""
+@router.get("/engines", response_model=list[EngineInfo], responses=WORKER_ERRORS)
+async def engines(http: Request) -> Response:
+    """Each registered engine: name, version and presets, or why it cannot load (asked of a worker
+    process, so that no engine library is loaded into the server; remembered once answered)."""
     from impactbench.engines import engine_names
 
-    return list(_engine_listing(engine_names()))
-
-
-@functools.cache
-def _engine_listing(names: tuple[str, ...]) -> tuple[dict[str, Any], ...]:
-    from impactbench.engines import get_engine
-
-    listing: list[dict[str, Any]] = []
-    for name in names:
+    names = engine_names()
+    cache: dict[tuple[str, ...], Any] = http.app.state.engine_listing
+    if names not in cache:
+        pool: ReplayPool = http.app.state.pool
         try:
-            adapter = get_engine(name)
-            presets = {key: value.to_dict() for key, value in adapter.presets().items()}
-            listing.append({"name": name, "version": adapter.version, "presets": presets})
-        except Exception as error:  # an engine that cannot load is listed with its reason
-            listing.append({"name": name, "error": f"{type(error).__name__}: {error}"})
-    return tuple(listing)
+            status, payload = await pool.run(EngineListing())
+        except PoolError as error:
+            raise _pool_error(error) from None
+        if status != "ok":
+            raise ApiError(503, f"the engines could not be listed: {payload}")
+        cache[names] = payload
+    return json_response(cache[names])
