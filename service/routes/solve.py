@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
+import numpy as np
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
@@ -48,17 +49,24 @@ def solve_request(request: SolveRequest) -> Outcome:
     return outcome
 
 
+_FLOATS = ("I_N", "I_F", "energy_loss", "S0", "C0", "a", "b", "c", "S_end", "C_end", "work_compression",
+           "work_restitution")  # fmt: skip
+
+
 def _non_finite(outcome: Outcome) -> list[str]:
-    names = ["I_N", "I_F", "energy_loss", "S0", "C0", "a", "b", "c", "S_end", "C_end"]
-    names += ["work_compression", "work_restitution"]
-    bad = [name for name in names if not math.isfinite(getattr(outcome, name))]
-    for label, body in (("body1", outcome.body1), ("body2", outcome.body2)):
+    """The outcome's fields that are NaN or infinite (none, almost always: checked in one pass first)."""
+    b1, b2 = outcome.body1, outcome.body2
+    values = [getattr(outcome, name) for name in _FLOATS]
+    values += [b1.u, b1.v, b1.omega, b2.u, b2.v, b2.omega, *outcome.compression]
+    path_ok = bool(np.isfinite(outcome.path).all())
+    if path_ok and all(map(math.isfinite, values)):
+        return []
+    bad = [name for name in _FLOATS if not math.isfinite(getattr(outcome, name))]
+    for label, body in (("body1", b1), ("body2", b2)):
         bad += [f"{label}.{key}" for key in ("u", "v", "omega") if not math.isfinite(getattr(body, key))]
-    if not bool(((outcome.path - outcome.path) == 0).all()):
-        bad.append("path")
-    if not all(math.isfinite(value) for value in outcome.compression):
+    if not all(map(math.isfinite, outcome.compression)):
         bad.append("compression")
-    return bad
+    return bad if path_ok else [*bad, "path"]
 
 
 def _not_approaching(request: SolveRequest, impact: Impact) -> str:
