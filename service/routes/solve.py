@@ -30,14 +30,13 @@ def solve_request(request: SolveRequest) -> Outcome:
     try:
         impact = request.to_impact()
     except ValueError as error:
-        field, _, message = str(error).partition(": ")
-        raise ApiError.invalid(field, message) from None
+        raise ApiError.invalid(*_blame(str(error))) from None
     try:
         outcome = impact.solve()
     except ValueError as error:
         if "not approaching" in str(error):
             raise ApiError.invalid(None, _not_approaching(request, impact)) from None
-        raise ApiError.invalid(None, str(error)) from None
+        raise ApiError.invalid(*_blame(str(error))) from None
     except (ArithmeticError, RuntimeError) as error:  # the solver's own failure on extreme input
         raise ApiError.invalid(None, f"the solver failed on this input ({type(error).__name__}: {error})") from None
     bad = _non_finite(outcome)
@@ -47,6 +46,15 @@ def solve_request(request: SolveRequest) -> Outcome:
             f"the solution is not finite in {', '.join(bad)}: the inputs are beyond the solver's floating-point range",
         )
     return outcome
+
+
+def _blame(message: str) -> tuple[str | None, str]:
+    """(field, message) from the library's words: ``"body1.k: ..."`` or ``"mu_static must ..."``."""
+    head, sep, rest = message.partition(": ")
+    if sep and (head in ("body1", "body2") or head.startswith(("body1.", "body2."))):
+        return head, rest
+    first = message.split(" ", 1)[0]
+    return (first if first in ("e", "mu", "mu_static", "law") else None), message
 
 
 _FLOATS = ("I_N", "I_F", "energy_loss", "S0", "C0", "a", "b", "c", "S_end", "C_end", "work_compression",

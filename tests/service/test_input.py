@@ -162,3 +162,20 @@ def test_a_body_over_the_limit_is_413(client: TestClient) -> None:
     assert response.status_code == 413
     assert_error_shape(response.json())
     assert "IMPACTBENCH_MAX_BODY_BYTES" in response.json()["detail"]
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "words"),
+    [
+        ({"mu_static": 0.1}, "mu_static", ">= mu"),
+        ({"body2": {"mass": 1.0}}, "body2.k", "required for a movable body"),
+        ({"body1": {"fixed": True}}, None, "at most one body may be immovable"),
+    ],
+)
+def test_the_library_refusals_name_their_field(client: TestClient, change: dict, field: str | None, words: str) -> None:
+    response = client.post("/solve", json={**REQUEST, **change})
+    assert response.status_code == 422
+    body = response.json()
+    assert_error_shape(body)
+    assert [item["field"] for item in body["errors"]] == [field]
+    assert words in body["detail"]
