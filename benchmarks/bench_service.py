@@ -84,12 +84,31 @@ class Client:
         self.sock.close()
 
 
-def start_server(env: dict[str, str]) -> tuple[subprocess.Popen[bytes], int]:
-    """``impactbench serve`` on a free loopback port, once /healthz answers."""
+async def trivial_app(scope: dict[str, Any], receive: Any, send: Any) -> None:
+    """The cheapest ASGI app: reads the request, answers 15 bytes (the baseline for /solve)."""
+    if scope["type"] != "http":
+        return
+    while (await receive()).get("more_body"):
+        pass
+    headers = [(b"content-type", b"application/json"), (b"content-length", b"15")]
+    await send({"type": "http.response.start", "status": 200, "headers": headers})
+    await send({"type": "http.response.body", "body": b'{"status":"ok"}'})
+
+
+TRIVIAL = (
+    "import sys, uvicorn; sys.path.insert(0, 'benchmarks'); import bench_service; "
+    "uvicorn.run(bench_service.trivial_app, host='127.0.0.1', port={port}, log_level='warning', access_log=False)"
+)
+
+
+def start_server(env: dict[str, str], *, trivial: bool = False) -> tuple[subprocess.Popen[bytes], int]:
+    """``impactbench serve`` (or the trivial app under uvicorn) on a free loopback port, once it answers."""
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = int(sock.getsockname()[1])
     command = [sys.executable, "-m", "impactbench.cli", "serve", "--host", "127.0.0.1", "--port", str(port)]
+    if trivial:
+        command = [sys.executable, "-c", TRIVIAL.replace("{port}", str(port))]
     server = subprocess.Popen(command, env={**os.environ, **env}, cwd=ROOT)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -105,29 +124,40 @@ def start_server(env: dict[str, str]) -> tuple[subprocess.Popen[bytes], int]:
     raise RuntimeError("the server did not start")
 
 
-def bench_solve(port: int, n: int, repeat: int) -> dict[str, float]:
-    import impactbench as ib
-
-    body = orjson.dumps(SOLVE)
+def sequential_rate(port: int, path: str, body: bytes, n: int, repeat: int) -> tuple[float, np.ndarray]:
+    """Median requests/s of ``n`` sequential POSTs on one keep-alive connection, and that run's latencies (s)."""
     client = Client(port)
     for _ in range(500):
-        assert client.request("POST", "/solve", body)[0] == 200
+        assert client.request("POST", path, body)[0] == 200
     rates, latencies = [], []
     for _ in range(repeat):
         times = np.empty(n)
         start = time.perf_counter()
         for i in range(n):
             t0 = time.perf_counter()
-            client.request("POST", "/solve", body)
+            client.request("POST", path, body)
             times[i] = time.perf_counter() - t0
         rates.append(n / (time.perf_counter() - start))
         latencies.append(times)
     client.close()
-    best = latencies[int(np.argsort(rates)[len(rates) // 2])]
+    return statistics.median(rates), latencies[int(np.argsort(rates)[len(rates) // 2])]
+
+
+def bench_solve(port: int, n: int, repeat: int) -> dict[str, float]:
+    import impactbench as ib
+
+    rate, best = sequential_rate(port, "/solve", orjson.dumps(SOLVE), n, repeat)
+    trivial, trivial_port = start_server({}, trivial=True)
+    try:
+        baseline, _ = sequential_rate(trivial_port, "/", b"{}", n, repeat)
+    finally:
+        trivial.terminate()
+        trivial.wait(timeout=10)
     b1, b2 = ib.Body(**ROD), ib.Body.fixed()
     in_process = _median(lambda: [ib.solve(b1, b2, e=0.5, mu=0.3) for _ in range(2000)], repeat) / 2000
     return {
-        "requests_per_s": statistics.median(rates),
+        "requests_per_s": rate,
+        "trivial_app_requests_per_s": baseline,
         "p50_ms": float(np.percentile(best, 50) * 1e3),
         "p99_ms": float(np.percentile(best, 99) * 1e3),
         "in_process_solve_us": in_process * 1e6,
@@ -152,11 +182,18 @@ def bench_batch(port: int, rows: int, repeat: int) -> dict[str, float]:
     columns = batch_columns(rows)
     client = Client(port)
 
+    parts: dict[str, list[float]] = {"encode": [], "round_trip": [], "decode": []}
+
     def json_form() -> None:
+        t0 = time.perf_counter()
         body = orjson.dumps({"columns": columns, "law": "poisson"}, option=orjson.OPT_SERIALIZE_NUMPY)
+        t1 = time.perf_counter()
         status, payload = client.request("POST", "/solve/batch", body)
+        t2 = time.perf_counter()
         assert status == 200, payload[:300]
         assert orjson.loads(payload)["count"] == rows
+        for name, seconds in zip(parts, (t1 - t0, t2 - t1, time.perf_counter() - t2)):
+            parts[name].append(seconds)
 
     def npz_form() -> None:
         out = io.BytesIO()
@@ -182,6 +219,9 @@ def bench_batch(port: int, rows: int, repeat: int) -> dict[str, float]:
     figures = {
         "rows": rows,
         "json_rows_per_s": rows / _median(json_form, repeat),
+        "json_client_encode_s": statistics.median(parts["encode"]),
+        "json_round_trip_s": statistics.median(parts["round_trip"]),
+        "json_client_decode_s": statistics.median(parts["decode"]),
         "npz_rows_per_s": rows / _median(npz_form, repeat),
         "list_rows": len(impacts),
         "list_rows_per_s": len(impacts) / _median(list_form, max(1, repeat // 2)),
@@ -231,8 +271,12 @@ def render_table(results: dict[str, Any]) -> str:
     s, b, c = results["solve"], results["batch"], results["compare"]
     rows = [
         ("`/solve`, sequential keep-alive", f"{s['requests_per_s']:,.0f} requests/s",
-         f"p50 {s['p50_ms']:.2f} ms, p99 {s['p99_ms']:.2f} ms", f"`solve()` {s['in_process_solve_us']:.1f} us/call"),
-        (f"`/solve/batch` column-wise JSON, {b['rows']:,} rows", f"{b['json_rows_per_s']:,.0f} rows/s", "end to end",
+         f"p50 {s['p50_ms']:.2f} ms, p99 {s['p99_ms']:.2f} ms",
+         f"`solve()` {s['in_process_solve_us']:.1f} us/call; a trivial ASGI app under uvicorn "
+         f"{s['trivial_app_requests_per_s']:,.0f} requests/s"),
+        (f"`/solve/batch` column-wise JSON, {b['rows']:,} rows", f"{b['json_rows_per_s']:,.0f} rows/s",
+         f"end to end: client encodes {b['json_client_encode_s'] * 1e3:.0f} ms, request and answer "
+         f"{b['json_round_trip_s'] * 1e3:.0f} ms, client decodes {b['json_client_decode_s'] * 1e3:.0f} ms",
          f"`solve_batch` {b['in_process_rows_per_s']:,.0f} rows/s"),
         (f"`/solve/batch` NPZ, {b['rows']:,} rows", f"{b['npz_rows_per_s']:,.0f} rows/s", "end to end", ""),
         (f"`/solve/batch` list form, {b['list_rows']:,} impacts", f"{b['list_rows_per_s']:,.0f} rows/s", "end to end", ""),
