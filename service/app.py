@@ -85,7 +85,8 @@ def _add_edge(app: FastAPI, config: ServiceConfig) -> None:
 
 
 def _document_extra_models(app: FastAPI) -> None:
-    """Add the models that routes reference by hand (``openapi_extra``) to the document's components."""
+    """Add the models that routes reference by hand (``openapi_extra``) to the document's components,
+    and mark the bearer token optional."""
     build = app.openapi
 
     def openapi() -> dict[str, Any]:
@@ -95,6 +96,9 @@ def _document_extra_models(app: FastAPI) -> None:
             schemas = document.setdefault("components", {}).setdefault("schemas", {})
             for name, schema in extra.get("$defs", {}).items():
                 schemas.setdefault(name, schema)
+            for operation in (op for path in document["paths"].values() for op in path.values()):
+                if operation.get("security") == [{"HTTPBearer": []}]:
+                    operation["security"].append({})  # the token is needed only when one is configured
             app.openapi_schema = document
         return app.openapi_schema
 

@@ -73,11 +73,8 @@ def _walk_properties(schema: dict[str, Any], where: str) -> Iterator[tuple[str, 
 
 def test_every_field_has_a_description_a_unit_and_an_example(client: TestClient) -> None:
     document = client.get("/openapi.json").json()
-    ours = [
-        name for name in document["components"]["schemas"] if not re.match(r"HTTPValidationError|ValidationError", name)
-    ]
     checked = 0
-    for name in ours:
+    for name in document["components"]["schemas"]:
         for where, prop in _walk_properties(document["components"]["schemas"][name], name):
             assert prop.get("description"), where
             assert prop.get("x-unit"), where
@@ -87,7 +84,8 @@ def test_every_field_has_a_description_a_unit_and_an_example(client: TestClient)
     body1 = document["components"]["schemas"]["BodyIn"]["properties"]
     assert body1["v"]["x-unit"] == "m/s" and "default 0" in body1["v"]["description"]
     (fmt,) = [p for p in document["paths"]["/diagram"]["post"]["parameters"] if p["name"] == "format"]
-    assert fmt["schema"]["enum"] == ["svg", "png"] or set(fmt["schema"].get("enum", [])) == {"svg", "png"}
+    assert fmt["schema"]["enum"] == ["svg", "png"]
+    assert document["paths"]["/compare"]["post"]["security"] == [{"HTTPBearer": []}, {}]  # optional
 
 
 def test_every_route_declares_its_response_model(client: TestClient) -> None:
