@@ -8,8 +8,10 @@
   (and optionally a 0-d string array ``law``), answered as NPZ of the
   ``solve_batch`` arrays (numeric codes, NaN in invalid rows).
 
-The body is parsed with orjson (which refuses NaN and Infinity tokens); the
-row caps are checked on the parsed lists before any validation or copying.
+Before the JSON body is parsed its values are counted (commas, a cheap byte
+scan) against :data:`VALUES_PER_ROW`; it is then parsed with orjson (which
+refuses NaN and Infinity tokens) and the row caps are checked on the parsed
+lists before any validation or copying.
 """
 
 from __future__ import annotations
