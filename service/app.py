@@ -33,7 +33,10 @@ each model gives its unit as `x-unit`."""
 
 def create_app(config: ServiceConfig | None = None) -> FastAPI:
     """Build the app: solve, batch, diagram, compare, scenarios, engines, healthz; docs at /docs and /redoc."""
+    from impactbench.engines import engine_names
+
     config = ServiceConfig.from_env() if config is None else config
+    engine_names()  # a malformed IMPACTBENCH_ENGINES stops the server here, with its message
     pool = ReplayPool(
         size=config.workers,
         budget_s=config.compare_budget_s,
