@@ -171,6 +171,18 @@ class _World:
 
 
 @dataclass(frozen=True, slots=True)
+class _SceneData:
+    """What the replay needs of a scene beyond the harness's checks."""
+
+    pair: tuple[int, int]
+    """Scene indices (body 1, body 2) of the contact."""
+    states: tuple[tuple[float, float, float, float, float, float], ...]
+    """(x, y, angle, u, v, omega) per scene body, scene frame."""
+    extents: tuple[float, float]
+    """Largest distance of each contact body's surface from its cg, m."""
+
+
+@dataclass(frozen=True, slots=True)
 class _Prepared:
     """Checked settings and what follows from them alone."""
 
@@ -319,6 +331,7 @@ class PybulletEngine(EngineBase[_World]):
     def __init__(self) -> None:
         super().__init__()
         self._prepared: OrderedDict[int, tuple[Settings, _Prepared]] = OrderedDict()
+        self._last_scene: tuple[Scene, _SceneData] | None = None
         self._version = f"{importlib.metadata.version('pybullet')} (api {pybullet.getAPIVersion()})"
 
     @classmethod
@@ -425,6 +438,14 @@ class PybulletEngine(EngineBase[_World]):
             raise
         return _World(client=client, body_ids=ids, free=free)
 
+    def bare_loop(self, world: _World, settings: Settings, steps: int) -> float:
+        """``steps`` bare ``stepSimulation`` calls, s."""
+        step, cid = pybullet.stepSimulation, world.client
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(physicsClientId=cid)
+        return time.perf_counter() - t0
+
     @staticmethod
     def release(world: _World) -> None:
         if pybullet.isConnected(world.client):
@@ -434,7 +455,8 @@ class PybulletEngine(EngineBase[_World]):
         """Time step, gravity and material (when changed), old contact manifolds
         flushed, then the scene's poses and velocities (advanced to contact if asked)."""
         prep = self._prepare(settings, params)
-        i1, i2 = contact_pair(scene)
+        known = self._scene_data(scene)
+        i1, i2 = known.pair
         cid = world.client
         applied = world.applied
         if applied.get("step") != prep.step_key:
@@ -466,12 +488,28 @@ class PybulletEngine(EngineBase[_World]):
                     pybullet.resetJointState(body_id, 1, _FAR * (index + 1), 0.0, physicsClientId=cid)
             pybullet.performCollisionDetection(physicsClientId=cid)
         applied["used"] = True
-        states = [(b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies]
+        states = list(known.states)
         self._set_states(world, states)
         world.closest = None
         if prep.advance:
             states, world.closest = self._advance(world, scene, states, i1, i2)
         world.states = states
+
+    def _scene_data(self, scene: Scene) -> _SceneData:
+        """The contact pair, initial states and sizes of the scene (remembered for the last Scene object)."""
+        last = self._last_scene
+        if last is not None and last[0] is scene:
+            return last[1]
+        pair = contact_pair(scene)
+        data = _SceneData(
+            pair=pair,
+            states=tuple(
+                (b.position[0], b.position[1], b.angle, b.velocity[0], b.velocity[1], b.omega) for b in scene.bodies
+            ),
+            extents=(bounding_radius(scene.bodies[pair[0]]), bounding_radius(scene.bodies[pair[1]])),
+        )
+        self._last_scene = (scene, data)
+        return data
 
     def _prepare(self, settings: Settings, params: Mapping[str, Any]) -> _Prepared:
         """What follows from the settings alone (remembered per Settings object)."""
@@ -503,9 +541,7 @@ class PybulletEngine(EngineBase[_World]):
             breaking=own("contactBreakingThreshold"),
             substeps=substeps,
             advance=bool(params["advanceToContact"]),
-            slop_note=f"contactSlop {slop:g} m lowers the bounce by slop/dt = {slop / dt:.3g} m/s"
-            if slop > 0
-            else None,
+            slop_note=f"contactSlop {slop:g} m: slop/dt = {slop / dt:.3g} m/s" if slop > 0 else None,
             fixed_notes=tuple(fixed),
         )
         self._prepared[id(settings)] = (settings, prepared)
@@ -584,13 +620,14 @@ class PybulletEngine(EngineBase[_World]):
         the closing speed only once the impulse has stopped. Nothing is kept
         but the sums, the slip and the impulse path; notes name the step they occur in."""
         prep = self._prepare(settings, params)
+        known = self._scene_data(scene)
         cid = world.client
-        i1, i2 = contact_pair(scene)
+        i1, i2 = known.pair
         id1, id2 = world.body_ids[i1], world.body_ids[i2]
         free2 = world.free[i2]
         dt = settings.dt
         vmax, substeps = prep.vmax, prep.substeps
-        ext1, ext2 = bounding_radius(scene.bodies[i1]), bounding_radius(scene.bodies[i2])
+        ext1, ext2 = known.extents
         states = world.states
         closest = world.closest if world.closest is not None else self._closest(world, i1, i2)
         gap0, (nx, ny), point = closest
@@ -697,6 +734,12 @@ class PybulletEngine(EngineBase[_World]):
                     separated = True
                     break
         wall = time.perf_counter() - start
+        c_end = relative(u1, v1, w1, u2, v2, w2)[1]
+        if separated and abs(c_end + scene.e * C0) > 1e-4 * max(abs(C0), abs(S0)):
+            cause = f" ({prep.slop_note})" if prep.slop_note is not None and scene.e > 0 else ""
+            notes.append(
+                f"the contact separates at {-c_end:.4g} m/s where Newton's e*C0 is {scene.e * C0:.4g} m/s{cause}"
+            )
         if path:  # the totals include the steps of rounding-level impulse after the last row
             path[-1] = (-I_T, I_N)
         final = {i1: BodyState(u=u1, v=v1, omega=w1), i2: BodyState(u=u2, v=v2, omega=w2)}
@@ -745,8 +788,6 @@ def _setup_notes(
         notes.append(
             f"approach speed {C0:.3g} m/s below restitutionVelocityThreshold {prep.threshold:g}: e forced to 0"
         )
-    if prep.slop_note is not None and scene.e > 0:
-        notes.append(prep.slop_note)
     notes.extend(prep.fixed_notes)
     return notes
 

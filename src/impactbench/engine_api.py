@@ -30,27 +30,45 @@ How to write an adapter::
 
     class MyEngine(EngineBase[MyWorld]):
         name = "my-engine"
-        PARAMS = {"slop": Param(0.0, number(0.0), "contact slop, m")}
-        LIMITS = Limits(min_size=1e-4, max_size=1e3, max_speed=1e3)
+        PARAMS = {"slop": make_param(0.0, number(0.0), "contact slop, m")}   # the schema
+        LIMITS = Limits(min_size=1e-4, max_size=1e3, max_speed=1e3)          # measured
+        ACCURACY = {"accurate": {"sliding": 1e-6, "sticking": 1e-6}}         # measured
 
         @property
         def version(self) -> str: ...
         def presets(self) -> Mapping[str, Settings]: ...   # at least default, accurate
         def sweep(self) -> tuple[Settings, ...]: ...       # sweep_rung(base, dt=...) per rung
-        def build(self, scene, settings, params) -> MyWorld: ...   # shapes, masses, knobs
+        def build(self, scene, settings, params) -> MyWorld: ...     # shapes, masses, knobs
         def reset(self, world, scene, settings, params) -> None: ... # poses, velocities
         def run(self, world, scene, settings, params) -> Trace: ...  # the stepping loop
+
+``params`` is ``settings.params`` merged over the schema's defaults and
+checked. Optional primitives: ``family`` (what a world depends on; the
+default names shapes, masses, k, material, gravity, dt, iterations and
+params: narrow it when the world can be re-used across some of them, as
+PyBullet's is across material and time step), ``check_scene`` (the engine's
+own scene rules, e.g. a friction clamp), ``release`` (free a world's engine
+resources: a static method), ``bare_loop`` (plain steps for the speed table).
+``ONE_FRICTION = False`` for an engine with a static friction coefficient.
 
 Rules for ``run``: step until the contact has carried no impulse for
 :data:`SEPARATED_STEPS` steps after it carried some (``Trace.separated``) or
 until ``settings.max_steps``; record the slip ``S`` before the impact and
 after each step with impulse, the accumulated ``(I_F, I_N)`` after each such
-step (or ``None`` if the engine hides them), the deepest overlap and the
-final velocities in scene order; stop early and set ``passed_through`` when
-the bodies are seen to pass through each other. Body 1 of the contact is
-:func:`contact_pair`'s. Register the class under the entry-point group
-``impactbench.engines`` (or ``IMPACTBENCH_ENGINES`` for a test) and run
-``tests/engines/test_conformance.py``, which checks every registered engine.
+step (or ``None`` if the engine hides them), the deepest overlap, the number
+of steps with impulse and the final velocities in scene order; stop early
+and set ``passed_through`` when the bodies are seen to pass through each
+other; raise EngineError only for failures the engine itself reports (e.g.
+MuJoCo's divergence warnings). Everything else (NaN, tunnelling, no
+contact, no separation, energy gain, the regime, the common notes) is the
+harness's. Body 1 of the contact is :func:`contact_pair`'s. Register the
+class under the entry-point group ``impactbench.engines`` in
+``pyproject.toml`` (``name = "module:Class"``; ``IMPACTBENCH_ENGINES`` for a
+test), then run ``tests/engines/test_conformance.py``, which checks every
+registered engine, and ``benchmarks/bench_engines.py --readme`` for its
+speed table. ``Ideal`` in ``tests/engines/fake_engines.py`` is the smallest
+adapter (one exact step, 40 lines); the pymunk adapter
+(``engines/pymunk_engine.py``) is the smallest one around a real engine.
 """
 
 from __future__ import annotations
@@ -82,10 +100,13 @@ from impactbench.scene import (
 )
 
 __all__ = [
+    "DEEP_OVERLAP",
+    "ENERGY_GAIN",
     "FAILURE_CATEGORIES",
     "SEPARATED_STEPS",
     "SLIP_TOLERANCE",
     "SWEEP_DTS",
+    "SWEEP_SIM_TIME",
     "BodyState",
     "EngineAdapter",
     "EngineBase",
@@ -95,14 +116,22 @@ __all__ = [
     "Replay",
     "Settings",
     "Trace",
+    "check_params",
+    "check_trace",
     "choice",
     "contact_pair",
+    "extent_along",
+    "family_of_bodies",
     "flag",
     "half_thickness",
+    "hashable",
+    "kinetic_energy",
+    "make_param",
     "number",
     "numbers",
     "regime_from_slip",
     "sweep_rung",
+    "tunnel_depth",
 ]
 
 FAILURE_CATEGORIES: tuple[str, ...] = (
@@ -252,7 +281,7 @@ def regime_from_slip(slip: npt.ArrayLike, *, tolerance: float) -> str:
     sign, ``sticking`` if it falls within ``tolerance`` of zero (and stays
     there or never leaves it), else ``sliding``.
     """
-    values = np.asarray(slip, dtype=np.float64).tolist()
+    values = slip.tolist() if isinstance(slip, np.ndarray) else np.asarray(slip, dtype=np.float64).tolist()
     clear = [s for s in values if abs(s) > tolerance]  # NaN is never clear
     if not clear:
         return "sticking"
@@ -575,6 +604,7 @@ class EngineBase(abc.ABC, Generic[W]):
     def __init__(self) -> None:
         self._checked: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
         self._last: tuple[Scene, Settings, _Facts] | None = None
+        self._default_settings: Settings | None = None
 
     # ---- what the adapter supplies
     @property
@@ -601,6 +631,11 @@ class EngineBase(abc.ABC, Generic[W]):
     @abc.abstractmethod
     def run(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
         """The stepping loop with its readout (rules in the module docstring)."""
+
+    def bare_loop(self, world: W, settings: Settings, steps: int) -> float:
+        """Wall time, s, of ``steps`` plain engine steps of a reset world with no
+        readout (for the speed benchmark's loop/bare ratio; optional)."""
+        raise NotImplementedError(f"{self.name}: no bare loop for the speed benchmark")
 
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
         """What a built world depends on besides poses and velocities: replays
@@ -663,12 +698,10 @@ class EngineBase(abc.ABC, Generic[W]):
             return tuple(cls._worlds)
 
     def _default(self) -> Settings:
-        entry = self._checked.get(0)
-        if entry is None:
-            entry = (None, self.presets()["default"])
-            self._checked[0] = entry
-        settings: Settings = entry[1]
-        return settings
+        """The ``default`` preset, made once per adapter (Settings are frozen)."""
+        if self._default_settings is None:
+            self._default_settings = self.presets()["default"]
+        return self._default_settings
 
     def _remember(self, key: int, value: tuple[Any, Any]) -> None:
         self._checked[key] = value
@@ -694,15 +727,16 @@ class EngineBase(abc.ABC, Generic[W]):
         validate_scene(scene)
         self.LIMITS.check(scene)
         self.check_scene(scene)
+        inertia = tuple(
+            (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
+            for b in scene.bodies
+        )
         facts = _Facts(
             family=self.family(scene, settings, params),
             tunnel_depth=tunnel_depth(scene),
             thinnest=min(half_thickness(b) for b in scene.bodies),
-            energy=kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
-            inertia=tuple(
-                (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
-                for b in scene.bodies
-            ),
+            energy=_energy(inertia, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
+            inertia=inertia,
             speed=max(math.hypot(*b.velocity) for b in scene.bodies),
             mu_static_note=(
                 f"{self.name} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
@@ -745,13 +779,14 @@ class EngineBase(abc.ABC, Generic[W]):
         slip = trace.slip
         scale = max(abs(float(slip[0])) if slip.size else 0.0, facts.speed, 1e-300)
         path = trace.impulse_path
+        total_f, total_n = (None, None) if path is None else (path[-1].tolist() if len(path) else (0.0, 0.0))
         return Replay(
             engine=self.name,
             version=self.version,
             settings=settings,
             bodies=trace.bodies,
-            impulse_normal=None if path is None else (float(path[-1, 1]) if len(path) else 0.0),
-            impulse_tangent=None if path is None else (float(path[-1, 0]) if len(path) else 0.0),
+            impulse_normal=total_n,
+            impulse_tangent=total_f,
             slip=slip,
             regime=regime_from_slip(slip, tolerance=SLIP_TOLERANCE * scale),
             max_penetration=max(trace.max_penetration, 0.0),
@@ -812,14 +847,17 @@ def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: _Facts | 
             after = kinetic_energy(scene, trace.bodies)
         else:
             before = facts.energy
-            after = 0.5 * sum(
-                m * (b.u * b.u + b.v * b.v) + i * b.omega * b.omega for (m, i), b in zip(facts.inertia, trace.bodies)
-            )
+            after = _energy(facts.inertia, trace.bodies)
         if after > before * (1.0 + ENERGY_GAIN):
             raise EngineError(
                 f"energy gain: kinetic energy {before:.6g} J before the impact, {after:.6g} J after",
                 category="energy-gain",
             )
+
+
+def _energy(inertia: tuple[tuple[float, float], ...], states: tuple[BodyState, ...]) -> float:
+    """Kinetic energy, J, of bodies with (mass, moment of inertia) in the given states."""
+    return 0.5 * sum(m * (b.u * b.u + b.v * b.v) + i * b.omega * b.omega for (m, i), b in zip(inertia, states))
 
 
 def kinetic_energy(scene: Scene, states: tuple[BodyState, ...]) -> float:
