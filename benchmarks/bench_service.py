@@ -12,7 +12,7 @@ done in-process (no HTTP), in the same run:
 - ``/compare``: 8 requests in a row against the same 8 at once, and their ratio.
 
 Times are medians of repeats. ``--write`` stores the figures in
-``benchmarks/results/service.json`` and renders the table in README.md
+``benchmarks/service_results.json`` and renders the table in README.md
 between the ``service-bench`` markers (``tests/service/test_bench_readme.py``
 checks that the two agree).
 """
@@ -38,7 +38,7 @@ import numpy as np
 import orjson
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "results" / "service.json"
+RESULTS = ROOT / "benchmarks" / "service_results.json"
 README = ROOT / "README.md"
 START, END = "<!-- service-bench:start -->", "<!-- service-bench:end -->"
 
