@@ -53,7 +53,7 @@ class Client:
     def __init__(self, port: int) -> None:
         self.sock = socket.create_connection(("127.0.0.1", port))
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.buffer = b""
+        self.buffer = bytearray()  # grows in place: no quadratic copying of large answers
 
     def request(
         self, method: str, path: str, body: bytes = b"", content_type: str = "application/json"
@@ -65,13 +65,15 @@ class Client:
         self.sock.sendall(head + body)
         while b"\r\n\r\n" not in self.buffer:
             self._fill()
-        header, self.buffer = self.buffer.split(b"\r\n\r\n", 1)
-        lines = header.split(b"\r\n")
+        end = self.buffer.index(b"\r\n\r\n")
+        lines = bytes(self.buffer[:end]).split(b"\r\n")
+        del self.buffer[: end + 4]
         status = int(lines[0].split()[1])
         length = next(int(line.split(b":")[1]) for line in lines[1:] if line.lower().startswith(b"content-length"))
         while len(self.buffer) < length:
             self._fill()
-        payload, self.buffer = self.buffer[:length], self.buffer[length:]
+        payload = bytes(self.buffer[:length])
+        del self.buffer[:length]
         return status, payload
 
     def _fill(self) -> None:
