@@ -97,30 +97,35 @@ def test_a_declared_content_length_over_the_limit_is_refused_before_any_body_is_
             b"POST /solve HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
             + f"Content-Length: {10**9}\r\n\r\n".encode()
         )
-        reply = sock.recv(65536).decode()
-    assert reply.startswith("HTTP/1.1 413")
-    assert "IMPACTBENCH_MAX_BODY_BYTES" in reply
+        reply = b""
+        while chunk := sock.recv(65536):  # the server closes the connection after the answer
+            reply += chunk
+    assert reply.decode().startswith("HTTP/1.1 413")
+    assert "IMPACTBENCH_MAX_BODY_BYTES" in reply.decode()
 
 
 def test_a_chunked_body_is_refused_as_soon_as_it_passes_the_limit(live: Live) -> None:
+    """Chunks of 10 kB, each followed by a pause in which the answer may arrive: the 413 comes
+    within a chunk or two of the limit, long before the 100 x limit this client would send."""
     chunk = b"x" * 10_000
+    reply, sent = "", 0
     with socket.create_connection(("127.0.0.1", live.port), timeout=5) as sock:
         sock.sendall(
             b"POST /solve HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"
         )
-        sent = 0
-        try:
-            while sent < 100 * BODY_LIMIT:  # the server answers long before this
+        sock.settimeout(0.2)
+        while sent < 100 * BODY_LIMIT and not reply:
+            try:
                 sock.sendall(f"{len(chunk):x}\r\n".encode() + chunk + b"\r\n")
-                sent += len(chunk)
-                sock.settimeout(0.01)
-                try:
-                    reply = sock.recv(65536).decode()
-                    break
-                except TimeoutError:
-                    sock.settimeout(5)
-        except (BrokenPipeError, ConnectionResetError):
-            reply = ""
+            except (BrokenPipeError, ConnectionResetError):  # closed after answering: read the answer
+                pass
+            sent += len(chunk)
+            try:
+                reply = sock.recv(65536).decode()
+            except TimeoutError:
+                continue
+            except ConnectionResetError:
+                break
     assert reply.startswith("HTTP/1.1 413"), reply[:200]
     assert sent <= BODY_LIMIT + 2 * len(chunk)
 
