@@ -320,7 +320,7 @@ def main() -> None:
             "load_before": round(os.getloadavg()[0], 2),
             "solve": bench_solve(port, 2000 if args.quick else 5000, repeat),
             "batch": bench_batch(port, 100_000, repeat),
-            "compare": bench_compare(port, 8, max(1, repeat // 2)),
+            "compare": bench_compare(port, 8, 3 * repeat),  # a compare takes milliseconds: many repeats
         }
     finally:
         server.terminate()
