@@ -14,15 +14,8 @@ from fastapi.testclient import TestClient
 
 import impactbench as ib
 from impactbench.engines import engine_names
-from impactbench.service.app import create_app
 
-ROD = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
-REQUEST = {"body1": ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}
-
-
-@pytest.fixture(scope="module")
-def client() -> TestClient:
-    return TestClient(create_app())
+from .conftest import REQUEST, ROD
 
 
 def test_solve_returns_the_python_outcome(client: TestClient) -> None:
