@@ -831,7 +831,7 @@ def _after(body: Body3D, arm: Sequence[float], impulse: Array) -> State3D:
     return State3D(_vec(velocity), _vec(omega))
 
 
-def apply_impulse(scene: Scene3D, where: Contact3D, impulse: Sequence[float]) -> tuple[State3D, State3D]:
+def apply_impulse(scene: Scene3D, where: Contact3D, impulse: npt.ArrayLike) -> tuple[State3D, State3D]:
     """Both bodies' velocities (scene order) after ``impulse`` (world, N s) on body 1
     at the contact point and its opposite on body 2."""
     p = np.asarray(impulse, dtype=np.float64)
