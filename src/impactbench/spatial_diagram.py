@@ -56,7 +56,9 @@ def draw_spatial(solution: ContactSolution, *, mu: float, title: str | None = No
     return figure
 
 
-def save_spatial(solution: ContactSolution, target: str | os.PathLike[str], *, mu: float, title: str | None = None) -> Path:
+def save_spatial(
+    solution: ContactSolution, target: str | os.PathLike[str], *, mu: float, title: str | None = None
+) -> Path:
     """Draw ``solution`` and save it to ``target`` (format from the suffix: .svg, .png, .pdf)."""
     out = Path(target)
     draw_spatial(solution, mu=mu, title=title).savefig(out)

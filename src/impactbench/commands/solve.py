@@ -104,6 +104,22 @@ def _solve_impact(data: Any, law: str | None) -> tuple[dict[str, Any], Any]:
     return {**outcome.to_dict(), "frame": CONTACT_FRAME, "units": UNITS}, outcome
 
 
+def _solve_scene3d(data: Any, law: str | None, diagram: Path | None) -> dict[str, Any]:
+    """A 3-D scene (``"dimension": 3``): the exact impact by :func:`impactbench.spatial.solve_scene`."""
+    from ..scene3d import scene_from_dict
+    from ..spatial import LAWS_3D, solve_scene
+
+    if law is not None and law not in LAWS_3D:
+        raise ValueError(f"--law: a 3-D scene is solved under {', '.join(LAWS_3D)}, got {law!r}")
+    scene = scene_from_dict(data)
+    outcome = solve_scene(scene, law=law or "poisson")  # type: ignore[arg-type]
+    if diagram is not None:
+        from ..spatial_diagram import save_spatial
+
+        save_spatial(outcome.solution, diagram, mu=scene.mu, title=scene.name)
+    return {"scene": scene.name, **outcome.to_dict()}
+
+
 def _prepare_diagram(target: str) -> Path:
     """Check the diagram's suffix and make its folder, before anything is solved."""
     path = Path(target)
@@ -116,6 +132,11 @@ def _prepare_diagram(target: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     diagram = _prepare_diagram(args.diagram) if args.diagram else None
     data = read_document(args.file)
+    from ..scene3d import is_scene3d
+
+    if is_scene3d(data):
+        print_json(_solve_scene3d(data, args.law, diagram))
+        return 0
     is_scene = isinstance(data, dict) and "bodies" in data
     result, outcome = (_solve_scene if is_scene else _solve_impact)(data, args.law)
     if diagram is not None:
@@ -135,7 +156,9 @@ def add_commands(commands: Any) -> None:
         description=(
             "Solve one impact (body1, body2 in the contact frame) or one scene (bodies in the world frame) "
             "by Routh's method and print the outcome as JSON. A scene's answer gives 'truth' in the "
-            "contact frame and 'bodies' in the world frame; 'frames' and 'units' say so."
+            "contact frame and 'bodies' in the world frame; 'frames' and 'units' say so. A 3-D scene "
+            "(\"dimension\": 3) is solved by Keller's method: 'truth' holds the world impulse on body 1, "
+            "'bodies' each body's velocity and omega after the impact."
         ),
     )
     parser.add_argument("file", metavar="FILE|-", help="a .json or .toml file, or - for standard input")
