@@ -481,3 +481,17 @@ def test_to_dict_has_the_contract_fields():
     assert len(data["bodies"]) == 2 and data["bodies"][1] == {"velocity": [0.0, 0.0, 0.0], "omega": [0.0, 0.0, 0.0]}
     # Sphere on the ground, sticking: the 2/7 rule, P_t = -(2/7) m v_t0 with v_t0 = (1.1, 0.8) m/s.
     assert_close(data["truth"]["impulse"], [-2 / 7 * 1.1, -2 / 7 * 0.8, 3.0], 1e-15, 3.0)
+
+
+@pytest.mark.parametrize("seed", [0, 4, 8])
+def test_the_answer_turns_with_the_scene(seed):
+    """Turning a scene about the contact normal turns the exact impulse and changes nothing else
+    (the rotation probe's premise); tier 3 integrates the turned W, so this checks it too."""
+    scene, law = random_corner(seed)
+    angle = 0.9
+    out, turned = sp.solve_scene(scene, law=law), sp.solve_scene(s3.rotated_about_normal(scene, angle), law=law)
+    assert out.solution.tier == turned.solution.tier == 3 and out.regime == turned.regime
+    c, s = math.cos(angle), math.sin(angle)
+    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    assert_close(turned.impulse, Rz @ np.array(out.impulse), 1e-13, float(np.linalg.norm(out.impulse)))
+    assert turned.energy_loss == pytest.approx(out.energy_loss, rel=1e-12)

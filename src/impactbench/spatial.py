@@ -66,6 +66,8 @@ _SWITCH = 1e-2
 """Slip speed, as a fraction of the approach speed |v0|, below which tier 3 integrates in ln|v_t|."""
 _SLOWING = 1e-3
 """ln|v_t| is used while slip slows: s . dv_t/dp < -_SLOWING |dv_t/dp| (twice that to re-enter)."""
+_MAX_PHASES = 200
+"""Most integration phases (p, ln|v_t|, events) tier 3 runs before it gives up."""
 _STICK_DEPTH = 60.0
 """How far down in ln|v_t| tier 3 follows the slip before calling it stuck (e**-60 ~ 1e-26)."""
 
@@ -452,7 +454,9 @@ def _integrate(W: Array, v0: Array, e: float, mu: float, mu_s: float, law: str, 
     k.record(0.0, vt)
     stop: float | None = 0.0 if not np.any(vt) else None
     impulse: Array | None = None
-    while impulse is None and stop is None:
+    for _ in range(_MAX_PHASES):
+        if impulse is not None or stop is not None:
+            break
         if mode == "p":
             which, p, vt, work = _slide_in_p(k, p, vt, work)
         else:
@@ -467,6 +471,8 @@ def _integrate(W: Array, v0: Array, e: float, mu: float, mu_s: float, law: str, 
                 impulse = np.array([*k.tangential_impulse(vt, p), p])
         else:
             impulse = np.array([*k.tangential_impulse(vt, p), p])
+    if impulse is None and stop is None:
+        raise RuntimeError(f"slip switched between p and ln|v_t| more than {_MAX_PHASES} times")
     if impulse is None:
         assert stop is not None
         kind, impulse = _after_stop(k, stop, work, mu_s)
