@@ -218,7 +218,7 @@ def test_tier2_cube_corner_hit_in_its_diagonal_plane(mu):
 # ---------------------------------------------------------------------------
 
 TIER3_AGAINST_CLOSED_FORM = 1e-13
-"""Largest |P_tier3 - P_tier1,2| / |P| allowed; measured maximum over these 12 cases 7.8e-16."""
+"""Largest |P_tier3 - P_tier1,2| / |P| allowed; measured maximum over these 12 cases 6.7e-16."""
 
 
 @pytest.mark.parametrize("law", sp.LAWS_3D)
@@ -242,8 +242,8 @@ def test_tier3_agrees_with_the_closed_forms(scene, law):
 
 
 TIER3_AGAINST_REFERENCE = 1e-13
-"""Largest |P - P_ref| / |P_ref| allowed against the 30-digit values; measured maximum 2.4e-15
-(p_stick: 9.3e-15) with DOP853 at rtol 1e-13."""
+"""Largest |P - P_ref| / |P_ref| allowed against the 30-digit values; measured maximum 2.1e-15
+(p_stick: 9.5e-15) with DOP853 at rtol 1e-13."""
 
 
 @pytest.mark.parametrize("case", REFERENCE["cases"], ids=[c["name"] for c in REFERENCE["cases"]])

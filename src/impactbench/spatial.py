@@ -280,16 +280,31 @@ class _Keller:
         self.work_c = 0.0  # work of the normal impulse in compression, J (< 0)
         self.evaluations = 0
         self.rows: list[Array] = []
+        # Plain floats for the right-hand sides (numpy's small-array overhead dominates there):
+        # dv_t/dp = b - mu A s, and v_n = n0 + n . v_t + n_p p (P_t eliminated through W_tt^-1).
+        (self._a11, self._a12), (self._a21, self._a22) = self.Wtt.tolist()
+        self._b1, self._b2 = self.Wtn.tolist()
+        m = self.Wnt @ self.Wtt_inv
+        self._n1, self._n2 = m.tolist()
+        self._n0 = float(v0[2] - m @ v0[:2])
+        self._np = float(self.Wnn - m @ self.Wtn)
+
+    def _rate(self, s1: float, s2: float) -> tuple[float, float]:
+        mu = self.mu
+        return self._b1 - mu * (self._a11 * s1 + self._a12 * s2), self._b2 - mu * (self._a21 * s1 + self._a22 * s2)
+
+    def _vn(self, vt1: float, vt2: float, p: float) -> float:
+        return self._n0 + self._n1 * vt1 + self._n2 * vt2 + self._np * p
 
     def slip_rate(self, s: Array) -> Array:
         """dv_t/dp while sliding along the unit direction s."""
-        return self.Wtn - self.mu * self.Wtt @ s
+        return np.array(self._rate(float(s[0]), float(s[1])))
 
     def tangential_impulse(self, vt: Array, p: float) -> Array:
         return self.Wtt_inv @ (vt - self.v0[:2] - self.Wtn * p)
 
     def normal_velocity(self, vt: Array, p: float) -> float:
-        return float(self.v0[2] + self.Wnt @ self.tangential_impulse(vt, p) + self.Wnn * p)
+        return self._vn(float(vt[0]), float(vt[1]), p)
 
     def end_of_restitution(self, p: float, vn: float, work: float) -> float:
         """Zero (crossing upwards) where the law ends the impact; compression must be over."""
@@ -300,11 +315,13 @@ class _Keller:
             return vn + self.e * self.v0[2]
         return work - (1.0 - self.e**2) * self.work_c
 
-    def slowing(self, s: Array, margin: float) -> float:
+    def slowing(self, s: Array | tuple[float, float], margin: float) -> float:
         """s . dv_t/dp + margin G, G = |W_tn| + mu |W_tt| the scale of dv_t/dp: negative while
         slip slows by more than the margin (near the stick threshold dv_t/dp itself is small,
         slip creeps, and p is the better variable)."""
-        return float(s @ self.slip_rate(s)) + margin * self.rate_scale
+        s1, s2 = float(s[0]), float(s[1])
+        g1, g2 = self._rate(s1, s2)
+        return s1 * g1 + s2 * g2 + margin * self.rate_scale
 
     def record(self, p: float, vt: Array) -> None:
         self.rows.append(np.array([p, *self.tangential_impulse(vt, p), *vt, self.normal_velocity(vt, p)]))
@@ -314,20 +331,22 @@ class _Keller:
     def rhs_p(self, p: float, y: Array) -> Array:
         """y = (v_t1, v_t2, work); independent variable p."""
         self.evaluations += 1
-        vt = y[:2]
-        g = self.slip_rate(vt / math.hypot(*vt))
-        return np.array([g[0], g[1], self.normal_velocity(vt, p)])
+        vt1, vt2 = float(y[0]), float(y[1])
+        r = math.hypot(vt1, vt2)
+        g1, g2 = self._rate(vt1 / r, vt2 / r)
+        return np.array([g1, g2, self._vn(vt1, vt2, p)])
 
     def rhs_u(self, u: float, y: Array) -> Array:
         """y = (phi, p, work); independent variable u = ln|v_t|."""
         self.evaluations += 1
-        phi, p = y[0], y[1]
-        s = np.array([math.cos(phi), math.sin(phi)])
-        g = self.slip_rate(s)
-        along = float(s @ g)
-        across = float(s[0] * g[1] - s[1] * g[0])
-        dp = math.exp(u) / along
-        return np.array([across / along, dp, self.normal_velocity(math.exp(u) * s, p) * dp])
+        phi, p = float(y[0]), float(y[1])
+        s1, s2 = math.cos(phi), math.sin(phi)
+        g1, g2 = self._rate(s1, s2)
+        along = s1 * g1 + s2 * g2
+        across = s1 * g2 - s2 * g1
+        r = math.exp(u)
+        dp = r / along
+        return np.array([across / along, dp, self._vn(r * s1, r * s2, p) * dp])
 
 
 def _event(function: Any, direction: float) -> Any:
@@ -377,10 +396,11 @@ def _slide_in_log_slip(k: _Keller, p: float, vt: Array, work: float) -> tuple[st
     u0 = math.log(math.hypot(*vt))
 
     def state(t: float, y: Array) -> tuple[float, float, float]:
-        return y[1], k.normal_velocity(math.exp(t) * np.array([math.cos(y[0]), math.sin(y[0])]), y[1]), y[2]
+        r = math.exp(t)
+        return y[1], k._vn(r * math.cos(y[0]), r * math.sin(y[0]), y[1]), y[2]
 
     def slowing(t: float, y: Array) -> float:
-        return k.slowing(np.array([math.cos(y[0]), math.sin(y[0])]), _SLOWING)
+        return k.slowing((math.cos(y[0]), math.sin(y[0])), _SLOWING)
 
     phi0 = math.atan2(vt[1], vt[0])
     if slowing(u0, np.array([phi0])) >= 0.0:
