@@ -495,3 +495,38 @@ def test_the_answer_turns_with_the_scene(seed):
     Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     assert_close(turned.impulse, Rz @ np.array(out.impulse), 1e-13, float(np.linalg.norm(out.impulse)))
     assert turned.energy_loss == pytest.approx(out.energy_loss, rel=1e-12)
+
+
+def test_a_free_pair_keeps_its_momentum():
+    """A sphere falling on a tilted free capsule, off any symmetry plane: linear momentum of the
+    pair and the angular momentum of each body about the contact point are kept to rounding."""
+    tilt = 0.4
+    capsule = Body3D(
+        Capsule(0.5, 0.04),
+        mass=2.0,
+        position=(0.0, 0.0, 0.0),
+        orientation=about_y(tilt),
+        velocity=(0.1, -0.2, 0.3),
+        omega=(0.5, 1.0, -0.3),
+    )
+    # The sphere's centre 0.09 m above a point of the capsule's axis, along the axis's normal in x-z.
+    axis_point = np.array([0.1 * math.cos(tilt), 0.0, -0.1 * math.sin(tilt)])
+    up = np.array([math.sin(tilt), 0.0, math.cos(tilt)])
+    sphere = Body3D(
+        Sphere(0.05),
+        mass=0.7,
+        position=tuple(axis_point + 0.09 * up),
+        velocity=(0.4, 0.6, -2.0),
+        omega=(2.0, -3.0, 1.0),
+    )
+    scene = Scene3D("pair", (sphere, capsule), e=0.6, mu=0.4)
+    out = sp.solve_scene(scene, law="stronge")
+    assert out.solution.tier == 3
+    point = out.contact.point
+    momentum0 = sum(b.mass * np.asarray(b.velocity) for b in scene.bodies)
+    momentum1 = sum(b.mass * np.asarray(s.velocity) for b, s in zip(scene.bodies, out.bodies))
+    assert_close(momentum1, momentum0, 1e-14, 2.0)
+    for body, state in zip(scene.bodies, out.bodies):
+        before = angular_momentum_about(body, s3.State3D(body.velocity, body.omega), point)
+        assert_close(angular_momentum_about(body, state, point), before, 1e-14, 1.0)
+    assert out.solution.velocity_end[2] > 0.0 and out.energy_loss > 0.0
