@@ -37,8 +37,7 @@ def corner_scene(name: str, q: tuple[float, ...], velocity, omega, *, mu: float,
     """A box of 1.7 kg on one corner, lifted so that the corner touches the ground."""
     q_ = np.asarray(q) / np.linalg.norm(q)
     body = s3.Body3D(s3.Box(size), mass=1.7, orientation=tuple(map(float, q_)), velocity=velocity, omega=omega)
-    low = s3._lowest_point(body, "bodies[0]")
-    body = s3.Body3D(body.shape, body.mass, (0.0, 0.0, -float(low[2])), body.orientation, velocity, omega)
+    body = s3.placed_on_ground(body)
     return s3.Scene3D(name, (body, s3.Body3D(s3.Ground())), e=e, mu=mu)
 
 

@@ -313,12 +313,20 @@ def random_scene(rng: np.random.Generator) -> Scene3D:
         omega=tuple(rng.normal(size=3)),
         inertia=(0.01, 0.013, 0.016),
     )
-    # Lift it so its lowest corner touches the ground.
-    where = s3._lowest_point(body, "bodies[0]")
-    body = Body3D(
-        body.shape, body.mass, (0.1, 0.2, -float(where[2])), body.orientation, body.velocity, body.omega, body.inertia
-    )
-    return Scene3D("random", (Body3D(Ground()), body), e=0.5, mu=0.3)
+    return Scene3D("random", (Body3D(Ground()), s3.placed_on_ground(body, 0.1, 0.2)), e=0.5, mu=0.3)
+
+
+def test_placed_on_ground_touches_at_one_point():
+    """The cube on its corner (above): the centre ends sqrt(3) a over the given (x, y)."""
+    a, angle = 0.05, math.acos(1 / math.sqrt(3))
+    s = math.sin(angle / 2) / math.sqrt(2)
+    cube = Body3D(Box((2 * a, 2 * a, 2 * a)), mass=1.0, orientation=(math.cos(angle / 2), -s, s, 0.0))
+    placed = s3.placed_on_ground(cube, 0.3, -0.4)
+    np.testing.assert_allclose(placed.position, (0.3, -0.4, math.sqrt(3) * a), rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="rests on an edge or face"):
+        s3.placed_on_ground(Body3D(Box((0.1, 0.1, 0.1)), mass=1.0))
+    with pytest.raises(ValueError, match="the ground cannot be placed"):
+        s3.placed_on_ground(Body3D(Ground()))
 
 
 @pytest.mark.parametrize("seed", range(5))

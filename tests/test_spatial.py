@@ -28,9 +28,9 @@ def about_y(angle: float) -> tuple[float, float, float, float]:
 
 def on_ground(shape: Any, orientation, velocity, omega, *, e=0.5, mu=0.3, mu_static=None, inertia=None) -> Scene3D:
     """The shape lifted so that its lowest point touches the ground z = 0, cg over the origin."""
-    body = Body3D(shape, mass=1.3, orientation=orientation, velocity=velocity, omega=omega, inertia=inertia)
-    low = s3._lowest_point(body, "bodies[0]")
-    body = Body3D(shape, 1.3, (0.0, 0.0, -float(low[2])), orientation, velocity, omega, inertia)
+    body = s3.placed_on_ground(
+        Body3D(shape, 1.3, orientation=orientation, velocity=velocity, omega=omega, inertia=inertia)
+    )
     return Scene3D("test", (body, GROUND), e=e, mu=mu, mu_static=mu_static)
 
 

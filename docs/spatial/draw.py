@@ -23,17 +23,15 @@ def corner() -> s3.Scene3D:
         velocity=(0.5, 0.3, -1.0),
         omega=(0.2, -0.4, 0.3),
     )
-    low = s3._lowest_point(body, "bodies[0]")
-    body = s3.Body3D(body.shape, 1.7, (0.0, 0.0, -float(low[2])), body.orientation, body.velocity, body.omega)
-    return s3.Scene3D("box corner", (body, s3.Body3D(s3.Ground())), e=0.5, mu=0.6)
+    return s3.Scene3D("box corner", (s3.placed_on_ground(body), s3.Body3D(s3.Ground())), e=0.5, mu=0.6)
 
 
 def main() -> None:
-    for name, scene in (("corner-sticking", corner()),):
+    sticking = corner()
+    sliding = s3.Scene3D("box corner", sticking.bodies, e=0.5, mu=0.3)
+    for name, scene in (("corner-sticking", sticking), ("corner-sliding", sliding)):
         out = solve_scene(scene)
         save_spatial(out.solution, HERE / f"{name}.png", mu=scene.mu, title=f"{scene.name}: mu = {scene.mu}")
-    sliding = s3.Scene3D("box corner", corner().bodies, e=0.5, mu=0.3)
-    save_spatial(solve_scene(sliding).solution, HERE / "corner-sliding.png", mu=0.3, title="box corner: mu = 0.3")
 
 
 if __name__ == "__main__":

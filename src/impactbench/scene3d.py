@@ -61,6 +61,7 @@ __all__ = [
     "is_scene3d",
     "kinetic_energy",
     "load_scene",
+    "placed_on_ground",
     "principal_inertia",
     "rotated_about_normal",
     "rotation_matrix",
@@ -651,6 +652,16 @@ def _lowest_point(body: Body3D, where: str) -> Array:
         raise ValueError(f"{where}: the cylinder stands on an end face: a face contact, not a single point of impact")
     end = centre - math.copysign(0.5 * shape.length, axis[2]) * axis
     return end - shape.radius * across / np.linalg.norm(across)
+
+
+def placed_on_ground(body: Body3D, x: float = 0.0, y: float = 0.0) -> Body3D:
+    """``body`` moved so that its cg is over (x, y) and its unique lowest point touches z = 0
+    (ValueError, as :func:`contact` gives, for an edge, face or line on the ground)."""
+    _check_body(body, "body")
+    if body.is_ground:
+        raise ValueError("body: the ground cannot be placed on the ground")
+    low = _lowest_point(replace(body, position=(0.0, 0.0, 0.0)), "body")
+    return replace(body, position=(float(x), float(y), -float(low[2])))
 
 
 def _closest_on_segment(p: Array, a: Array, b: Array) -> Array:
