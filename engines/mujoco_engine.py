@@ -439,6 +439,8 @@ class MujocoEngine(EngineBase[_Built]):
     """
 
     name = "mujoco"
+    SPATIAL = "impactbench.engines.mujoco3d_engine:Mujoco3DEngine"
+    """The 3-D replay (:mod:`impactbench.engine3d`)."""
     PARAMS = SCHEMA
     LIMITS = Limits(min_size=1e-5, max_size=1e4, min_mass=1e-12, max_mass=1e12, max_speed=1e4)
     """Measured with the accurate preset (docs/engines/mujoco.md): a sliding sphere of

@@ -314,6 +314,8 @@ class PybulletEngine(EngineBase[_World]):
     """
 
     name = "pybullet"
+    SPATIAL = "impactbench.engines.pybullet3d_engine:Pybullet3DEngine"
+    """The 3-D replay (:mod:`impactbench.engine3d`)."""
     PARAMS = SCHEMA
     LIMITS = Limits(min_size=1e-4, max_size=1e4, min_mass=1e-12, max_mass=1e9, max_speed=1e4)
     """Measured with the accurate preset (docs/engines/pybullet.md): a sliding sphere
