@@ -28,6 +28,7 @@ __all__ = ["COMMANDS", "main"]
 COMMANDS: tuple[str, ...] = (
     "impactbench.commands.solve",
     "impactbench.commands.compare",
+    "impactbench.commands.probe",
     "impactbench.commands.scenarios",
     "impactbench.commands.bench",
     "impactbench.commands.serve",

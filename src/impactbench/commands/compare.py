@@ -15,7 +15,11 @@ DEFAULT_ENGINES = "pymunk,pybullet,mujoco"
 
 def run(args: argparse.Namespace) -> int:
     from ..compare import compare, format_table, load_target
+    from .probe import run_compare3d, scene3d_target
 
+    scene3d = scene3d_target(args.target)
+    if scene3d is not None:
+        return run_compare3d(args, scene3d)
     scene = load_target(args.target)
     result = compare(scene, engines=args.engines, preset=args.preset)
     if args.json:
@@ -43,7 +47,10 @@ def add_commands(commands: Any) -> None:
         help="engines to replay in, comma-separated",
     )
     parser.add_argument(
-        "--preset", default="default", choices=("default", "accurate"), help="each engine's settings preset"
+        "--preset",
+        default="default",
+        choices=("default", "accurate"),
+        help="each engine's settings preset (a 3-D scene also takes engines as name:preset)",
     )
     add_json_flag(parser, "print one JSON object (scene, truth, model, engines) instead of a table")
     parser.set_defaults(run=run)
