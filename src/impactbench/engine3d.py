@@ -154,8 +154,8 @@ class Spatial(abc.ABC):
     def run(self, world: Any, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Trace3D:
         """The stepping loop with its readout (the planar rules, 3-D quantities)."""
 
-    def release(self, world: Any) -> None:
-        """Free a world's engine resources."""
+    def release(self, world: Any) -> None:  # noqa: B027 - optional, like EngineBase.release
+        """Free a world's engine resources (optional; nothing by default)."""
 
     def replay3d(self, scene: s3.Scene3D, settings: Settings | str | None = None) -> Replay3D:
         """Play the scene's impact; ``settings`` a Settings or a preset name (None: ``default``)."""

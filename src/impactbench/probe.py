@@ -96,7 +96,9 @@ class ProbeResult:
         }
 
 
-def _engine_spread(label: str, scene: s3.Scene3D, scenes: Sequence[s3.Scene3D], angles: Sequence[float], preset: str) -> EngineSpread:
+def _engine_spread(
+    label: str, scene: s3.Scene3D, scenes: Sequence[s3.Scene3D], angles: Sequence[float], preset: str
+) -> EngineSpread:
     answers = []
     for turned in scenes:
         answer = replay_named(label, turned, preset)

@@ -39,7 +39,9 @@ def box_corner() -> s3.Scene3D:
     symmetry plane: the general (tier 3) impact."""
     half = math.radians(20.0) / 2
     tilt = (math.cos(half), math.sin(half) * 0.6, math.sin(half) * 0.8, 0.0)
-    body = s3.Body3D(s3.Box((0.2, 0.1, 0.05)), mass=1.0, orientation=tilt, velocity=(0.7, 0.4, -1.0), omega=(1.0, -2.0, 3.0))
+    body = s3.Body3D(
+        s3.Box((0.2, 0.1, 0.05)), mass=1.0, orientation=tilt, velocity=(0.7, 0.4, -1.0), omega=(1.0, -2.0, 3.0)
+    )
     lowest = min(
         (s3.rotation_matrix(tilt) @ [sx * 0.1, sy * 0.05, sz * 0.025])[2]
         for sx in (-1, 1)
@@ -49,5 +51,8 @@ def box_corner() -> s3.Scene3D:
     from dataclasses import replace
 
     return s3.Scene3D(
-        name="box-corner", bodies=(replace(body, position=(0.0, 0.0, -float(lowest))), s3.Body3D(s3.Ground())), e=0.5, mu=0.3
+        name="box-corner",
+        bodies=(replace(body, position=(0.0, 0.0, -float(lowest))), s3.Body3D(s3.Ground())),
+        e=0.5,
+        mu=0.3,
     )

@@ -46,7 +46,9 @@ def test_cone_friction_gives_the_closed_form_in_every_direction(bullet3d, preset
         velocity, omega = replay.bodies[0].velocity, replay.bodies[0].omega
         assert pn == pytest.approx(1.5, rel=1e-12)
         assert math.hypot(velocity[0], velocity[1]) == pytest.approx(1.55, rel=1e-12)
-        assert math.hypot(omega[0], omega[1]) == pytest.approx(0.45 * SPHERE_RADIUS / (0.4 * SPHERE_RADIUS**2), rel=1e-12)
+        assert math.hypot(omega[0], omega[1]) == pytest.approx(
+            0.45 * SPHERE_RADIUS / (0.4 * SPHERE_RADIUS**2), rel=1e-12
+        )
 
 
 def test_without_the_cone_friction_is_a_box_aligned_with_the_world_axes(bullet3d):
@@ -72,7 +74,11 @@ def test_capsule_along_local_x(bullet3d):
     orientation = (math.cos(half), 0.0, math.sin(half), 0.0)
     cg_height = 0.5 * length * math.sin(math.radians(30.0)) + radius
     body = s3.Body3D(
-        s3.Capsule(length, radius), mass=1.0, position=(0.0, 0.0, cg_height), orientation=orientation, velocity=(0.5, 0.2, -1.0)
+        s3.Capsule(length, radius),
+        mass=1.0,
+        position=(0.0, 0.0, cg_height),
+        orientation=orientation,
+        velocity=(0.5, 0.2, -1.0),
     )
     scene = s3.Scene3D("capsule", (body, s3.Body3D(s3.Ground())), e=0.5, mu=0.3)
     replay = bullet3d.replay3d(scene, "accurate-cone-friction")

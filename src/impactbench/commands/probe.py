@@ -7,6 +7,7 @@ Engines are named ``name`` (under ``--preset``) or ``name:preset``
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -57,8 +58,10 @@ def angle_list(text: str) -> tuple[float, ...]:
     try:
         angles = tuple(float(a) for a in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"angles must be numbers in degrees separated by commas, got {text!r}")
-    if len(angles) < 2 or not all(abs(a) < float("inf") for a in angles):
+        raise argparse.ArgumentTypeError(
+            f"angles must be numbers in degrees separated by commas, got {text!r}"
+        ) from None
+    if len(angles) < 2 or not all(math.isfinite(a) for a in angles):
         raise argparse.ArgumentTypeError(f"at least two finite angles are needed, got {text!r}")
     return angles
 
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
 
     scene = scene3d_target(args.target)
     if scene is None:
-        raise ValueError(f"{args.target}: not a 3-D scene file (a .json or .toml scene with \"dimension\": 3)")
+        raise ValueError(f'{args.target}: not a 3-D scene file (a .json or .toml scene with "dimension": 3)')
     result = probe(scene, args.engines, args.angles, args.preset)
     if args.json:
         print_json(result.to_dict())
