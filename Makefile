@@ -10,7 +10,7 @@ LOCK   := requirements.lock
 OUT    ?= results
 UV_ARGS ?=
 
-.PHONY: install lock test lint figures bench bench-speed clean
+.PHONY: install lock test lint figures spreads bench bench-speed clean
 
 install: $(STAMP)
 
@@ -42,6 +42,10 @@ lint: $(STAMP)
 # Redraw the impulse diagrams of docs/equations.md (docs/figures/*.svg).
 figures: $(STAMP)
 	$(BIN)/python docs/figures/draw.py
+
+# Measure the rotation probe's spreads into docs/spatial-engines.md.
+spreads: $(STAMP)
+	$(BIN)/python docs/spatial/spreads.py
 
 bench: $(STAMP)
 	$(BIN)/impactbench bench --quick --out $(OUT)

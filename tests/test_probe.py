@@ -129,3 +129,15 @@ def test_compare_takes_a_3d_scene(tmp_path, capsys):
     assert out["engines"]["pymunk"] == {"error": PLANAR}
     assert out["engines"]["pybullet"]["errors"]["velocity"] < 1e-9  # the closed form, tests/engines/test_3d_pybullet.py
     assert out["engines"]["mujoco"]["bodies"][1] == {"velocity": [0.0, 0.0, 0.0], "omega": [0.0, 0.0, 0.0]}
+
+
+def test_the_documented_spreads_are_a_fresh_measurement():
+    """docs/spatial-engines.md's table is what ``make spreads`` measures now."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "spatial" / "spreads.py"
+    spec = importlib.util.spec_from_file_location("spreads", path)
+    assert spec is not None and spec.loader is not None
+    spreads = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(spreads)
+    assert spreads.main(["--check"]) == 0, "run `make spreads` and commit docs/spatial-engines.md"
