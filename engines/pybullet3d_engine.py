@@ -80,13 +80,16 @@ class Pybullet3DEngine(Spatial):
     name = "pybullet"
     PARAMS = SCHEMA
 
+    def __init__(self) -> None:
+        self._planar = PybulletEngine()
+
     @property
     def version(self) -> str:
-        return PybulletEngine().version
+        return self._planar.version
 
     def presets(self) -> Mapping[str, Settings]:
         """The planar adapter's presets plus ``default-cone-friction`` and ``accurate-cone-friction``."""
-        presets = dict(PybulletEngine().presets())
+        presets = dict(self._planar.presets())
         for name in ("default", "accurate"):
             base = presets[name]
             presets[f"{name}-cone-friction"] = replace(
