@@ -14,7 +14,7 @@ from impactbench.compare3d import compare3d, replay_named
 from impactbench.engine3d import PLANAR
 from impactbench.probe import probe, turned_back
 
-from .engines.scenes3d import SPHERE_MASS, box_corner, sliding_sphere
+from .engines.scenes3d import SPHERE_MASS, box_corner, sliding_sphere, two_spheres
 
 ROUNDING = 1e-13
 """Bound on the exact solver's spread, over C0: the closed form and the turn cost a
@@ -141,3 +141,15 @@ def test_the_documented_spreads_are_a_fresh_measurement():
     spreads = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(spreads)
     assert spreads.main(["--check"]) == 0, "run `make spreads` and commit docs/spatial-engines.md"
+
+
+@pytest.mark.parametrize(("label", "bound"), [("pybullet:accurate-cone-friction", 1e-12), ("mujoco:accurate", 5e-7)])
+def test_two_free_spheres_replay_to_the_exact_answer(label, bound):
+    """Two free spinning spheres whose contact sticks (tests/engines/scenes3d.py): the
+    accurate presets land on the spatial solver's answer, both bodies moving. Bounds:
+    PyBullet's exact one-step solve (measured 1.5e-16, bound at 1e-12 for rounding
+    across platforms); MuJoCo's recorded planar sticking bound 5e-7 (the adapter's
+    ACCURACY, measured 1.0e-7 here)."""
+    comparison = compare3d(two_spheres(), [label]).to_dict()
+    assert comparison["truth"]["regime"] == "sticking"
+    assert comparison["engines"][label]["errors"]["velocity"] < bound

@@ -56,3 +56,15 @@ def box_corner() -> s3.Scene3D:
         e=0.5,
         mu=0.3,
     )
+
+
+def two_spheres() -> s3.Scene3D:
+    """Two free spheres (1 kg and 2 kg, r 0.1 m), spinning, one above the other;
+    the contact sticks (the spatial solver's tier 1)."""
+    upper = s3.Body3D(
+        s3.Sphere(0.1), mass=1.0, position=(0.0, 0.0, 0.2), velocity=(0.5, 0.2, -1.0), omega=(1.0, 2.0, 0.0)
+    )
+    lower = s3.Body3D(
+        s3.Sphere(0.1), mass=2.0, position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.5), omega=(0.0, 0.0, 3.0)
+    )
+    return s3.Scene3D(name="two-spheres", bodies=(upper, lower), e=0.5, mu=0.3)
