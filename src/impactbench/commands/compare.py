@@ -13,7 +13,11 @@ __all__ = ["add_commands", "run"]
 
 def run(args: argparse.Namespace) -> int:
     from ..compare import compare, format_table, load_settings, load_target
+    from .probe import run_compare3d, scene3d_target
 
+    scene3d = scene3d_target(args.target)
+    if scene3d is not None:
+        return run_compare3d(args, scene3d)
     scene = load_target(args.target)
     settings = load_settings(args.settings) if args.settings else None
     result = compare(scene, engines=args.engines, preset=args.preset, settings=settings)
@@ -44,7 +48,10 @@ def add_commands(commands: Any) -> None:
         help="engines to replay in, comma-separated; every registered engine unless given",
     )
     parser.add_argument(
-        "--preset", default="default", choices=("default", "accurate"), help="each engine's settings preset"
+        "--preset",
+        default="default",
+        choices=("default", "accurate"),
+        help="each engine's settings preset (a 3-D scene also takes engines as name:preset)",
     )
     parser.add_argument(
         "--settings",
