@@ -16,7 +16,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_commands(commands: Any) -> None:
-    parser = commands.add_parser("serve", help="run the HTTP service (OpenAPI at /openapi.json; limits from IMPACTBENCH_* variables, docs/http.md)")
+    parser = commands.add_parser(
+        "serve",
+        help="run the HTTP service (OpenAPI at /openapi.json; limits from IMPACTBENCH_* variables, docs/http.md)",
+    )
     parser.add_argument("--host", default="127.0.0.1", help="address to listen on")
     parser.add_argument("--port", type=int, default=8000, help="TCP port to listen on")
     parser.set_defaults(run=run)
