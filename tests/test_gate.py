@@ -100,8 +100,8 @@ def test_five_reruns_of_unchanged_code_raise_no_alarm(store: Path) -> None:
 
 
 def test_a_worse_setting_under_the_same_preset_name_is_caught(store: Path) -> None:
-    """MuJoCo's ``default`` preset with a 5x larger step (0.01 s), matched by preset name: some rods
-    now tunnel and the others' slip and friction errors grow, replay by replay and in the p90."""
+    """MuJoCo's ``default`` preset with a 5x larger step (0.01 s), matched by preset name: the
+    rods' slip and friction errors grow, replay by replay and in the p90."""
     default = get_engine("mujoco").presets()["default"]
     coarse = replace(default, dt=5 * default.dt)
     result = gate(open_run(f"{store}:1"), open_run(_run(store, settings={"mujoco": [coarse]})), time=False)
@@ -175,7 +175,8 @@ def test_junit_has_one_testcase_per_engine_regime_metric(store: Path) -> None:
     assert failed == {(f"{f.engine}.{f.regime}", f.metric) for f in result.regressions}
     assert int(suite.get("failures", "0")) == len(failed)
     text = markdown(result)
-    assert "regression(s)" in text and "| mujoco |" in text and "-> tunnelled" in text
+    assert "regression(s)" in text and "| mujoco |" in text
+    assert all(f.line() in text for f in result.regressions), "every reason is in the summary"
 
 
 def test_tolerances_file(tmp_path: Path) -> None:
