@@ -8,23 +8,30 @@ numbers measured in the same run. See ``benchmarks/README.md``.
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
 import math
+import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
+from solver_tables import RESULTS, text
 
 import impactbench as ib
 import impactbench.batch as batch_module
 from impactbench.batch import solve_batch
 
 INF = math.inf
-BYTES_PER_IMPACT = 200
-"""Bytes read and written per impact assumed for the bandwidth figure (17 float64 in, ~12 out)."""
+SCHEMA = 1
+KEEP_RUNS = 3
 KEYS = ("m1", "k1", "x1", "y1", "u1", "v1", "w1", "m2", "k2", "x2", "y2", "u2", "v2", "w2")
 
 # A mix of single impacts, two of each regime; one free body pair per regime.
@@ -40,6 +47,16 @@ CASES: list[tuple[str, dict[str, float], dict[str, float], float, float]] = [
     ("reversal", {"mass": 1.0, "k": 0.289, "x": 0.45, "y": 0.1, "u": 0.2, "v": -2.0},
      {"mass": 5.0, "k": 0.3, "x": -0.05, "y": 0.2, "v": 0.2}, 0.9, 0.05),
 ]  # fmt: skip
+
+
+class Result(NamedTuple):
+    """One measured line: ``value`` in ``unit`` ("s", "1/s", "B/s", "x" for a ratio, "" for a fraction)."""
+
+    section: str
+    key: str
+    label: str
+    value: float
+    unit: str
 
 
 def median_seconds(fn: Callable[[], Any], repeat: int) -> float:
@@ -228,7 +245,7 @@ def max_scaled_error(kw: dict[str, np.ndarray], ref: dict[str, np.ndarray], got:
 # ------------------------------------------------------------------ runs
 
 
-def scalar_section(repeat: int, passes: int) -> list[tuple[str, str, str]]:
+def scalar_section(repeat: int, passes: int) -> list[Result]:
     cases = []
     for label, d1, d2, e, mu in CASES:
         b1 = ib.Body(**d1)
@@ -262,23 +279,22 @@ def scalar_section(repeat: int, passes: int) -> list[tuple[str, str, str]]:
     one = {k: v[0] for k, v in batch_inputs(1).items()}
     t_one = median_seconds(lambda: solve_batch(**one), repeat * 20)
     return [
-        ("scalar", "solve(), per call (6-case mix, poisson)", f"{t_solve * 1e6:.2f} us"),
-        ("scalar", "bare-float closed form, per call", f"{t_bare * 1e6:.2f} us"),
-        ("scalar", "ratio solve / bare (target <= 10x)", f"{t_solve / t_bare:.1f}x"),
-        ("scalar", "solve() <= 10 us target", "met" if t_solve <= 10e-6 else "NOT met"),
-        ("scalar", "solve_batch() on 1 row, per call", f"{t_one * 1e6:.2f} us"),
+        Result("scalar", "solve", "solve(), per call (6-case mix, poisson)", t_solve, "s"),
+        Result("scalar", "bare", "bare-float closed form, per call", t_bare, "s"),
+        Result("scalar", "solve_over_bare", "ratio solve / bare (target <= 10x)", t_solve / t_bare, "x"),
+        Result("scalar", "batch_one_row", "solve_batch() on 1 row, per call", t_one, "s"),
     ]
 
 
-def first_call() -> list[tuple[str, str, str]]:
+def first_call() -> list[Result]:
     """Time of the first solve_batch call: numba import and kernel compile or cache load."""
     t0 = time.perf_counter()
     solve_batch(m1=1.0, k1=1.0, v1=-1.0, m2=INF, k2=1.0, e=0.5, mu=0.3)
     t = time.perf_counter() - t0
-    return [("batch", "first call: numba import + compile/cache load (excluded)", f"{t * 1e3:.0f} ms")]
+    return [Result("batch", "first_call", "first call: numba import + compile/cache load (excluded)", t, "s")]
 
 
-def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
+def batch_section(n: int, repeat: int) -> list[Result]:
     kw = batch_inputs(n)
     args = [kw[k] for k in KEYS] + [kw["e"], kw["mu"], kw["mu_static"]]
 
@@ -304,43 +320,77 @@ def batch_section(n: int, repeat: int) -> list[tuple[str, str, str]]:
         law: median_seconds(lambda law=law: solve_batch(**kw, law=law), max(3, repeat // 2)) for law in ib.LAWS[1:]
     }
 
-    # Bandwidth: copy as many bytes as the batch is assumed to move (read + write).
-    src = np.ones(n * BYTES_PER_IMPACT // 16)
+    # Bandwidth: copy as many bytes as the batch moves (read + write).
+    moved = bytes_per_impact(kw, warm)
+    src = np.ones(n * moved // 16)
     dst = np.empty_like(src)
     np.copyto(dst, src)
     t_copy = median_seconds(lambda: np.copyto(dst, src), repeat)
     bandwidth = 2 * src.nbytes / t_copy
     rate = n / t_batch
-    achieved = rate * BYTES_PER_IMPACT
     threads = numba.get_num_threads()
     rows = [
-        (
-            "batch",
-            "rows per call; regime mix sliding/sticking/reversal",
-            f"{n:.0e}; {mix[0]:.2f}/{mix[1]:.2f}/{mix[2]:.2f}",
-        ),
-        ("batch", f"solve_batch poisson ({threads} threads), throughput", f"{rate:.3g} impacts/s"),
-        ("batch", "solve_batch poisson, 1 thread, throughput", f"{n / t_serial:.3g} impacts/s"),
-        ("batch", "  parallel speed-up over 1 thread", f"{t_serial / t_batch:.2f}x"),
-        ("batch", "plain numpy np.where closed form, throughput", f"{n / t_numpy:.3g} impacts/s"),
-        ("batch", "  agreement numpy vs solve_batch (scaled)", f"{err:.1e}"),
-        ("batch", "ratio solve_batch / numpy (target >= 4x)", f"{t_numpy / t_batch:.1f}x"),
-        ("batch", "  same, 1 thread", f"{t_numpy / t_serial:.1f}x"),
+        Result("batch", "rows", f"rows per call ({n:.0e}); fraction sliding", mix[0], ""),
+        Result("batch", "sticking", "  fraction sticking", mix[1], ""),
+        Result("batch", "reversal", "  fraction reversal", mix[2], ""),
+        Result("batch", "batch", f"solve_batch poisson ({threads} threads), throughput", rate, "1/s"),
+        Result("batch", "batch_serial", "solve_batch poisson, 1 thread, throughput", n / t_serial, "1/s"),
+        Result("batch", "parallel_speedup", "  parallel speed-up over 1 thread", t_serial / t_batch, "x"),
+        Result("batch", "numpy", "plain numpy np.where closed form, throughput", n / t_numpy, "1/s"),
+        Result("batch", "agreement", "  agreement numpy vs solve_batch (scaled)", err, ""),
+        Result("batch", "batch_over_numpy", "ratio solve_batch / numpy (target >= 4x)", t_numpy / t_batch, "x"),
+        Result("batch", "serial_over_numpy", "  same, 1 thread", t_numpy / t_serial, "x"),
     ]
     for law, t in per_law.items():
-        rows.append(("batch", f"solve_batch {law}, throughput", f"{n / t:.3g} impacts/s"))
+        rows.append(Result("batch", f"batch_{law}", f"solve_batch {law}, throughput", n / t, "1/s"))
     rows += [
-        ("memory", f"numpy copy of {2 * src.nbytes / 1e6:.0f} MB (read + write)",
-         f"{bandwidth / 1e9:.2f} GB/s"),
-        ("memory", f"solve_batch at {BYTES_PER_IMPACT} B/impact", f"{achieved / 1e9:.2f} GB/s"),
-        ("memory", "fraction of the copy bandwidth", f"{achieved / bandwidth:.0%}"),
+        Result("memory", "copy", f"numpy copy of {2 * src.nbytes / 1e6:.0f} MB (read + write)", bandwidth, "B/s"),
+        Result("memory", "achieved", f"solve_batch at {moved} B/impact", rate * moved, "B/s"),
+        Result("memory", "bandwidth_fraction", "fraction of the copy bandwidth (target >= 40 %)",
+               rate * moved / bandwidth, ""),
     ]  # fmt: skip
     return rows
+
+
+def bytes_per_impact(kw: dict[str, np.ndarray], out: dict[str, np.ndarray]) -> int:
+    """Bytes solve_batch reads and writes per row: every input array, every output array."""
+    n = len(kw["m1"])
+    read = sum(a.nbytes for a in kw.values() if np.ndim(a) and a.strides != (0,))
+    written = sum(a.nbytes for a in out.values())
+    return round((read + written) / n)
+
+
+def save(path: Path, results: list[Result], argv: list[str]) -> None:
+    """Add this run to the results file (the last ``KEEP_RUNS`` runs are kept)."""
+    runs = json.loads(path.read_text())["runs"] if path.exists() else []
+    run = {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "commit": _commit(),
+        "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
+        "versions": {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__},
+        "threads": numba.get_num_threads(),
+        "command": " ".join(["benchmarks/bench_solver.py", *argv]),
+        "results": [r._asdict() for r in results],
+    }
+    runs = [*runs, run][-KEEP_RUNS:]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"schema": SCHEMA, "runs": runs}, indent=1, allow_nan=False) + "\n")
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return out.stdout.strip()
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer rows and repeats (~5 s)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help=f"add the run to this results file (e.g. {RESULTS}); default: print only"
+    )
     opts = parser.parse_args(argv)
     n, repeat, passes = (200_000, 5, 100) if opts.quick else (1_000_000, 9, 300)
 
@@ -349,10 +399,13 @@ def main(argv: list[str] | None = None) -> None:
         f"numpy {np.__version__}, numba {numba.__version__}, {numba.get_num_threads()} threads"
     )
     print(f"medians of {repeat} repeats (time.perf_counter); numba compile time excluded\n")
-    rows = first_call() + scalar_section(repeat, passes) + batch_section(n, repeat)
-    width = max(len(r[1]) for r in rows)
-    for section, what, value in rows:
-        print(f"{section:<7} {what:<{width}}  {value}")
+    results = first_call() + scalar_section(repeat, passes) + batch_section(n, repeat)
+    width = max(len(r.label) for r in results)
+    for r in results:
+        print(f"{r.section:<7} {r.label:<{width}}  {text(r._asdict())}")
+    if opts.out is not None:
+        save(opts.out, results, sys.argv[1:] if argv is None else argv)
+        print(f"\nadded to {opts.out}; render the tables with: python benchmarks/solver_tables.py --write")
 
 
 if __name__ == "__main__":

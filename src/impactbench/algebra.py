@@ -297,14 +297,16 @@ def solve_contact(
         return failed_contact(VELOCITY_OUT_OF_RANGE)
     if not C0 > 0.0:
         return failed_contact(NOT_APPROACHING)
-    fixed1, fixed2 = math.isinf(m1), math.isinf(m2)
-    L1 = 0.0 if fixed1 else max(k1, abs(x1), abs(y1))
-    L2 = 0.0 if fixed2 else max(k2, abs(x2), abs(y2))
-    L = max(L1, L2)
+    fixed1, fixed2 = m1 == math.inf, m2 == math.inf
+    if fixed1 or fixed2:
+        L = lever(k2, x2, y2) if fixed1 else lever(k1, x1, y1)
+    else:
+        L1, L2 = lever(k1, x1, y1), lever(k2, x2, y2)
+        L = L1 if L1 >= L2 else L2
     if (not fixed1 and k1 * _K_RATIO_INV < L) or (not fixed2 and k2 * _K_RATIO_INV < L):
         return failed_contact(K_OUT_OF_RANGE)
-    M = m2 if fixed1 else (m1 if fixed2 else min(m1, m2))
-    V = max(abs(S0), C0)
+    M = m2 if fixed1 else (m1 if fixed2 or m1 <= m2 else m2)
+    V = C0 if C0 >= S0 >= -C0 else (S0 if S0 > 0 else -S0)
     if _UNIT_LO <= M <= _UNIT_HI and _UNIT_LO <= L <= _UNIT_HI and _UNIT_LO <= V <= _UNIT_HI:
         r = _solve_unit(S0, C0, m1, k1, x1, y1, m2, k2, x2, y2, fixed1, fixed2, e, mu, mus, law)
     else:
@@ -333,6 +335,20 @@ def ldexp(x: float, n: int) -> float:
 
 
 _TWO_1000, _TWO_M1000 = 2.0**1000, 2.0**-1000
+
+
+def lever(k: float, x: float, y: float) -> float:
+    """The largest of k > 0, |x| and |y|: a body's length scale, m (comparisons only, for speed)."""
+    L = k
+    if x > L:
+        L = x
+    elif -x > L:
+        L = -x
+    if y > L:
+        L = y
+    elif -y > L:
+        L = -y
+    return L
 
 
 def _scaled_velocity(v: float, eV: int) -> float:

@@ -85,15 +85,17 @@ class Body:
         """
         if not (math.isfinite(u) and math.isfinite(v) and math.isfinite(omega)):
             raise ValueError(f"Body velocity must be finite, got u={u!r}, v={v!r}, omega={omega!r}")
+        return self._moving(u, v, omega)
+
+    def _moving(self, u: float, v: float, omega: float) -> Body:
+        """:meth:`with_velocity` for velocities the caller knows to be finite floats (the solver's)."""
         body = object.__new__(Body)
-        for name, value in (
-            ("mass", self.mass),
-            ("k", self.k),
-            ("x", self.x),
-            ("y", self.y),
-            ("u", u),
-            ("v", v),
-            ("omega", omega),
-        ):
-            object.__setattr__(body, name, value)
+        setattr_ = object.__setattr__
+        setattr_(body, "mass", self.mass)
+        setattr_(body, "k", self.k)
+        setattr_(body, "x", self.x)
+        setattr_(body, "y", self.y)
+        setattr_(body, "u", u)
+        setattr_(body, "v", v)
+        setattr_(body, "omega", omega)
         return body

@@ -361,6 +361,33 @@ def figure(
     replaces the default title, which names the Fig. 4 type in words. The
     figure has an Agg canvas attached and never touches pyplot.
     """
+    width, height = _checked_size(outcome, title, size, dpi)
+    o = outcome
+    v = _view(o)
+    # Font scale for the figure size; small figures get short labels and a side legend.
+    fs = min(max(min(width / 9.0, height / 7.0), 0.8), 1.5)
+    compact = width < 6.5 or height < 5.0
+    fig = Figure(figsize=(width, height), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_xlim(v.x0, v.x1)
+    ax.set_ylim(v.y0, v.y1)
+    ax.set_autoscale_on(False)
+    s_line = _draw_regions(ax, o, v, compact)
+    ax.axhline(0.0, color="#999999", linewidth=0.8, zorder=1)
+    ax.axvline(0.0, color="#999999", linewidth=0.8, zorder=1)
+    path = np.asarray(o.path, dtype=np.float64)
+    aways = _label_offsets(path, v)
+    _draw_lines(ax, o, v, s_line, path, aways, fs, compact)
+    _draw_path(ax, o, v, path, aways, fs, compact)
+    _draw_points(ax, o, compact)
+    _label_axes(ax, v, fs, compact)
+    _add_texts(fig, ax, o, v, title, width, height, fs, compact)
+    return fig
+
+
+def _checked_size(outcome: Outcome, title: str | None, size: tuple[float, float], dpi: float) -> tuple[float, float]:
+    """Validate the arguments of :func:`figure`; return (width, height) in inches."""
     if not isinstance(outcome, Outcome):
         raise TypeError(f"outcome must be an impactbench.Outcome, got {type(outcome).__name__}")
     if title is not None and not isinstance(title, str):
@@ -373,19 +400,11 @@ def figure(
         raise ValueError(f"size must be (width, height) in inches, at least (4, 3) and finite; got {size!r}")
     if not isinstance(dpi, (int, float)) or not (math.isfinite(dpi) and dpi > 0):
         raise ValueError(f"dpi must be positive and finite, got {dpi!r}")
+    return width, height
 
-    o = outcome
-    v = _view(o)
-    # Font scale for the figure size; small figures get short labels and a side legend.
-    fs = min(max(min(width / 9.0, height / 7.0), 0.8), 1.5)
-    compact = width < 6.5 or height < 5.0
-    fig = Figure(figsize=(width, height), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.set_xlim(v.x0, v.x1)
-    ax.set_ylim(v.y0, v.y1)
-    ax.set_autoscale_on(False)
 
+def _draw_regions(ax: Any, o: Outcome, v: _View, compact: bool) -> npt.NDArray[np.float64] | None:
+    """Shade the regions of forward and backward sliding; return the clipped S = 0 line."""
     # Regions of forward and backward sliding (Fig. 3): S > 0 left of S = 0 since a > 0.
     n_s, d_s = (o.a, o.c), o.S0
     s_line = _clip_line(n_s, d_s, v)
@@ -419,13 +438,20 @@ def figure(
         patch.set_hatchcolor((*_rgb(color), 0.45))
         patch.set_hatch_linewidth(0.8)
         ax.add_patch(patch)
+    return s_line
 
-    ax.axhline(0.0, color="#999999", linewidth=0.8, zorder=1)
-    ax.axvline(0.0, color="#999999", linewidth=0.8, zorder=1)
 
-    # The two lines, clipped to the view, with the seed's S...S and C...C end labels.
-    path = np.asarray(o.path, dtype=np.float64)
-    aways = _label_offsets(path, v)
+def _draw_lines(
+    ax: Any,
+    o: Outcome,
+    v: _View,
+    s_line: npt.NDArray[np.float64] | None,
+    path: npt.NDArray[np.float64],
+    aways: list[npt.NDArray[np.float64]],
+    fs: float,
+    compact: bool,
+) -> None:
+    """The no-sliding and maximum-compression lines with their S...S and C...C end labels."""
     busy = [_fraction(p, v) for p in path]
     busy += [_fraction(p, v) + _LABEL_REACH * a for p, a in zip(path, aways)]
     busy.append(_fraction(np.array(o.compression), v))
@@ -473,7 +499,18 @@ def figure(
                 },
             )
 
-    # The path of the representative point, with its direction and vertex labels.
+
+
+def _draw_path(
+    ax: Any,
+    o: Outcome,
+    v: _View,
+    path: npt.NDArray[np.float64],
+    aways: list[npt.NDArray[np.float64]],
+    fs: float,
+    compact: bool,
+) -> None:
+    """The path of the representative point, with arrows and vertex labels."""
     ax.plot(
         path[:, 0],
         path[:, 1],
@@ -530,6 +567,10 @@ def figure(
             gid=f"{GID_VERTEX_LABEL}-{text}",
         )
 
+
+
+def _draw_points(ax: Any, o: Outcome, compact: bool) -> None:
+    """The points where compression ends and where the impact ends."""
     Fc, Nc = o.compression
     ax.plot(
         [Fc],
@@ -554,6 +595,10 @@ def figure(
         zorder=6,
     )
 
+
+
+def _label_axes(ax: Any, v: _View, fs: float, compact: bool) -> None:
+    """Axis labels, ticks, grid, and a note when the axes have different scales."""
     if compact:
         ax.set_xlabel("$I_F$ (N\u00b7s)", fontsize=10 * fs)
         ax.set_ylabel("$I_N$ (N\u00b7s)", fontsize=10 * fs)
@@ -577,6 +622,20 @@ def figure(
             va="bottom",
             ha="right",
         )
+
+
+def _add_texts(
+    fig: Figure,
+    ax: Any,
+    o: Outcome,
+    v: _View,
+    title: str | None,
+    width: float,
+    height: float,
+    fs: float,
+    compact: bool,
+) -> None:
+    """Title, caption and legend, placed around the axes."""
     title_size = (10.5 if compact else 12) * fs
     caption_size = (8 if compact else 9) * fs
     heading = fig.suptitle(
@@ -601,8 +660,6 @@ def figure(
         (8.5 if compact else 9) * fs,
         prefer_below=height > 1.2 * width or (not compact and v.box_aspect < 0.9),
     )
-    return fig
-
 
 def _arrange(
     fig: Figure,

@@ -191,13 +191,13 @@ _FAILURES = {
 
 def _check_coefficients(e: float, mu: float, mu_static: float | None, law: str) -> float:
     """Validate e, mu, mu_static and law; return mu_static (defaulting to mu)."""
-    if not isinstance(e, numbers.Real) or not 0.0 <= e <= 1.0:
+    if (type(e) is not float and not isinstance(e, numbers.Real)) or not 0.0 <= e <= 1.0:
         raise ValueError(f"e must be in [0, 1], got {e!r}")
-    if not isinstance(mu, numbers.Real) or not mu >= 0.0 or math.isinf(mu):
+    if (type(mu) is not float and not isinstance(mu, numbers.Real)) or not mu >= 0.0 or math.isinf(mu):
         raise ValueError(f"mu must be finite and >= 0, got {mu!r}")
     if mu_static is None:
         mu_static = mu
-    elif not isinstance(mu_static, numbers.Real) or not mu_static >= mu or math.isinf(mu_static):
+    elif (type(mu_static) is not float and not isinstance(mu_static, numbers.Real)) or not mu_static >= mu or math.isinf(mu_static):
         raise ValueError(f"mu_static must be finite and >= mu ({mu!r}), got {mu_static!r}")
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
@@ -258,8 +258,8 @@ def solve(
         I_F,
         REGIMES[regime],
         "abcd"[diagram],
-        body1 if body1.is_fixed else body1.with_velocity(u1, v1, w1),
-        body2 if body2.is_fixed else body2.with_velocity(u2, v2, w2),
+        body1 if body1.is_fixed else body1._moving(u1, v1, w1),
+        body2 if body2.is_fixed else body2._moving(u2, v2, w2),
         path,
         loss,
         gain,
