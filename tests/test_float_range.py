@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import impactbench as ib
@@ -99,6 +99,12 @@ def _assert_strict_json(out: ib.Outcome) -> None:
 @example(
     (ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0), ib.Body.fixed(), 0.5, 0.3, 0.3), "stronge", -498, 0, -498
 )
+@example(  # a subnormal lever arm and slip (S0 = 5e-324), scaled where they stay exact
+    (ib.Body(mass=1.0, k=2.0, x=1.0, y=5e-324, omega=1.0), ib.Body.fixed(), 0.0, 0.0, 0.0), "poisson", 0, 0, 1
+)
+@example(
+    (ib.Body(mass=1.0, k=1.0, x=1.0, y=5e-324, omega=1.0), ib.Body(mass=1.0, k=1.0), 0.0, 1.0, 1.0), "poisson", 0, 0, 3
+)
 def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, eL: int, eV: int) -> None:
     b1, b2, e, mu, mu_s = case
     base = ib.solve(b1, b2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
@@ -111,6 +117,11 @@ def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, 
         except OverflowError:
             beyond.append(name)
     s1, s2 = _scaled(b1, eM, eL, eV), _scaled(b2, eM, eL, eV)
+    # The scaled bodies must be the scaled problem: no input and no term of
+    # eqs. (9, 10) rounded in the subnormal range (omega*y = 0.5*5e-324 is 0).
+    assume(_scaled(s1, -eM, -eL, -eV) == b1 and _scaled(s2, -eM, -eL, -eV) == b2)
+    S0, C0 = ib.routh.approach_velocities(s1, s2)
+    assume(S0 == expected["S0"] and C0 == expected["C0"])
     if beyond:
         with pytest.raises(ValueError, match="beyond the float range"):
             ib.solve(s1, s2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]

@@ -47,9 +47,7 @@ def test_a_changed_value_changes_the_table(tmp_path: Path) -> None:
     tables = _tables()
     runs = tables.load()
     before = tables.summary_table(runs)
-    runs[-1]["results"] = [
-        {**r, "value": r["value"] * 2} if r["key"] == "solve" else r for r in runs[-1]["results"]
-    ]
+    runs[-1]["results"] = [{**r, "value": r["value"] * 2} if r["key"] == "solve" else r for r in runs[-1]["results"]]
     assert tables.summary_table(runs) != before
 
 

@@ -138,7 +138,23 @@ def path(S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: Any, mu
         loss = (S0 + S_end) * F_end / 2 + normal_work
         regime = kind1
     diagram = diagram_code(regime, s, sig2)
-    return (OK, regime, diagram, corner, F1, I1, F_c, I_c, F_end, I_end, S_end, C_end, loss, work_c, work_c - normal_work)
+    return (
+        OK,
+        regime,
+        diagram,
+        corner,
+        F1,
+        I1,
+        F_c,
+        I_c,
+        F_end,
+        I_end,
+        S_end,
+        C_end,
+        loss,
+        work_c,
+        work_c - normal_work,
+    )
 
 
 def _end_of_impact(

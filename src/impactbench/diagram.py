@@ -500,7 +500,6 @@ def _draw_lines(
             )
 
 
-
 def _draw_path(
     ax: Any,
     o: Outcome,
@@ -568,7 +567,6 @@ def _draw_path(
         )
 
 
-
 def _draw_points(ax: Any, o: Outcome, compact: bool) -> None:
     """The points where compression ends and where the impact ends."""
     Fc, Nc = o.compression
@@ -594,7 +592,6 @@ def _draw_points(ax: Any, o: Outcome, compact: bool) -> None:
         gid=GID_END_POINT,
         zorder=6,
     )
-
 
 
 def _label_axes(ax: Any, v: _View, fs: float, compact: bool) -> None:
@@ -660,6 +657,7 @@ def _add_texts(
         (8.5 if compact else 9) * fs,
         prefer_below=height > 1.2 * width or (not compact and v.box_aspect < 0.9),
     )
+
 
 def _arrange(
     fig: Figure,

@@ -197,7 +197,11 @@ def _check_coefficients(e: float, mu: float, mu_static: float | None, law: str) 
         raise ValueError(f"mu must be finite and >= 0, got {mu!r}")
     if mu_static is None:
         mu_static = mu
-    elif (type(mu_static) is not float and not isinstance(mu_static, numbers.Real)) or not mu_static >= mu or math.isinf(mu_static):
+    elif (
+        (type(mu_static) is not float and not isinstance(mu_static, numbers.Real))
+        or not mu_static >= mu
+        or math.isinf(mu_static)
+    ):
         raise ValueError(f"mu_static must be finite and >= mu ({mu!r}), got {mu_static!r}")
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
