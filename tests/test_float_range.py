@@ -99,13 +99,36 @@ def _assert_strict_json(out: ib.Outcome) -> None:
 @example(
     (ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0), ib.Body.fixed(), 0.5, 0.3, 0.3), "stronge", -498, 0, -498
 )
-@example(  # a subnormal lever arm and slip (S0 = 5e-324), scaled where they stay exact
-    (ib.Body(mass=1.0, k=2.0, x=1.0, y=5e-324, omega=1.0), ib.Body.fixed(), 0.0, 0.0, 0.0), "poisson", 0, 0, 1
-)
-@example(
-    (ib.Body(mass=1.0, k=1.0, x=1.0, y=5e-324, omega=1.0), ib.Body(mass=1.0, k=1.0), 0.0, 1.0, 1.0), "poisson", 0, 0, 3
-)
 def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, eL: int, eV: int) -> None:
+    b1, b2 = case[:2]
+    # A lever arm of 5e-324 m on a body of 1 m is rounded when the solver divides
+    # out a length scale; the sign of a slope of -5e-324 (Fig. 4 b or c) then may not
+    # survive. Relative sizes below the normal range are pinned below instead.
+    assume(all(v == 0 or abs(v) >= 2.0**-900 for b in (b1, b2) for v in (b.x, b.y, b.u, b.v, b.omega)))
+    assume(check_scaled(case, law, eM, eL, eV))
+
+
+@pytest.mark.parametrize(
+    ("case", "eM", "eL", "eV"),
+    [
+        # subnormal lever arms and slips (S0 = 5e-324), scaled where they stay exact
+        ((ib.Body(mass=1.0, k=2.0, x=1.0, y=5e-324, omega=1.0), ib.Body.fixed(), 0.0, 0.0, 0.0), 0, 0, 1),
+        ((ib.Body(mass=1.0, k=1.0, x=1.0, y=5e-324, omega=1.0), ib.Body(mass=1.0, k=1.0), 0.0, 1.0, 1.0), 0, 0, 3),
+        # a lever arm of 5e-324 m: velocities scaled, lengths left as they are (Fig. 4c kept)
+        ((ib.Body(mass=1.0, k=0.5, x=5e-324, y=1.0, v=-0.5, omega=0.5), ib.Body.fixed(), 0.0, 1.0, 1.0), 0, 0, -20),
+    ],
+)
+def test_subnormal_levers_and_slips_scale(case: tuple, eM: int, eL: int, eV: int) -> None:
+    """Edges found with 10x the examples: the problem scaled where its inputs stay exact."""
+    assert check_scaled(case, "poisson", eM, eL, eV)
+
+
+def check_scaled(case: tuple, law: str, eM: int, eL: int, eV: int) -> bool:
+    """The problem scaled by 2**eM kg, 2**eL m, 2**eV m/s gives the base answers scaled.
+
+    False (nothing checked) when the scaled inputs do not represent the scaled
+    problem exactly.
+    """
     b1, b2, e, mu, mu_s = case
     base = ib.solve(b1, b2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
     dims = {"J": eM + eV, "V": eV, "W": eV - eL, "E": eM + 2 * eV, "A": -eM}
@@ -119,13 +142,14 @@ def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, 
     s1, s2 = _scaled(b1, eM, eL, eV), _scaled(b2, eM, eL, eV)
     # The scaled bodies must be the scaled problem: no input and no term of
     # eqs. (9, 10) rounded in the subnormal range (omega*y = 0.5*5e-324 is 0).
-    assume(_scaled(s1, -eM, -eL, -eV) == b1 and _scaled(s2, -eM, -eL, -eV) == b2)
-    S0, C0 = ib.routh.approach_velocities(s1, s2)
-    assume(S0 == expected["S0"] and C0 == expected["C0"])
+    if not (_scaled(s1, -eM, -eL, -eV) == b1 and _scaled(s2, -eM, -eL, -eV) == b2):
+        return False
+    if ib.routh.approach_velocities(s1, s2) != (expected["S0"], expected["C0"]):
+        return False
     if beyond:
         with pytest.raises(ValueError, match="beyond the float range"):
             ib.solve(s1, s2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
-        return
+        return True
     out = ib.solve(s1, s2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
     _assert_strict_json(out)
     assert out.regime == base.regime and out.diagram == base.diagram
@@ -135,6 +159,7 @@ def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, 
         scale = math.ldexp(scales[dim], dims[dim]) if scales[dim] else 0.0
         assert math.isfinite(got), name
         assert abs(got - expected[name]) <= 1e-12 * max(abs(expected[name]), scale) + 4 * tiny, name
+    return True
 
 
 def _log_magnitude() -> st.SearchStrategy[float]:

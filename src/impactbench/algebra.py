@@ -11,9 +11,10 @@ reassociation, no fused multiply-add), and both give the same bits.
 Scaling. The problem is homogeneous in mass, length and time. :func:`solve_contact`
 divides masses, lengths and velocities by powers of two (exact) taken from
 the smallest movable mass, the largest movable length and ``max(|S0|, C0)``,
-solves the problem of size one, and multiplies the answers back. Inside the
-range where nothing can overflow (:func:`_unit_scaled`) it skips the
-scaling, which there gives the same bits anyway. A problem whose answer is
+solves the problem of size one, and multiplies the answers back. A scale
+between 2**-20 and 2**20 (kg, m, m/s) is left as it is: there nothing can
+overflow, and scaling would give the same bits but for quantities in the
+subnormal range. A problem whose answer is
 beyond the float range, or whose radius of gyration is below
 ``K_RATIO_MIN`` times its largest lever arm, comes back with a reason code
 instead of an Infinity or NaN.
@@ -323,19 +324,20 @@ def solve_contact(
         return failed_contact(K_OUT_OF_RANGE)
     M = m2 if fixed1 else (m1 if fixed2 or m1 <= m2 else m2)
     V = C0 if C0 >= S0 >= -C0 else (S0 if S0 > 0 else -S0)
-    if _UNIT_LO <= M <= _UNIT_HI and _UNIT_LO <= L <= _UNIT_HI and _UNIT_LO <= V <= _UNIT_HI:
-        r = _solve_unit(S0, C0, m1, k1, x1, y1, m2, k2, x2, y2, fixed1, fixed2, e, mu, mus, law)
+    # Only a scale outside the unit range is divided out: fewer lengths rounded in the subnormal range.
+    eM = 0 if _UNIT_LO <= M <= _UNIT_HI else math.frexp(M)[1]
+    eL = 0 if _UNIT_LO <= L <= _UNIT_HI else math.frexp(L)[1]
+    eV = 0 if _UNIT_LO <= V <= _UNIT_HI else math.frexp(V)[1]
+    unit = eM == 0 and eL == 0 and eV == 0
+    if not unit:  # one call of _solve_unit below, so that numba inlines it once
+        S0s, C0s = _scaled_velocity(S0, eV), _scaled_velocity(C0, eV)
+        m1, k1, x1, y1 = ldexp(m1, -eM), ldexp(k1, -eL), ldexp(x1, -eL), ldexp(y1, -eL)
+        m2, k2, x2, y2 = ldexp(m2, -eM), ldexp(k2, -eL), ldexp(x2, -eL), ldexp(y2, -eL)
     else:
-        eM, eL, eV = math.frexp(M)[1], math.frexp(L)[1], math.frexp(V)[1]
-        r = _unscale(
-            _solve_unit(
-                _scaled_velocity(S0, eV), _scaled_velocity(C0, eV),
-                ldexp(m1, -eM), ldexp(k1, -eL), ldexp(x1, -eL), ldexp(y1, -eL),
-                ldexp(m2, -eM), ldexp(k2, -eL), ldexp(x2, -eL), ldexp(y2, -eL),
-                fixed1, fixed2, e, mu, mus, law,
-            ),
-            eM, eL, eV,
-        )  # fmt: skip
+        S0s, C0s = S0, C0
+    r = _solve_unit(S0s, C0s, m1, k1, x1, y1, m2, k2, x2, y2, fixed1, fixed2, e, mu, mus, law)
+    if not unit:
+        r = _unscale(r, eM, eL, eV)
     return _assemble(r, S0, C0, u1, v1, w1, u2, v2, w2, fixed1, fixed2)
 
 

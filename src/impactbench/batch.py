@@ -18,9 +18,11 @@ the order of that tuple; the other rows are unaffected.
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 import threading
 import types
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -130,28 +132,47 @@ def _row_into(
         details[8, i] = r[24]
 
 
-def _loop_serial(
-    m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-    reason, regime, diagram, gain, out, details,
-):  # type: ignore[no-untyped-def]  # fmt: skip
-    """All rows, one thread."""
-    for i in range(reason.shape[0]):
-        _into(
-            i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-            reason, regime, diagram, gain, out, details,
-        )  # fmt: skip
+def _loops(stamp: int) -> tuple[Any, Any]:
+    """The serial and the parallel row loop, as closures over ``stamp``.
+
+    numba's on-disk cache checks the source file of the function it caches
+    (this one), not that of the functions inlined into it; a closure's
+    variables are part of its cache key, so ``stamp``, a hash of the source
+    of :mod:`impactbench.algebra`, makes an edit there recompile the kernels.
+    """
+
+    def serial(
+        m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
+        reason, regime, diagram, gain, out, details,
+    ):  # type: ignore[no-untyped-def]  # fmt: skip
+        """All rows, one thread."""
+        if stamp < 0:  # never: the stamp only keys the cache
+            return
+        for i in range(reason.shape[0]):
+            _into(
+                i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
+                reason, regime, diagram, gain, out, details,
+            )  # fmt: skip
+
+    def parallel(
+        m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
+        reason, regime, diagram, gain, out, details,
+    ):  # type: ignore[no-untyped-def]  # fmt: skip
+        """All rows, split over numba's threads."""
+        if stamp < 0:  # never: the stamp only keys the cache
+            return
+        for i in prange(reason.shape[0]):
+            _into(
+                i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
+                reason, regime, diagram, gain, out, details,
+            )  # fmt: skip
+
+    return serial, parallel
 
 
-def _loop_parallel(
-    m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-    reason, regime, diagram, gain, out, details,
-):  # type: ignore[no-untyped-def]  # fmt: skip
-    """All rows, split over numba's threads."""
-    for i in prange(reason.shape[0]):
-        _into(
-            i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-            reason, regime, diagram, gain, out, details,
-        )  # fmt: skip
+def _algebra_stamp() -> int:
+    """A hash of the source of :mod:`impactbench.algebra` (a non-negative int)."""
+    return int(hashlib.sha256(Path(algebra.__file__).read_bytes()).hexdigest()[:15], 16)
 
 
 # Globals the kernels resolve when numba compiles them (set by _kernel()).
@@ -209,9 +230,10 @@ def _kernel(parallel: bool) -> Any:
             prange = numba.prange
             _row = _compiled_algebra(jit).solve_row
             _into = jit(_row_into, inline="always")
+        serial, parallel_loop = _loops(_algebra_stamp())
         if parallel:
-            return jit(_loop_parallel, _signature(), parallel=True)
-        return jit(_loop_serial, _signature())
+            return jit(parallel_loop, _signature(), parallel=True)
+        return jit(serial, _signature())
 
 
 def _compiled_algebra(jit: Any) -> Any:
