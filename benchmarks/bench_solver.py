@@ -369,6 +369,7 @@ def save(path: Path, results: list[Result], argv: list[str]) -> None:
         "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
         "versions": {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__},
         "threads": numba.get_num_threads(),
+        "load_average": round(os.getloadavg()[0], 1),
         "command": " ".join(["benchmarks/bench_solver.py", *argv]),
         "results": [r._asdict() for r in results],
     }

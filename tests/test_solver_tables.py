@@ -1,6 +1,6 @@
 """The solver speed tables of README.md and benchmarks/README.md are the results file, rendered.
 
-``benchmarks/bench_solver.py --out benchmarks/results/solver.json`` records a
+``benchmarks/bench_solver.py --out benchmarks/solver_results.json`` records a
 run; ``benchmarks/solver_tables.py --write`` renders the tables. Here the
 committed documents must equal what the committed results file renders to.
 """
@@ -28,14 +28,14 @@ def _tables() -> ModuleType:
 def test_readme_tables_are_rendered_from_the_results_file() -> None:
     tables = _tables()
     runs = tables.load()
-    assert runs, "benchmarks/results/solver.json holds no run"
+    assert runs, "benchmarks/solver_results.json holds no run"
     for path, document in tables.rendered(runs).items():
         assert path.read_text() == document, f"{path} is out of date: run benchmarks/solver_tables.py --write"
 
 
 def test_results_file_is_strict_json_with_every_summary_line() -> None:
     tables = _tables()
-    data = json.loads((ROOT / "benchmarks" / "results" / "solver.json").read_text(), parse_constant=_refuse)
+    data = json.loads((ROOT / "benchmarks" / "solver_results.json").read_text(), parse_constant=_refuse)
     keys = {key for key, _, _ in tables.SUMMARY}
     for run in data["runs"]:
         assert keys <= {r["key"] for r in run["results"]}
