@@ -99,6 +99,9 @@ def _assert_strict_json(out: ib.Outcome) -> None:
 @example(
     (ib.Body(mass=2.0, k=0.3, x=0.1, y=0.5, u=1.0, v=-2.0), ib.Body.fixed(), 0.5, 0.3, 0.3), "stronge", -498, 0, -498
 )
+@example(  # energies near 1.8e308 J: the energy scale S0**2/2a + C0**2/2b overflows, the answers do not
+    (ib.Body(mass=1.0, k=2.0, x=1.0, y=1.0, u=3.0, omega=3.0), ib.Body.fixed(), 0.0, 0.0, 0.0), "poisson", 24, 0, 498
+)
 def test_scaled_problem_gives_the_scaled_answer(case: tuple, law: str, eM: int, eL: int, eV: int) -> None:
     b1, b2 = case[:2]
     # A lever arm of 5e-324 m on a body of 1 m is rounded when the solver divides
@@ -156,7 +159,10 @@ def check_scaled(case: tuple, law: str, eM: int, eL: int, eV: int) -> bool:
     tiny = 2.0**-1022  # below the normal range the scaled answer carries absolute rounding only
     scales = _scales(base)
     for name, (got, dim) in _fields(out).items():
-        scale = math.ldexp(scales[dim], dims[dim]) if scales[dim] else 0.0
+        try:
+            scale = math.ldexp(scales[dim], dims[dim])
+        except OverflowError:  # the energy scale may pass 1.8e308 J while this energy does not
+            scale = abs(expected[name])
         assert math.isfinite(got), name
         assert abs(got - expected[name]) <= 1e-12 * max(abs(expected[name]), scale) + 4 * tiny, name
     return True
