@@ -61,11 +61,13 @@ def _by_key(run: dict[str, Any]) -> dict[str, dict[str, Any]]:
 def _runs_line(runs: list[dict[str, Any]]) -> str:
     first = runs[0]
     return (
-        f"{len(runs)} run(s) of `{first['command']}` on {first['machine']['cpu']} "
-        f"({first['machine']['cores']} cores, {first['threads']} numba threads), "
-        f"python {first['versions']['python']}, numpy {first['versions']['numpy']}, "
-        f"numba {first['versions']['numba']}; "
-        + ", ".join(f"run {i + 1}: {run['date']} at {run['commit']}{_load(run)}" for i, run in enumerate(runs))
+        f"{len(runs)} run(s) on {first['machine']['cpu']} ({first['machine']['cores']} cores, "
+        f"{first['threads']} numba threads), python {first['versions']['python']}, "
+        f"numpy {first['versions']['numpy']}, numba {first['versions']['numba']}; "
+        + "; ".join(
+            f"run {i + 1}: `{run['command']}`, {run['date']} at {run['commit']}{_load(run)}"
+            for i, run in enumerate(runs)
+        )
         + "."
     )
 
