@@ -248,7 +248,9 @@ def _compiled_algebra(jit: Any) -> Any:
         if isinstance(fn, types.FunctionType) and fn.__module__ == algebra.__name__:
             clone = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
             clone.__qualname__ = fn.__qualname__
-            namespace[name] = jit(clone, inline="always")
+            # Everything is inlined into solve_row, which is compiled once and called by
+            # both row loops: inlining it into each loop too makes compiling 5x slower.
+            namespace[name] = jit(clone, inline="never" if name == "solve_row" else "always")
     return types.SimpleNamespace(**namespace)
 
 
