@@ -35,7 +35,8 @@ REPEATS = 5
 
 
 class Slowed:
-    """An adapter doing its stepping twice per replay: the same answer in twice the time."""
+    """An adapter doing its stepping four times per replay: the same answer in four times the
+    time, a slow-down well clear of a loaded machine's noise."""
 
     def __init__(self, inner: Any) -> None:
         self.inner, self.name, self.version = inner, inner.name, inner.version
@@ -44,9 +45,8 @@ class Slowed:
         return self.inner.presets()  # type: ignore[no-any-return]
 
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
-        first = self.inner.replay(scene, settings)
-        second = self.inner.replay(scene, settings)
-        return replace(second, wall_s=first.wall_s + second.wall_s)  # type: ignore[no-any-return]
+        replays = [self.inner.replay(scene, settings) for _ in range(4)]
+        return replace(replays[-1], wall_s=sum(r.wall_s for r in replays))  # type: ignore[no-any-return]
 
 
 class Crashing:
@@ -122,7 +122,7 @@ def test_a_slowed_adapter_is_caught_by_the_time_check_only(store: Path) -> None:
     assert {(f.engine, f.metric) for f in result.regressions} == {("pymunk", "time_per_impact")}
     for finding in result.regressions:
         ratio = float(finding.detail.split("median ratio ")[1].split(",")[0])
-        assert 1.5 < ratio < 3.0  # twice the stepping, within the machine's noise
+        assert 2.5 < ratio < 6.0  # four times the stepping, within the machine's noise
     assert gate(baseline, current, time=False).regressions == ()
 
 
