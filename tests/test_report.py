@@ -13,6 +13,7 @@ import pytest
 from impactbench import figures
 from impactbench.cli import main
 from impactbench.engines import Settings, get_engine
+from impactbench.measured import CANDIDATES, Score, extract, study
 from impactbench.report import summarise, write_report
 from impactbench.store import ReplayRecord, Store
 
@@ -127,7 +128,7 @@ def test_page_is_self_contained_with_every_section(store_path: Path, page: str) 
     # Header: date, commit, machine, versions, suite.
     for text in (run.started_utc, run.commit[:12], "9.9.9", "test, Linux", "presets default,accurate"):
         assert text in page
-    for anchor in ("summary", "pareto", "where", "cases", "failures", "history", "scenes"):
+    for anchor in ("summary", "pareto", "where", "cases", "measured", "failures", "history", "scenes"):
         assert f"id='{anchor}'" in page
     # Nothing is fetched: every src/href is a data: URI or a link inside the page.
     assert re.findall(r"""(?:src|href)=["'](?!data:|#)""", page) == []
@@ -168,3 +169,68 @@ def test_figures_render_without_data_for_a_regime() -> None:
     """A regime with no points is left out rather than drawn empty."""
     fig = figures.pareto({"sliding": [figures.ParetoPoint("e", "default", 1e-3, 0.1)], "sticking": []}, metric="m")
     assert [ax.get_title() for ax in fig.axes] == ["sliding"]
+
+
+@pytest.fixture(scope="module")
+def measured_score() -> Score:
+    """A real measured-impacts score, kept small: the shipped drops' accepted first impacts, three
+    of the study's candidates (5-fold cross-validated) and pymunk (both presets). The full
+    ``measured_section()`` runs every candidate and engine the same way (about 15-30 s)."""
+    extraction = extract()
+    chosen = [c for c in CANDIDATES if c[0] in ("mirror", "newton-lcp", "poisson")]
+    return study(extraction.impacts, engines=("pymunk",), candidates=chosen)
+
+
+def _measured_rows(page: str) -> dict[str, list[str]]:
+    """The measured table's rows: model key -> the data-v of each numeric cell."""
+    section = page[page.index("id='measured'") : page.index("id='failures'")]
+    rows = re.findall(r"<tr data-model='([^']+)'>(.*?)</tr>", section)
+    return {key: re.findall(r"data-v='([^']*)'", cells) for key, cells in rows}
+
+
+def test_page_without_the_measured_section_says_how_to_get_it(page: str) -> None:
+    section = page[page.index("id='measured'") : page.index("id='failures'")]
+    assert "--measured" in section and "<img" not in section
+
+
+def test_measured_section_carries_the_scores_numbers_and_figures(
+    store_path: Path, measured_score: Score, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``report --measured`` (its score computation replaced by the small real one above) writes
+    the figures and one table row per law and engine/preset whose impacts, mean, median, p90,
+    omega part and failures are exactly ``score.to_dict()``'s."""
+    monkeypatch.setattr("impactbench.cli_results._measured_score", lambda: measured_score)
+    assert main(["report", str(store_path), "--out", str(tmp_path), "--run", "1", "--measured"]) == 0
+    page = (tmp_path / "index.html").read_text()
+    section = page[page.index("id='measured'") : page.index("id='failures'")]
+    assert section.count('<img src="data:image/svg+xml;base64,') == 3
+    assert "<figcaption>" in section and "bootstrap 95 %" in section
+    expected = measured_score.to_dict()
+    rows = _measured_rows(page)
+    assert set(rows) == {f"laws:{n}" for n in expected["laws"]} | {f"engines:{n}" for n in expected["engines"]}
+    for kind in ("laws", "engines"):
+        for name, d in expected[kind].items():
+            want = [d["impacts"], d["mean"], d["median"], d["p90"], d["components"]["omega"], d.get("failures", 0)]
+            assert [float(v) for v in rows[f"{kind}:{name}"]] == want
+            low, high = d["ci95"]
+            assert f"{low:.3g} &ndash; {high:.3g}" in section
+    assert f"{expected['impacts']} measured first impacts" in section
+
+
+def test_measured_figures_name_every_series_in_their_legends(measured_score: Score) -> None:
+    laws = [
+        figures.MeasuredSeries(m.name, m.measured, m.predicted, m.errors.total) for m in measured_score.laws.values()
+    ]
+    scatter = figures.measured_scatter(laws, title="laws")
+    names = {t.get_text() for t in scatter.legends[0].get_texts()}
+    assert names == {*measured_score.laws, "predicted = measured"}
+    engines = [
+        figures.MeasuredSeries(m.name, m.measured, m.predicted, m.errors.total) for m in measured_score.engines.values()
+    ]
+    cdf = figures.measured_distributions({"laws": laws, "engines": engines})
+    legends = [{t.get_text() for t in ax.get_legend().get_texts()} for ax in cdf.axes]
+    assert legends == [set(measured_score.laws), set(measured_score.engines)]
+    # Each step line ends at share 1 over its impacts' largest error.
+    line = cdf.axes[1].get_lines()[0]
+    assert line.get_ydata()[-1] == pytest.approx(1.0)
+    assert line.get_xdata()[-1] == pytest.approx(np.max(engines[0].errors))

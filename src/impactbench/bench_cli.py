@@ -67,16 +67,24 @@ def _bench(args: argparse.Namespace) -> int:
     }
     command = shlex.join(["impactbench", *sys.argv[1:]]) if sys.argv[1:2] == ["bench"] else "impactbench bench"
     out = Path(args.out)
-    if not args.json:
-        return run(
-            out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
-        )
-    with contextlib.redirect_stdout(sys.stderr):  # the summary tables, for a person watching
+    with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
         status = run(
             out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
         )
-    print_json(_run_summary(out))
+        if status == 0 and args.measured:
+            print(f"dashboard with measured impacts: {_measured_report(out)}")
+    if args.json:
+        print_json(_run_summary(out))
     return status
+
+
+def _measured_report(out: Path) -> Path:
+    """The run's dashboard again, with the measured-impacts section (about 15 s more)."""
+    from .measured import measured_section
+    from .report import write_report
+    from .store import STORE_NAME
+
+    return write_report(out / STORE_NAME, out, measured=measured_section())
 
 
 def _run_summary(out: Path) -> dict[str, Any]:
@@ -213,6 +221,9 @@ def _add_bench(sub: Any) -> None:
     bench.add_argument("--dask", metavar="ADDRESS", help="run on the Dask distributed scheduler at ADDRESS")
     bench.add_argument("--timeout", type=float, default=30.0, help="seconds before a replay's worker is killed")
     bench.add_argument("--resume", action="store_true", help="continue the store's latest run")
+    bench.add_argument(
+        "--measured", action="store_true", help="the dashboard with laws and engines against measured drops (~15 s)"
+    )
     bench.add_argument("--out", default="results", metavar="DIR", help="folder of the store and the dashboard")
     add_json_flag(
         bench, 'print {"store", "dashboard", "run", "replays", "status", "coverage"} (the summary goes to stderr)'

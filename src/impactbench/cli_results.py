@@ -18,9 +18,17 @@ __all__ = ["add_commands"]
 def _report(args: argparse.Namespace) -> int:
     from .report import write_report
 
-    page = write_report(args.store, args.out, run_id=args.run_id, metric=args.metric)
+    measured = _measured_score() if args.measured else None
+    page = write_report(args.store, args.out, run_id=args.run_id, metric=args.metric, measured=measured)
     print(f"wrote {page}")
     return 0
+
+
+def _measured_score() -> Any:
+    """The dashboard's measured-impacts section: the shipped drops, every engine (about 15 s)."""
+    from .measured import measured_section
+
+    return measured_section()
 
 
 def _gate(args: argparse.Namespace) -> int:
@@ -46,6 +54,9 @@ def add_commands(sub: Any) -> None:
         "--run", dest="run_id", type=int, default=None, metavar="RUN_ID", help="the run shown (default: newest)"
     )
     report.add_argument("--metric", default="physics_velocity", help="store column ranked and plotted")
+    report.add_argument(
+        "--measured", action="store_true", help="add the laws and engines against measured drops (about 15 s)"
+    )
     report.set_defaults(run=_report)
 
     gate = sub.add_parser("gate", help="fail on regressions of CURRENT against BASELINE (exit 1)")

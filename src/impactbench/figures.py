@@ -34,6 +34,7 @@ __all__ = [
     "FLOOR",
     "REGIMES",
     "HistoryPoint",
+    "MeasuredSeries",
     "ParetoPoint",
     "confusion_matrices",
     "data_uri",
@@ -43,6 +44,8 @@ __all__ = [
     "heat_map",
     "history",
     "impulse_overlay",
+    "measured_distributions",
+    "measured_scatter",
     "pareto",
     "pareto_front",
 ]
@@ -451,4 +454,96 @@ def impulse_overlay(outcome: Outcome, engine_path: npt.ArrayLike, *, engine: str
     )
     if not math.isfinite(float(path[-1, 1])):
         raise ValueError(f"{engine}: impulse path is not finite")
+    return fig
+
+
+# -- measured impacts -------------------------------------------------------------
+
+_MEASURED_COMPONENTS = (("u", "m/s"), ("v", "m/s"), ("omega", "rad/s"))
+
+
+@dataclass(frozen=True, slots=True)
+class MeasuredSeries:
+    """One model's predictions of measured impacts, as the measured figures draw them."""
+
+    name: str
+    """A law or candidate label (``poisson``), or ``engine/preset``."""
+    measured: npt.NDArray[np.float64]
+    """(n, 3) measured post-impact u, v (m/s), omega (rad/s) of the cg, ground frame."""
+    predicted: npt.NDArray[np.float64]
+    """(n, 3) the model's post-impact u, v, omega (NaN where it failed)."""
+    errors: npt.NDArray[np.float64]
+    """(n,) error per impact: |(du, dv, d(omega) x reach)| over the approach speed C0."""
+
+
+def _measured_style(names: Sequence[str]) -> dict[str, tuple[str, str, str]]:
+    """(colour, marker, line style) per series: an engine's colour and a preset's marker and
+    line, or one of the spare colours in order for a law."""
+    styles, spare = {}, itertools.cycle(("#000000", "#1f78b4", "#e7298a", "#66a61e", "#a6761d", "#e6ab02"))
+    for name in names:
+        engine, slash, preset = name.partition("/")
+        if slash:
+            dash = {"default": "-", "accurate": "--"}.get(preset, ":")
+            styles[name] = (engine_colour(engine), _PRESET_MARKERS.get(preset, "^"), dash)
+        else:
+            styles[name] = (next(spare), "o", "-")
+    return styles
+
+
+def measured_scatter(series: Sequence[MeasuredSeries], *, title: str) -> Figure:
+    """Predicted against measured u, v and omega after impact, one panel each, the line
+    predicted = measured drawn; one colour (and marker) per series, the legend below."""
+    fig = _new(11.0, 4.2)
+    axes = fig.subplots(1, 3)
+    styles = _measured_style([s.name for s in series])
+    for j, (ax, (component, unit)) in enumerate(zip(axes, _MEASURED_COMPONENTS)):
+        for s in series:
+            colour, marker, _ = styles[s.name]
+            ax.scatter(s.measured[:, j], s.predicted[:, j], s=14, marker=marker, color=colour, alpha=0.55, label=s.name)
+        if series:
+            values = series[0].measured[:, j]
+            lo, hi = float(np.min(values)), float(np.max(values))
+            ax.plot([lo, hi], [lo, hi], color="#888888", lw=1.0, zorder=0, label="predicted = measured")
+        ax.set_xlabel(f"measured {component} after impact, {unit}", fontsize=10)
+        ax.set_ylabel(f"predicted {component}, {unit}", fontsize=10)
+        ax.grid(alpha=0.3, lw=0.5)
+    fig.suptitle(title, fontsize=12)
+    handles, labels = axes[0].get_legend_handles_labels()
+    columns = 5 if len(labels) <= 5 else 4
+    fig.legend(
+        handles,
+        labels,
+        loc="lower center",
+        ncols=min(len(labels), columns),
+        fontsize=10,
+        markerscale=1.5,
+        frameon=False,
+    )
+    rows = math.ceil(len(labels) / columns)
+    fig.tight_layout(rect=(0, 0.07 + 0.055 * rows, 1, 1))
+    return fig
+
+
+def measured_distributions(groups: Mapping[str, Sequence[MeasuredSeries]]) -> Figure:
+    """The share of impacts with error <= x, one panel per group (laws, engines), log x."""
+    names = [g for g in groups if groups[g]]
+    fig = _new(11.0, 4.6)
+    axes = fig.subplots(1, max(len(names), 1), squeeze=False, sharey=True)[0]
+    for ax, group in zip(axes, names):
+        styles = _measured_style([s.name for s in groups[group]])
+        for s in groups[group]:
+            data = np.sort(_floor(s.errors))
+            colour, _, dash = styles[s.name]
+            ax.step(
+                data, np.arange(1, data.size + 1) / data.size, where="post", color=colour, ls=dash, lw=1.6, label=s.name
+            )
+        ax.set_xscale("log")
+        _readable_log_ticks(ax.xaxis, ax.get_xlim())
+        ax.set_title(group, fontsize=12)
+        ax.set_xlabel("error over C0 (velocity after impact)", fontsize=10)
+        ax.grid(alpha=0.3, lw=0.5)
+        ax.legend(fontsize=9, loc="upper left", frameon=True, framealpha=0.85)
+    axes[0].set_ylabel("share of impacts with error \u2264 x", fontsize=10)
+    axes[0].set_ylim(0, 1.02)
+    fig.tight_layout()
     return fig

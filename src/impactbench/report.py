@@ -12,6 +12,7 @@ store (or a chosen one), with the history of every run before it:
   confusion matrix, heat maps over a family's parameters;
 - the worst cases, replayed again from the stored scene and settings so the
   engine's own impulse path can be drawn over the analytic diagram;
+- the laws and the engines against measured impacts, when given a score;
 - failures by category and engine; history across runs; the per-scene table.
 
 The error shown is the store column ``physics_velocity`` unless told
@@ -27,11 +28,15 @@ from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import figures
 from .store import FAILURE_CATEGORIES, ReplayRecord, RunRecord, Store
+
+if TYPE_CHECKING:
+    from .measured import ModelScore, Score
 
 __all__ = ["DEFAULT_METRIC", "GroupSummary", "summarise", "write_report"]
 
@@ -532,6 +537,121 @@ def _sort_key(value: object) -> str:
     return html.escape(str(value or ""), quote=True)
 
 
+# -- measured impacts -------------------------------------------------------------------
+
+_MEASURED_LAWS = ("mirror", "newton-lcp", "poisson", "poisson + measured rounding + k")
+"""The laws drawn in the measured figures (every law and candidate is in the table)."""
+_MEASURED_ABSENT = (
+    "<section id='measured'><h2>Measured impacts</h2><p>Not on this page: the laws and the engines "
+    "against the shipped square drops take about 15 s of CPU, so the page has them only when asked: "
+    "<code>impactbench report STORE --out DIR --measured</code> (or <code>impactbench bench --measured</code>). "
+    "The same numbers: <code>impactbench measured study</code> (docs/measured.md).</p></section>"
+)
+
+
+def _series(model: ModelScore) -> figures.MeasuredSeries:
+    return figures.MeasuredSeries(model.name, model.measured, model.predicted, model.errors.total)
+
+
+def _params_text(name: str, params: Mapping[str, float | None]) -> str:
+    """e, mu (mu_static when fitted), the corner rounding and k in mm: a fitted model's parameters."""
+    parts = [f"e {_num(params.get('e'))}"]
+    if name != "mirror":
+        parts.append(f"mu {_num(params.get('mu'))}")
+    if params.get("mu_static") is not None:
+        parts.append(f"mu_static {_num(params['mu_static'])}")
+    for key in ("rounding", "k"):
+        value = params.get(key)
+        if value:
+            parts.append(f"{key} {_num(1e3 * value)} mm")
+    return _e(", ".join(parts))
+
+
+def _measured_table(score: Score) -> str:
+    """Mean (with its bootstrap 95 % interval when the score has one), median, p90 per model."""
+    summaries = score.to_dict()
+    rows = []
+    for kind in ("laws", "engines"):
+        for name, d in summaries[kind].items():
+            ci = d.get("ci95")
+            params = d.get("params") or {}
+            cells = [
+                (None, _e(name)),
+                (None, "law" if kind == "laws" else "engine/preset"),
+                (d["impacts"], str(d["impacts"])),
+                (d["mean"], _num(d["mean"])),
+                (None, f"{_num(ci[0])} &ndash; {_num(ci[1])}" if ci else "&ndash;"),
+                (d["median"], _num(d["median"])),
+                (d["p90"], _num(d["p90"])),
+                (d["components"]["omega"], _num(d["components"]["omega"])),
+                (d.get("failures", 0), str(d.get("failures", 0))),
+                (None, _params_text(name, params)),
+            ]
+            tds = "".join(
+                f"<td>{text}</td>" if key is None else f"<td data-v='{key!r}'>{text}</td>" for key, text in cells
+            )
+            rows.append(f"<tr data-model='{_e(f'{kind}:{name}')}'>{tds}</tr>")
+    headers = (
+        "model",
+        "kind",
+        "impacts",
+        "mean",
+        "95 % interval of the mean",
+        "median",
+        "p90",
+        "omega part",
+        "failed",
+        "parameters (fitted on all impacts, or fixed)",
+    )
+    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    return f"<table id='measured-table'><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+
+
+def _measured(score: Score | None) -> str:
+    """The laws and the engines against measured square drops (docs/measured.md), or how to get them."""
+    if score is None:
+        return _MEASURED_ABSENT
+    laws = [_series(score.laws[n]) for n in _MEASURED_LAWS if n in score.laws] or [
+        _series(m) for m in list(score.laws.values())[:4]
+    ]
+    engines = [_series(m) for m in score.engines.values()]
+    parts = [
+        _figure(
+            figures.measured_scatter(laws, title="impact laws (cross-validated)"),
+            "Predicted against measured post-impact velocities of the cg (u along the ground, v normal to it, "
+            "omega the angular velocity) of the accepted first impacts, each predicted by parameters fitted on the other "
+            "folds; points on the grey line are predicted exactly.",
+            alt="laws: predicted against measured",
+        )
+    ]
+    if engines:
+        parts.append(
+            _figure(
+                figures.measured_scatter(engines, title="engines (each impact's own fold's newton-lcp e and mu)"),
+                "The engines replaying each impact as its scene (a sharp box corner): colour per engine, circles "
+                "the default preset, squares the accurate one; where presets agree their markers overlap.",
+                alt="engines: predicted against measured",
+            )
+        )
+    groups = {"laws": laws, **({"engines": engines} if engines else {})}
+    parts.append(
+        _figure(
+            figures.measured_distributions(groups),
+            "The share of impacts whose error (|(du, dv, d(omega) x 0.03 m)| over the approach speed C0 of "
+            "the contact corner) is at most x.",
+            alt="measured error distributions",
+        )
+    )
+    note = (
+        f"<p class='note'>{score.impacts} measured first impacts of a square block dropped onto a flat surface "
+        "(the planar impact experiments of Fazeli et al., shipped with impactbench; docs/measured.md). Every "
+        "number is out of fold: an impact is predicted by a fit that never saw it. Error: |(du, dv, d(omega) "
+        "x 0.03 m)| / C0, dimensionless; the interval is the bootstrap 95 % interval of the mean (4000 "
+        "resamples over impacts); <i>omega part</i> is the angular component's mean.</p>"
+    )
+    return f"<section id='measured'><h2>Measured impacts</h2>{note}{''.join(parts)}{_measured_table(score)}</section>"
+
+
 # -- the page ---------------------------------------------------------------------------
 
 
@@ -542,10 +662,12 @@ def write_report(
     run_id: int | None = None,
     metric: str = DEFAULT_METRIC,
     cases_per_group: int = 1,
+    measured: Score | None = None,
 ) -> Path:
     """Write ``out/index.html`` for run ``run_id`` (the newest when None) of the store at ``store_path``.
 
-    Raises FileNotFoundError for a missing store, ValueError for an empty
+    ``measured``, a :func:`impactbench.measured.measured_section` score, adds the measured-impacts
+    section (without it the page says how to get it). Raises FileNotFoundError for a missing store, ValueError for an empty
     store or an unknown run. Returns the page's path.
     """
     out = Path(out)
@@ -569,6 +691,7 @@ def write_report(
             "</section>",
             "<section id='cases'><h2>The worst cases</h2><p class='note'>The worst replay of each engine and "
             "regime.</p>" + "".join(_case_html(store, c, metric) for c in cases) + "</section>",
+            _measured(measured),
             _failures(records),
             _history(store, runs[: runs.index(run) + 1], metric),
             _scene_table(records, metric, {c.anchor for c in cases}),
@@ -591,6 +714,7 @@ def _nav() -> str:
         ("pareto", "Speed vs error"),
         ("where", "Where engines fail"),
         ("cases", "Worst cases"),
+        ("measured", "Measured impacts"),
         ("failures", "Failures"),
         ("history", "History"),
         ("scenes", "Every replay"),
@@ -618,6 +742,7 @@ article.case figure { flex: 0 0 800px; } .numbers { font-size: 0.85em; min-width
 .numbers table { font-size: 0.95em; } .numbers code { word-break: break-all; }
 article.case pre { max-height: 20em; overflow: auto; font-size: 0.8em; background: #f8f8f8; }
 #replays td:first-child { text-align: left; }
+#measured-table td:first-child, #measured-table td:nth-child(2), #measured-table td:last-child { text-align: left; }
 """
 
 _JS = """
