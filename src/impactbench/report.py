@@ -555,6 +555,8 @@ def _series(model: ModelScore) -> figures.MeasuredSeries:
 
 def _params_text(name: str, params: Mapping[str, float | None]) -> str:
     """e, mu (mu_static when fitted), the corner rounding and k in mm: a fitted model's parameters."""
+    if not params:
+        return "each impact's own fold's newton-lcp e and mu"
     parts = [f"e {_num(params.get('e'))}"]
     if name != "mirror":
         parts.append(f"mu {_num(params.get('mu'))}")
@@ -742,7 +744,7 @@ article.case figure { flex: 0 0 800px; } .numbers { font-size: 0.85em; min-width
 .numbers table { font-size: 0.95em; } .numbers code { word-break: break-all; }
 article.case pre { max-height: 20em; overflow: auto; font-size: 0.8em; background: #f8f8f8; }
 #replays td:first-child { text-align: left; }
-#measured-table td:first-child, #measured-table td:nth-child(2), #measured-table td:last-child { text-align: left; }
+#measured-table :is(td, th):is(:first-child, :nth-child(2), :last-child) { text-align: left; }
 """
 
 _JS = """
