@@ -234,3 +234,18 @@ def test_measured_figures_name_every_series_in_their_legends(measured_score: Sco
     line = cdf.axes[1].get_lines()[0]
     assert line.get_ydata()[-1] == pytest.approx(1.0)
     assert line.get_xdata()[-1] == pytest.approx(np.max(engines[0].errors))
+
+
+def test_bench_measured_writes_the_dashboard_with_the_section(
+    measured_score: Score, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``bench --measured`` ends with the run's page carrying the measured table (the score is the
+    small real one above in place of ``measured_section()``)."""
+    monkeypatch.setattr("impactbench.measured.measured_section", lambda: measured_score)
+    args = ["bench", "--engines", "pymunk", "--families", "rod-ground", "--n", "1", "--presets", "default"]
+    assert main([*args, "--jobs", "1", "--out", str(tmp_path), "--measured"]) == 0
+    assert "dashboard with measured impacts" in capsys.readouterr().out
+    assert set(_measured_rows((tmp_path / "index.html").read_text())) == {
+        *(f"laws:{n}" for n in measured_score.laws),
+        *(f"engines:{n}" for n in measured_score.engines),
+    }
