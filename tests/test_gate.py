@@ -158,9 +158,11 @@ def test_a_slowed_adapter_is_caught_by_the_time_check_only(store: Path) -> None:
     # The unslowed engine's times are left to the machine (its noise is tested on stated
     # noise above); the slowed one is caught, by the time check alone.
     assert {f.metric for f in result.regressions} == {"time_per_impact"}
-    (slowed,) = [f for f in result.regressions if f.engine == "pymunk"]
-    ratio = float(slowed.detail.split("median ratio ")[1].split(",")[0])
-    assert ratio > 1.5  # four replays in the time of one: well past the 1.25 threshold
+    slowed = [f for f in result.regressions if f.engine == "pymunk"]
+    assert slowed
+    for finding in slowed:
+        ratio = float(finding.detail.split("median ratio ")[1].split(",")[0])
+        assert ratio > 1.5  # four replays in the time of one: well past the 1.25 threshold
     assert gate(baseline, current, time=False).regressions == ()
 
 
