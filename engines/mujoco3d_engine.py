@@ -186,9 +186,6 @@ class Mujoco3DEngine(Spatial):
         states = [s3.State3D((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))] * 2
         for index, qa in world.qadr.items():
             states[index] = _state(data, qa, world.vadr[index])
-        notes = []
-        if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(f"mujoco has one friction coefficient: mu_static {scene.mu_static:g} ignored")
         return Trace3D(
             bodies=(states[0], states[1]),
             impulse=(float(impulse[0]), float(impulse[1]), float(impulse[2])),
@@ -197,5 +194,4 @@ class Mujoco3DEngine(Spatial):
             contact_steps=contact_steps,
             separated=separated,
             wall_s=wall,
-            notes=notes,
         )

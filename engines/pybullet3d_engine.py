@@ -179,8 +179,6 @@ class Pybullet3DEngine(Spatial):
                 v, w = pybullet.getBaseVelocity(world.ids[index], physicsClientId=cid)
                 states[index] = s3.State3D(tuple(map(float, v)), tuple(map(float, w)))  # type: ignore[arg-type]
         notes = []
-        if scene.mu_static is not None and scene.mu_static != scene.mu:
-            notes.append(f"pybullet has one friction coefficient: mu_static {scene.mu_static:g} ignored")
         if params["advanceToContact"] and where.gap > 0.0:
             notes.append(f"advanceToContact is not applied in 3-D: the scene starts {where.gap:.3g} m apart")
         return Trace3D(

@@ -14,24 +14,7 @@ import pytest
 from impactbench import scene3d as s3
 from impactbench.scene3d import Body3D, Box, Capsule, Cylinder, Ground, Scene3D, Sphere
 
-CONTRACT_EXAMPLE: dict[str, Any] = {
-    "name": "sphere-spin",
-    "dimension": 3,
-    "bodies": [
-        {
-            "shape": {"type": "sphere", "radius": 0.1},
-            "mass": 1.0,
-            "position": [0.0, 0.0, 0.1],
-            "orientation": [1.0, 0.0, 0.0, 0.0],
-            "velocity": [1.0, 0.5, -2.0],
-            "omega": [3.0, -1.0, 5.0],
-        },
-        {"shape": {"type": "ground"}},
-    ],
-    "e": 0.5,
-    "mu": 0.3,
-    "mu_static": None,
-}
+from .spatial_examples import CONTRACT_EXAMPLE
 
 
 def about_y(angle: float) -> tuple[float, float, float, float]:

@@ -18,6 +18,8 @@ from impactbench.scene import Box as PlanarBox
 from impactbench.scene import Disk, Ground, Rod, Scene, SceneBody
 from impactbench.scene3d import Body3D, Box, Capsule, Cylinder, Scene3D, Sphere
 
+from .spatial_examples import CONTRACT_EXAMPLE
+
 REFERENCE = json.loads((Path(__file__).parent / "data" / "spatial_reference.json").read_text())
 GROUND = Body3D(s3.Ground())
 
@@ -456,26 +458,7 @@ def test_bad_input_is_named(kwargs, message):
 
 
 def test_to_dict_has_the_contract_fields():
-    scene = s3.scene_from_dict(
-        {
-            "name": "sphere-spin",
-            "dimension": 3,
-            "bodies": [
-                {
-                    "shape": {"type": "sphere", "radius": 0.1},
-                    "mass": 1.0,
-                    "position": [0.0, 0.0, 0.1],
-                    "orientation": [1.0, 0.0, 0.0, 0.0],
-                    "velocity": [1.0, 0.5, -2.0],
-                    "omega": [3.0, -1.0, 5.0],
-                },
-                {"shape": {"type": "ground"}},
-            ],
-            "e": 0.5,
-            "mu": 0.3,
-            "mu_static": None,
-        }
-    )
+    scene = s3.scene_from_dict(CONTRACT_EXAMPLE)
     data = sp.solve_scene(scene).to_dict()
     assert set(data["truth"]) >= {"regime", "impulse", "contact", "law", "energy_loss"}
     assert len(data["bodies"]) == 2 and data["bodies"][1] == {"velocity": [0.0, 0.0, 0.0], "omega": [0.0, 0.0, 0.0]}

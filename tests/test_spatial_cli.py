@@ -13,36 +13,19 @@ from impactbench import spatial as sp
 from impactbench.cli import main
 from impactbench.spatial_diagram import draw_spatial
 
-SCENE = {
-    "name": "sphere-spin",
-    "dimension": 3,
-    "bodies": [
-        {
-            "shape": {"type": "sphere", "radius": 0.1},
-            "mass": 1.0,
-            "position": [0.0, 0.0, 0.1],
-            "orientation": [1.0, 0.0, 0.0, 0.0],
-            "velocity": [1.0, 0.5, -2.0],
-            "omega": [3.0, -1.0, 5.0],
-        },
-        {"shape": {"type": "ground"}},
-    ],
-    "e": 0.5,
-    "mu": 0.3,
-    "mu_static": None,
-}
+from .spatial_examples import CONTRACT_EXAMPLE
 
 
 def test_solve_prints_the_contract_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "sphere.json"
-    path.write_text(json.dumps(SCENE))
+    path.write_text(json.dumps(CONTRACT_EXAMPLE))
     svg = tmp_path / "figures" / "sphere.svg"
     assert main(["solve", str(path), "--law", "stronge", "--diagram", str(svg)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["scene"] == "sphere-spin"
     truth = out["truth"]
     assert truth["regime"] == "sticking" and truth["law"] == "stronge" and truth["contact"] == [0.0, 0.0, 0.0]
-    expected = sp.solve_scene(s3.scene_from_dict(SCENE), law="stronge")
+    expected = sp.solve_scene(s3.scene_from_dict(CONTRACT_EXAMPLE), law="stronge")
     assert truth["impulse"] == list(expected.impulse)
     assert out["bodies"][0] == {"velocity": list(expected.bodies[0].velocity), "omega": list(expected.bodies[0].omega)}
     assert out["bodies"][1] == {"velocity": [0.0, 0.0, 0.0], "omega": [0.0, 0.0, 0.0]}
@@ -50,19 +33,19 @@ def test_solve_prints_the_contract_json(tmp_path: Path, capsys: pytest.CaptureFi
 
 
 def test_solve_names_bad_3d_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    bad = json.loads(json.dumps(SCENE))
+    bad = json.loads(json.dumps(CONTRACT_EXAMPLE))
     bad["bodies"][0]["orientation"] = [1.0, 0.1, 0.0, 0.0]
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(bad))
     assert main(["solve", str(path)]) == 2
     assert "bodies[0].orientation must be a unit quaternion" in capsys.readouterr().err
-    path.write_text(json.dumps(SCENE))
+    path.write_text(json.dumps(CONTRACT_EXAMPLE))
     assert main(["solve", str(path), "--law", "newton-lcp"]) == 2
     assert "--law: a 3-D scene is solved under" in capsys.readouterr().err
 
 
 def test_figure_draws_the_impulse_path_and_the_hodograph() -> None:
-    out = sp.solve_scene(s3.scene_from_dict(SCENE))
+    out = sp.solve_scene(s3.scene_from_dict(CONTRACT_EXAMPLE))
     figure = draw_spatial(out.solution, mu=0.3)
     left, right = figure.axes
     hodograph = right.lines[0].get_xydata()

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from impactbench import scene3d as s3
-from impactbench.engine_api import ENERGY_GAIN, EngineError, Param, Settings, check_params
+from impactbench.engine_api import ENERGY_GAIN, EngineError, Param, Settings, check_params, mu_static_note
 
 __all__ = ["PLANAR", "Replay3D", "Spatial", "Trace3D", "check_trace3d", "spatial_engine"]
 
@@ -136,6 +136,8 @@ class Spatial(abc.ABC):
     name: ClassVar[str]
     PARAMS: ClassVar[Mapping[str, Param]]
     """The planar adapter's settings schema (the same knobs, the same rules)."""
+    ONE_FRICTION: ClassVar[bool] = True
+    """True if the engine has one friction coefficient (``mu_static`` is noted as ignored)."""
 
     @property
     @abc.abstractmethod
@@ -156,6 +158,10 @@ class Spatial(abc.ABC):
 
     def release(self, world: Any) -> None:  # noqa: B027 - optional, like EngineBase.release
         """Free a world's engine resources (optional; nothing by default)."""
+
+    def _common_notes(self, scene: s3.Scene3D) -> list[str]:
+        note = mu_static_note(self.name, scene) if self.ONE_FRICTION else None
+        return [note] if note else []
 
     def replay3d(self, scene: s3.Scene3D, settings: Settings | str | None = None) -> Replay3D:
         """Play the scene's impact; ``settings`` a Settings or a preset name (None: ``default``)."""
@@ -185,7 +191,7 @@ class Spatial(abc.ABC):
             steps=trace.steps,
             wall_s=trace.wall_s,
             build_s=build_s,
-            notes=tuple(dict.fromkeys(trace.notes)),
+            notes=tuple(dict.fromkeys([*self._common_notes(scene), *trace.notes])),
         )
 
 

@@ -580,6 +580,17 @@ class Trace:
 W = TypeVar("W")
 
 
+def mu_static_note(engine: str, scene: Any) -> str | None:
+    """The note of an engine with one friction coefficient on a scene (planar or 3-D)
+    whose ``mu_static`` differs from ``mu``; None when there is nothing to note."""
+    if scene.mu_static is None or scene.mu_static == scene.mu:
+        return None
+    return (
+        f"{engine} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
+        f"mu {scene.mu:g} used for sticking and sliding"
+    )
+
+
 class EngineBase(abc.ABC, Generic[W]):
     """The procedure of a replay; subclasses supply the engine's primitives
     (see the module docstring). ``W`` is the adapter's world type."""
@@ -747,12 +758,7 @@ class EngineBase(abc.ABC, Generic[W]):
             energy=_energy(inertia, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
             inertia=inertia,
             speed=max(math.hypot(*b.velocity) for b in scene.bodies),
-            mu_static_note=(
-                f"{self.name} has one friction coefficient: mu_static {scene.mu_static:g} ignored, "
-                f"mu {scene.mu:g} used for sticking and sliding"
-                if self.ONE_FRICTION and scene.mu_static is not None and scene.mu_static != scene.mu
-                else None
-            ),
+            mu_static_note=mu_static_note(self.name, scene) if self.ONE_FRICTION else None,
         )
         self._last = (scene, settings, facts)
         return facts

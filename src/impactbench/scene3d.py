@@ -37,6 +37,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .scene import FLAT_TOLERANCE, GAP_TOLERANCE, OVERLAP_TOLERANCE
+from .scene_io import check_material, finite_number, is_real, positive_number
 
 __all__ = [
     "FLAT_TOLERANCE",
@@ -273,29 +274,10 @@ _SHAPE_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _real(value: Any, path: str) -> float:
-    if not _is_real(value):
-        raise ValueError(f"{path} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{path} must be finite, got {value!r}")
-    return float(value)
-
-
-def _positive(value: Any, path: str) -> float:
-    number = _real(value, path)
-    if not number > 0.0:
-        raise ValueError(f"{path} must be positive, got {value!r}")
-    return number
-
-
 def _vector(value: Any, size: int, path: str) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != size:
         raise ValueError(f"{path} must be a list of {size} numbers, got {value!r}")
-    return tuple(_real(c, f"{path}[{i}]") for i, c in enumerate(value))
+    return tuple(finite_number(c, f"{path}[{i}]") for i, c in enumerate(value))
 
 
 def _vec3(value: Any, path: str) -> Vec3:
@@ -316,15 +298,15 @@ def _quaternion(value: Any, path: str) -> tuple[float, float, float, float]:
 
 def _check_shape(shape: Any, path: str) -> None:
     if isinstance(shape, Sphere):
-        _positive(shape.radius, f"{path}.radius")
+        positive_number(shape.radius, f"{path}.radius")
     elif isinstance(shape, Box):
         if not isinstance(shape.size, tuple):
             raise ValueError(f"{path}.size must be a tuple of 3 numbers, got {shape.size!r}")
         for i, c in enumerate(_vector(shape.size, 3, f"{path}.size")):
-            _positive(c, f"{path}.size[{i}]")
+            positive_number(c, f"{path}.size[{i}]")
     elif isinstance(shape, (Capsule, Cylinder)):
-        _positive(shape.length, f"{path}.length")
-        _positive(shape.radius, f"{path}.radius")
+        positive_number(shape.length, f"{path}.length")
+        positive_number(shape.radius, f"{path}.radius")
     elif not isinstance(shape, Ground):
         raise ValueError(f"{path} must be a Sphere, Box, Capsule, Cylinder or Ground, got {shape!r}")
 
@@ -332,7 +314,7 @@ def _check_shape(shape: Any, path: str) -> None:
 def _check_inertia(inertia: Any, path: str) -> None:
     if not isinstance(inertia, tuple):
         raise ValueError(f"{path} must be a tuple [Ixx, Iyy, Izz], got {inertia!r}")
-    moments = [_positive(c, f"{path}[{i}]") for i, c in enumerate(_vector(inertia, 3, path))]
+    moments = [positive_number(c, f"{path}[{i}]") for i, c in enumerate(_vector(inertia, 3, path))]
     for i in range(3):
         others = moments[(i + 1) % 3] + moments[(i + 2) % 3]
         if moments[i] > others * (1.0 + 1e-12):
@@ -355,7 +337,7 @@ def _check_body(body: Any, path: str) -> None:
                     f"and takes no {name}, got {getattr(body, name)!r}"
                 )
         return
-    if not _is_real(body.mass) or not (0.0 < body.mass < math.inf):
+    if not is_real(body.mass) or not (0.0 < body.mass < math.inf):
         raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
     _vec3(body.position, f"{path}.position")
     _quaternion(body.orientation, f"{path}.orientation")
@@ -387,20 +369,7 @@ def validate_scene(scene: Scene3D) -> Scene3D:
         _check_body(body, f"bodies[{i}]")
     if all(body.is_ground for body in scene.bodies):
         raise ValueError("bodies: at most one body may be the ground")
-    if not _is_real(scene.e) or not 0.0 <= scene.e <= 1.0:
-        raise ValueError(f"e must be in [0, 1], got {scene.e!r}")
-    mu = _real(scene.mu, "mu")
-    if mu < 0.0:
-        raise ValueError(f"mu must be >= 0, got {scene.mu!r}")
-    if scene.mu_static is not None and _real(scene.mu_static, "mu_static") < mu:
-        raise ValueError(f"mu_static must be >= mu ({scene.mu!r}), got {scene.mu_static!r}")
-    if _real(scene.gravity, "gravity") < 0.0:
-        raise ValueError(f"gravity must be >= 0 (its magnitude along -z), got {scene.gravity!r}")
-    if not isinstance(scene.tags, tuple):
-        raise ValueError(f"tags must be a tuple of strings, got {scene.tags!r}")
-    for i, tag in enumerate(scene.tags):
-        if not isinstance(tag, str) or not tag.strip():
-            raise ValueError(f"tags[{i}] must be a non-empty string, got {tag!r}")
+    check_material(scene, down="-z")
     return scene
 
 
@@ -417,14 +386,17 @@ def _shape_from_dict(data: Any, path: str) -> Shape3D:
         if key not in data:
             raise ValueError(f"{path}.{key} is required for a {kind}")
     if kind == "sphere":
-        return Sphere(radius=_positive(data["radius"], f"{path}.radius"))
+        return Sphere(radius=positive_number(data["radius"], f"{path}.radius"))
     if kind == "box":
-        sx, sy, sz = (_positive(c, f"{path}.size[{i}]") for i, c in enumerate(_vector(data["size"], 3, f"{path}.size")))
+        sx, sy, sz = (
+            positive_number(c, f"{path}.size[{i}]") for i, c in enumerate(_vector(data["size"], 3, f"{path}.size"))
+        )
         return Box(size=(sx, sy, sz))
     if kind in ("capsule", "cylinder"):
         cls = Capsule if kind == "capsule" else Cylinder
         return cls(
-            length=_positive(data["length"], f"{path}.length"), radius=_positive(data["radius"], f"{path}.radius")
+            length=positive_number(data["length"], f"{path}.length"),
+            radius=positive_number(data["radius"], f"{path}.radius"),
         )
     return Ground()
 
@@ -447,7 +419,7 @@ def _body_from_dict(data: Any, path: str) -> Body3D:
         if key not in data:
             raise ValueError(f"{path}.{key} is required for a free body")
     mass = data["mass"]
-    if not _is_real(mass) or not (0.0 < mass < math.inf):
+    if not is_real(mass) or not (0.0 < mass < math.inf):
         raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {mass!r}")
     inertia = data.get("inertia")
     body = Body3D(
@@ -502,10 +474,10 @@ def scene_from_dict(data: Mapping[str, Any]) -> Scene3D:
     scene = Scene3D(
         name=data["name"],
         bodies=(bodies[0], bodies[1]),
-        e=_real(data["e"], "e"),
-        mu=_real(data["mu"], "mu"),
-        mu_static=None if mu_static is None else _real(mu_static, "mu_static"),
-        gravity=_real(data.get("gravity", 0.0), "gravity"),
+        e=finite_number(data["e"], "e"),
+        mu=finite_number(data["mu"], "mu"),
+        mu_static=None if mu_static is None else finite_number(mu_static, "mu_static"),
+        gravity=finite_number(data.get("gravity", 0.0), "gravity"),
         tags=tuple(raw_tags),
     )
     return validate_scene(scene)

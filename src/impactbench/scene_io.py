@@ -31,30 +31,49 @@ _SHAPE_KEYS: dict[str, tuple[str, ...]] = {
 _SOLIDS = ("cylinder", "sphere")
 
 
-def _is_real(value: Any) -> bool:
+def is_real(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _real(value: Any, path: str) -> float:
+def finite_number(value: Any, path: str) -> float:
     """``value`` as a float; ValueError naming ``path`` unless it is a finite real number."""
-    if not _is_real(value):
+    if not is_real(value):
         raise ValueError(f"{path} must be a number, got {value!r}")
     if not math.isfinite(value):
         raise ValueError(f"{path} must be finite, got {value!r}")
     return float(value)
 
 
-def _positive(value: Any, path: str) -> float:
-    number = _real(value, path)
+def positive_number(value: Any, path: str) -> float:
+    number = finite_number(value, path)
     if not number > 0.0:
         raise ValueError(f"{path} must be positive, got {value!r}")
     return number
 
 
+def check_material(scene: Any, *, down: str) -> None:
+    """The checks a planar and a 3-D scene share: ``e`` in [0, 1], ``0 <= mu <= mu_static``,
+    ``gravity >= 0`` (its magnitude along ``down``) and the tags; ValueError naming the field."""
+    if not is_real(scene.e) or not 0.0 <= scene.e <= 1.0:
+        raise ValueError(f"e must be in [0, 1], got {scene.e!r}")
+    mu = finite_number(scene.mu, "mu")
+    if mu < 0.0:
+        raise ValueError(f"mu must be >= 0, got {scene.mu!r}")
+    if scene.mu_static is not None and finite_number(scene.mu_static, "mu_static") < mu:
+        raise ValueError(f"mu_static must be >= mu ({scene.mu!r}), got {scene.mu_static!r}")
+    if finite_number(scene.gravity, "gravity") < 0.0:
+        raise ValueError(f"gravity must be >= 0 (its magnitude along {down}), got {scene.gravity!r}")
+    if not isinstance(scene.tags, tuple):
+        raise ValueError(f"tags must be a tuple of strings, got {scene.tags!r}")
+    for i, tag in enumerate(scene.tags):
+        if not isinstance(tag, str) or not tag.strip():
+            raise ValueError(f"tags[{i}] must be a non-empty string, got {tag!r}")
+
+
 def _pair(value: Any, path: str) -> tuple[float, float]:
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2:
         raise ValueError(f"{path} must be a pair [x, y] of numbers, got {value!r}")
-    return (_real(value[0], f"{path}[0]"), _real(value[1], f"{path}[1]"))
+    return (finite_number(value[0], f"{path}[0]"), finite_number(value[1], f"{path}[1]"))
 
 
 def _check_keys(data: Mapping[str, Any], allowed: Sequence[str], path: str) -> None:
@@ -66,15 +85,15 @@ def _check_keys(data: Mapping[str, Any], allowed: Sequence[str], path: str) -> N
 
 def _check_shape(shape: Any, path: str) -> None:
     if isinstance(shape, Disk):
-        _positive(shape.radius, f"{path}.radius")
+        positive_number(shape.radius, f"{path}.radius")
         if shape.solid not in _SOLIDS:
             raise ValueError(f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {shape.solid!r}")
     elif isinstance(shape, Rod):
-        _positive(shape.length, f"{path}.length")
-        _positive(shape.thickness, f"{path}.thickness")
+        positive_number(shape.length, f"{path}.length")
+        positive_number(shape.thickness, f"{path}.thickness")
     elif isinstance(shape, Box):
-        _positive(shape.width, f"{path}.width")
-        _positive(shape.height, f"{path}.height")
+        positive_number(shape.width, f"{path}.width")
+        positive_number(shape.height, f"{path}.height")
     elif not isinstance(shape, Ground):
         raise ValueError(f"{path} must be a Disk, Rod, Box or Ground, got {shape!r}")
 
@@ -112,30 +131,17 @@ def validate_scene(scene: Scene) -> Scene:
                         f"and takes no {name}, got {getattr(body, name)!r}"
                     )
             continue
-        if not _is_real(body.mass) or not (0.0 < body.mass < math.inf):
+        if not is_real(body.mass) or not (0.0 < body.mass < math.inf):
             raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
         _pair(body.position, f"{path}.position")
-        _real(body.angle, f"{path}.angle")
+        finite_number(body.angle, f"{path}.angle")
         _pair(body.velocity, f"{path}.velocity")
-        _real(body.omega, f"{path}.omega")
+        finite_number(body.omega, f"{path}.omega")
         if body.k is not None:
-            _positive(body.k, f"{path}.k")
+            positive_number(body.k, f"{path}.k")
     if grounds > 1:
         raise ValueError("bodies: at most one body may be the ground")
-    if not _is_real(scene.e) or not 0.0 <= scene.e <= 1.0:
-        raise ValueError(f"e must be in [0, 1], got {scene.e!r}")
-    mu = _real(scene.mu, "mu")
-    if mu < 0.0:
-        raise ValueError(f"mu must be >= 0, got {scene.mu!r}")
-    if scene.mu_static is not None and _real(scene.mu_static, "mu_static") < mu:
-        raise ValueError(f"mu_static must be >= mu ({scene.mu!r}), got {scene.mu_static!r}")
-    if _real(scene.gravity, "gravity") < 0.0:
-        raise ValueError(f"gravity must be >= 0 (its magnitude along -y), got {scene.gravity!r}")
-    if not isinstance(scene.tags, tuple):
-        raise ValueError(f"tags must be a tuple of strings, got {scene.tags!r}")
-    for i, tag in enumerate(scene.tags):
-        if not isinstance(tag, str) or not tag.strip():
-            raise ValueError(f"tags[{i}] must be a non-empty string, got {tag!r}")
+    check_material(scene, down="-y")
     return scene
 
 
@@ -153,16 +159,16 @@ def _shape_from_dict(data: Any, path: str) -> Shape:
         solid = data.get("solid", "cylinder")
         if solid not in _SOLIDS:
             raise ValueError(f"{path}.solid must be one of {', '.join(_SOLIDS)}, got {solid!r}")
-        return Disk(radius=_positive(data["radius"], f"{path}.radius"), solid=solid)
+        return Disk(radius=positive_number(data["radius"], f"{path}.radius"), solid=solid)
     if kind == "rod":
         return Rod(
-            length=_positive(data["length"], f"{path}.length"),
-            thickness=_positive(data["thickness"], f"{path}.thickness"),
+            length=positive_number(data["length"], f"{path}.length"),
+            thickness=positive_number(data["thickness"], f"{path}.thickness"),
         )
     if kind == "box":
         return Box(
-            width=_positive(data["width"], f"{path}.width"),
-            height=_positive(data["height"], f"{path}.height"),
+            width=positive_number(data["width"], f"{path}.width"),
+            height=positive_number(data["height"], f"{path}.height"),
         )
     return Ground()
 
@@ -183,17 +189,17 @@ def _body_from_dict(data: Any, path: str) -> SceneBody:
         if key not in data:
             raise ValueError(f"{path}.{key} is required for a free body")
     mass = data["mass"]
-    if not _is_real(mass) or not (0.0 < mass < math.inf):
+    if not is_real(mass) or not (0.0 < mass < math.inf):
         raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {mass!r}")
     k = data.get("k")
     return SceneBody(
         shape=shape,
         mass=float(mass),
         position=_pair(data["position"], f"{path}.position"),
-        angle=_real(data.get("angle", 0.0), f"{path}.angle"),
+        angle=finite_number(data.get("angle", 0.0), f"{path}.angle"),
         velocity=_pair(data["velocity"], f"{path}.velocity"),
-        omega=_real(data.get("omega", 0.0), f"{path}.omega"),
-        k=None if k is None else _positive(k, f"{path}.k"),
+        omega=finite_number(data.get("omega", 0.0), f"{path}.omega"),
+        k=None if k is None else positive_number(k, f"{path}.k"),
     )
 
 
@@ -223,8 +229,8 @@ def scene_from_dict(data: Mapping[str, Any]) -> Scene:
     if len(raw_bodies) != 2:
         raise ValueError(f"bodies must hold exactly two bodies, got {len(raw_bodies)}")
     bodies = tuple(_body_from_dict(b, f"bodies[{i}]") for i, b in enumerate(raw_bodies))
-    e = _real(data["e"], "e")
-    mu = _real(data["mu"], "mu")
+    e = finite_number(data["e"], "e")
+    mu = finite_number(data["mu"], "mu")
     mu_static = data.get("mu_static")
     gravity = data.get("gravity", 0.0)
     raw_tags = data.get("tags", ())
@@ -235,8 +241,8 @@ def scene_from_dict(data: Mapping[str, Any]) -> Scene:
         bodies=(bodies[0], bodies[1]),
         e=e,
         mu=mu,
-        mu_static=None if mu_static is None else _real(mu_static, "mu_static"),
-        gravity=_real(gravity, "gravity"),
+        mu_static=None if mu_static is None else finite_number(mu_static, "mu_static"),
+        gravity=finite_number(gravity, "gravity"),
         tags=tuple(raw_tags),
     )
     return validate_scene(scene)
