@@ -65,7 +65,19 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, bounding_radius, ra
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, scene_contact, start_states
 
-__all__ = ["BOUNCE_THRESHOLD", "MAX_BOUNCE", "PARAMS", "SCHEMA", "DartEngine", "Material", "material"]
+__all__ = [
+    "BOUNCE_THRESHOLD",
+    "MAX_BOUNCE",
+    "PARAMS",
+    "SCHEMA",
+    "DartEngine",
+    "Material",
+    "attach_shape",
+    "bounce_notes",
+    "dart_world",
+    "material",
+    "material_for",
+]
 
 _DETECTORS = {
     "fcl": dartpy.collision.FCLCollisionDetector,
@@ -107,11 +119,33 @@ class Material:
 def material(scene: Scene) -> Material:
     """DART multiplies restitutions and takes the smaller friction: the first
     free body carries e, the other body 1 (e x 1 = e); both carry mu (min(mu, mu) = mu)."""
-    first = 0 if not isinstance(scene.bodies[0].shape, Ground) else 1
-    e = [1.0, 1.0]
-    e[first] = float(scene.e)
-    mu = float(scene.mu)
-    return Material(restitution=(e[0], e[1]), friction=(mu, mu))
+    return material_for(0 if not isinstance(scene.bodies[0].shape, Ground) else 1, scene.e, scene.mu)
+
+
+def material_for(first: int, e: float, mu: float) -> Material:
+    """The material of :func:`material` with scene body ``first`` (the first free body) carrying ``e``."""
+    restitution = [1.0, 1.0]
+    restitution[first] = float(e)
+    mu = float(mu)
+    return Material(restitution=(restitution[0], restitution[1]), friction=(mu, mu))
+
+
+def dart_world(settings: Settings, params: Mapping[str, Any], gravity: list[float]) -> Any:
+    """An empty DART world with the settings' solver: time step ``dt / time_scale``,
+    ``gravity`` (engine units, m/s^2), the collision detector, split impulses and
+    the fallback PGS's options."""
+    world = dartpy.simulation.World()
+    world.setTimeStep(settings.dt / float(params["time_scale"]))
+    world.setGravity(gravity)
+    solver = world.getConstraintSolver()
+    solver.setCollisionDetector(_DETECTORS[params["collision_detector"]]())
+    solver.setSplitImpulseEnabled(bool(params["split_impulse"]))
+    # Dantzig fails on every planar contact (module docstring): the fallback
+    # PGS answers, with at most Settings.iterations sweeps (DART's 30 by
+    # default), stopping at DART's 1e-6 absolute change or pgs_tolerance.
+    option = dartpy.constraint.PgsBoxedLcpSolverOption(settings.iterations, 1e-6, float(params["pgs_tolerance"]))
+    solver.getSecondaryBoxedLcpSolver().setOption(option)
+    return world
 
 
 def _ground_width(scene: Scene) -> float:
@@ -131,17 +165,7 @@ class _World:
     ) -> None:
         mat = mat or material(scene)
         self.k = float(params["time_scale"])
-        world = dartpy.simulation.World()
-        world.setTimeStep(settings.dt / self.k)
-        world.setGravity([0.0, -float(scene.gravity) * self.k * self.k, 0.0])
-        solver = world.getConstraintSolver()
-        solver.setCollisionDetector(_DETECTORS[params["collision_detector"]]())
-        solver.setSplitImpulseEnabled(bool(params["split_impulse"]))
-        # Dantzig fails on every planar contact (module docstring): the fallback
-        # PGS answers, with at most Settings.iterations sweeps (DART's 30 by
-        # default), stopping at DART's 1e-6 absolute change or pgs_tolerance.
-        option = dartpy.constraint.PgsBoxedLcpSolverOption(settings.iterations, 1e-6, float(params["pgs_tolerance"]))
-        solver.getSecondaryBoxedLcpSolver().setOption(option)
+        world = dart_world(settings, params, [0.0, -float(scene.gravity) * self.k * self.k, 0.0])
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
             skeleton = dartpy.dynamics.Skeleton(f"body{i}")
@@ -197,11 +221,19 @@ class _World:
 
 
 def _add_shape(node: Any, shape: Any, offset: tuple[float, float], mat: Material, i: int) -> None:
-    shape_node = node.createShapeNode(shape)
+    tf = None
     if offset != (0.0, 0.0):
         tf = dartpy.math.Isometry3()
         tf.set_translation([offset[0], offset[1], 0.0])
-        shape_node.setRelativeTransform(tf)
+    attach_shape(node, shape, tf, mat, i)
+
+
+def attach_shape(node: Any, shape: Any, transform: Any, mat: Material, i: int) -> None:
+    """Add ``shape`` to a body node at ``transform`` (an Isometry3 in the body frame,
+    None for the identity) with scene body ``i``'s restitution and friction."""
+    shape_node = node.createShapeNode(shape)
+    if transform is not None:
+        shape_node.setRelativeTransform(transform)
     shape_node.createCollisionAspect()
     dynamics = shape_node.createDynamicsAspect()
     dynamics.setRestitutionCoeff(mat.restitution[i])
@@ -237,6 +269,7 @@ class DartEngine(EngineBase[_World]):
 
     name = "dart"
     PARAMS = SCHEMA
+    SPATIAL = "impactbench.engines.dart3d_engine:Dart3DEngine"
     LIMITS = Limits(max_speed=100.0)
     """DART_MAX_BOUNCING_VELOCITY. Measured at the accurate preset on a sliding
     sphere: 1.5e-5 C0 from r = 1e-4 m to 1e3 m and at 10 m/s; at 100 m/s 0.34,
@@ -312,14 +345,17 @@ class DartEngine(EngineBase[_World]):
 
 
 def _threshold_notes(scene: Scene, k: float) -> list[str]:
-    c0 = _approach(scene)
-    if c0 is None or scene.e == 0:
+    return bounce_notes(scene.e, _approach(scene), k)
+
+
+def bounce_notes(e: float, c0: float | None, k: float) -> list[str]:
+    """Notes on a bounce ``e C0`` (m/s, scene units; C0 None when the scene does not start
+    touching) below DART's threshold or above its cap at time scale ``k``."""
+    if c0 is None or e == 0:
         return []
-    bounce = scene.e * c0 * k
+    bounce = e * c0 * k
     if bounce <= BOUNCE_THRESHOLD:
-        return [
-            f"e C0 = {scene.e * c0:.3g} m/s is below DART's bounce threshold {BOUNCE_THRESHOLD / k:.3g} m/s: no bounce"
-        ]
+        return [f"e C0 = {e * c0:.3g} m/s is below DART's bounce threshold {BOUNCE_THRESHOLD / k:.3g} m/s: no bounce"]
     if bounce > MAX_BOUNCE:
-        return [f"e C0 = {scene.e * c0:.3g} m/s exceeds DART's bounce cap {MAX_BOUNCE / k:.3g} m/s"]
+        return [f"e C0 = {e * c0:.3g} m/s exceeds DART's bounce cap {MAX_BOUNCE / k:.3g} m/s"]
     return []

@@ -80,7 +80,18 @@ from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, contact,
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
 
-__all__ = ["APPROXIMATIONS", "PARAMS", "SCHEMA", "DrakeEngine", "calibration", "contact_law"]
+__all__ = [
+    "APPROXIMATIONS",
+    "PARAMS",
+    "SCHEMA",
+    "DrakeEngine",
+    "calibrated_law",
+    "calibration",
+    "config",
+    "contact_law",
+    "ignored_law",
+    "properties",
+]
 
 APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged", "continuous")
 """Drake's discrete contact approximations, and ``continuous`` (no time step)."""
@@ -112,7 +123,7 @@ _VERSION = f"Drake {_package_version('drake')} (pydrake)"
 # ---------------------------------------------------------------------------
 
 
-def _config(approximation: str, dt: float, params: Mapping[str, Any]) -> MultibodyPlantConfig:
+def config(approximation: str, dt: float, params: Mapping[str, Any]) -> MultibodyPlantConfig:
     continuous = approximation == "continuous"
     return MultibodyPlantConfig(
         time_step=0.0 if continuous else dt,
@@ -124,7 +135,7 @@ def _config(approximation: str, dt: float, params: Mapping[str, Any]) -> Multibo
     )
 
 
-def _properties(k: float, d: float, tau: float, mu: float) -> ProximityProperties:
+def properties(k: float, d: float, tau: float, mu: float) -> ProximityProperties:
     """One geometry's properties: stiffness 2k and the pair's d, tau, mu (see the module docstring)."""
     props = ProximityProperties()
     AddContactMaterial(dissipation=d, point_stiffness=2.0 * k, friction=CoulombFriction(mu, mu), properties=props)
@@ -163,11 +174,11 @@ class _Plant:
         mus = friction or (float(scene.mu), float(scene.mu))
         approximation = str(params["approximation"])
         builder = DiagramBuilder()
-        plant, _ = AddMultibodyPlant(_config(approximation, dt, params), builder)
+        plant, _ = AddMultibodyPlant(config(approximation, dt, params), builder)
         plant.mutable_gravity_field().set_gravity_vector([0.0, -float(scene.gravity), 0.0])
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
-            props = _properties(k, d, tau, mus[i])
+            props = properties(k, d, tau, mus[i])
             if isinstance(sb.shape, Ground):
                 pose = HalfSpace.MakePose(np.array([0.0, 1.0, 0.0]), np.zeros(3))  # type: ignore[arg-type]
                 plant.RegisterCollisionGeometry(plant.world_body(), pose, HalfSpace(), "ground", props)
@@ -339,14 +350,7 @@ def contact_law(scene: Scene, dt: float, params: Mapping[str, Any]) -> tuple[tup
     """The pair's (stiffness N/m, HC dissipation s/m, SAP relaxation time s) for
     the scene, and notes on it."""
     if params["restitution"] == "ignored":
-        law = (
-            float(params["point_stiffness"]),
-            float(params["hunt_crossley_dissipation"]),
-            float(params["relaxation_time"]),
-        )
-        return law, [
-            f"Drake has no coefficient of restitution: e = {scene.e} ignored, Hunt-Crossley d = {law[1]:g} s/m"
-        ]
+        return ignored_law(scene.e, params)
     try:
         where = contact(scene)
     except ValueError as error:
@@ -355,15 +359,33 @@ def contact_law(scene: Scene, dt: float, params: Mapping[str, Any]) -> tuple[tup
         ) from error
     _, b, _, _ = impact_constants(where.body1, where.body2)
     _, c0 = approach_velocities(where.body1, where.body2)
+    return calibrated_law(scene.e, b, c0, dt, params)
+
+
+def ignored_law(e: float, params: Mapping[str, Any]) -> tuple[tuple[float, float, float], list[str]]:
+    """The pair's (k, d, tau) as ``params`` give them, and the note that ``e`` is ignored."""
+    law = (
+        float(params["point_stiffness"]),
+        float(params["hunt_crossley_dissipation"]),
+        float(params["relaxation_time"]),
+    )
+    return law, [f"Drake has no coefficient of restitution: e = {e} ignored, Hunt-Crossley d = {law[1]:g} s/m"]
+
+
+def calibrated_law(
+    e: float, b: float, c0: float, dt: float, params: Mapping[str, Any]
+) -> tuple[tuple[float, float, float], list[str]]:
+    """The pair's (k, d, tau) calibrated for restitution ``e`` (module docstring), for
+    an impact with effective normal inverse mass ``b`` (1/kg) and approach speed ``c0`` (m/s)."""
     steps = int(params["contact_steps"])
     omega = math.pi / (steps * dt)
     k = omega * omega / b
     approximation = str(params["approximation"])
-    value, reached = calibration(approximation, steps, float(scene.e), params)
+    value, reached = calibration(approximation, steps, float(e), params)
     notes = [f"e calibrated for {approximation}, {steps} steps per contact: k = {k:.3g} N/m"]
-    if reached < scene.e - 1e-4:
+    if reached < e - 1e-4:
         notes.append(
-            f"{approximation} with {steps} steps per contact bounces at most {reached:.3g}: e = {scene.e} not reached"
+            f"{approximation} with {steps} steps per contact bounces at most {reached:.3g}: e = {e} not reached"
         )
     if approximation == "sap":
         return (k, 0.0, value / omega), notes
@@ -380,6 +402,7 @@ class DrakeEngine(EngineBase[_Plant]):
 
     name = "drake"
     PARAMS = SCHEMA
+    SPATIAL = "impactbench.engines.drake3d_engine:Drake3DEngine"
     LIMITS = Limits(min_size=1e-2, max_speed=100.0)
     """Measured at the accurate preset on a sliding sphere: 5.9e-4 C0 at r = 1e-2 m
     (6.3e-2 at 1e-4 m, where the contact's overlap, about C0 x 1e-4 s / pi, is
