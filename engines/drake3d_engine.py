@@ -176,13 +176,8 @@ class Drake3DEngine(Spatial):
         return _World(scene, settings, params)
 
     def run(self, world: Any, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Trace3D:
-        """Start the bodies for the lead-in and step until separation; Drake's errors
-        on a geometry pair it cannot collide are "unsupported"."""
+        """Start the bodies for the lead-in, step until separation, note the contact law."""
         world.place(start_bodies(scene, params))
-        try:
-            trace = run_spatial(world, scene, settings, params)
-        except RuntimeError as error:
-            shapes = " and ".join(type(b.shape).__name__.lower() for b in scene.bodies)
-            raise EngineError(f"bodies: Drake cannot collide {shapes}: {error}", category="unsupported") from error
+        trace = run_spatial(world, scene, settings, params)
         trace.notes += world.notes
         return trace
