@@ -72,7 +72,7 @@ def start_bodies(scene: s3.Scene3D, params: Mapping[str, Any]) -> list[s3.Body3D
         return bodies
     where = s3.contact(scene)
     depth = float(params["lead_in_depth"])
-    moved = tuple(float(p) - depth * float(n) for p, n in zip(scene.bodies[where.index1].position, where.normal))
+    moved = _vec(np.asarray(scene.bodies[where.index1].position) - depth * np.asarray(where.normal))
     return [replace(b, position=moved) if i == where.index1 else b for i, b in zip(free_indices(scene), bodies)]
 
 

@@ -33,7 +33,6 @@ extent along z) has nothing to act on in 3-D.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from types import MappingProxyType
@@ -222,7 +221,6 @@ class Dart3DEngine(Spatial):
         """Start the bodies for the lead-in, step until separation, note the thresholds."""
         world.place(start_bodies(scene, params))
         trace = run_spatial(world, scene, settings, params)
-        c0 = approach_speed(scene)
-        trace.notes += bounce_notes(scene.e, c0 if math.isfinite(c0) else None, world.k)
+        trace.notes += bounce_notes(scene.e, approach_speed(scene), world.k)
         trace.notes += world.solver_notes()
         return trace
