@@ -97,6 +97,19 @@ def test_the_associated_law_pushes_the_sliding_sphere_off(dart3d, vx):
     assert _friction_ratio(replay) == pytest.approx(0.3, rel=1e-9)
 
 
+def test_the_associated_law_is_mujocos_elliptic_cone(dart3d):
+    """MuJoCo's convex model with the elliptic cone (its ``accurate`` preset) solves the
+    same associated law: the sliding sphere and the box corner get the same impulse to
+    2e-5 of its size (DART's CFM 1e-5; measured 1.0e-5)."""
+    pytest.importorskip("mujoco")
+    mujoco3d = spatial_engine("mujoco")
+    assert mujoco3d is not None
+    for scene in (sliding_sphere(), box_corner()):
+        dart = np.asarray(dart3d.replay3d(scene, "accurate-associated").impulse)
+        mujoco = np.asarray(mujoco3d.replay3d(scene, "accurate").impulse)
+        assert np.abs(dart - mujoco).max() < 2e-5 * np.linalg.norm(mujoco)
+
+
 def test_probe_spread_of_the_box_is_the_stopped_slip(dart3d):
     """The probe (0, 15, 30, 45 degrees) on the sliding sphere at 2 m/s: with the box the
     sphere leaves rolling at 45 degrees (friction 2/W_tt = 0.5714 N s instead of 0.45),
