@@ -111,6 +111,15 @@ def _state(data: mujoco.MjData, qa: int, va: int) -> s3.State3D:
     return s3.State3D((float(v[0]), float(v[1]), float(v[2])), (float(w[0]), float(w[1]), float(w[2])))
 
 
+def _pose(world: _World, scene: s3.Scene3D) -> None:
+    """Each free body's qpos (cg, quaternion) and qvel (world velocity, body-axes spin)."""
+    for index, qa in world.qadr.items():
+        body, va = scene.bodies[index], world.vadr[index]
+        rotation = s3.rotation_matrix(body.orientation)
+        world.data.qpos[qa : qa + 7] = (*body.position, *body.orientation)
+        world.data.qvel[va : va + 6] = (*body.velocity, *(rotation.T @ np.asarray(body.omega)))
+
+
 class Mujoco3DEngine(Spatial):
     """Replays a Scene3D in MuJoCo with free joints (pyramidal or elliptic cone)."""
 
@@ -134,23 +143,25 @@ class Mujoco3DEngine(Spatial):
         return planar
 
     def build(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> _World:
-        """Compile the model, pose the bodies and set their velocities."""
+        """Compile the model, pose the bodies and set their velocities (the model depends
+        on the default :meth:`~impactbench.engine3d.Spatial.family` alone)."""
         o = _options(cast(Any, scene), settings, params)  # reads only scene.e
         model = mujoco.MjModel.from_xml_string(mjcf3d(scene, settings, o))
         if o.invweight_scale != 1.0:
             model.body_invweight0[1:] *= o.invweight_scale
-        data = mujoco.MjData(model)
         qadr, vadr = {}, {}
         for index, body in enumerate(scene.bodies):
-            if body.is_ground:
-                continue
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{index}")
-            qa, va = int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid])
-            rotation = s3.rotation_matrix(body.orientation)
-            data.qpos[qa : qa + 7] = (*body.position, *body.orientation)
-            data.qvel[va : va + 6] = (*body.velocity, *(rotation.T @ np.asarray(body.omega)))
-            qadr[index], vadr[index] = qa, va
-        return _World(model, data, qadr, vadr)
+            if not body.is_ground:
+                jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{index}")
+                qadr[index], vadr[index] = int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid])
+        world = _World(model, mujoco.MjData(model), qadr, vadr)
+        _pose(world, scene)
+        return world
+
+    def reset(self, world: _World, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
+        """``mj_resetData`` (time, warm start and warnings as in a fresh MjData), then the poses."""
+        mujoco.mj_resetData(world.model, world.data)
+        _pose(world, scene)
 
     def run(self, world: _World, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Trace3D:
         """Step until the contact has been quiet for SEPARATED_STEPS steps after

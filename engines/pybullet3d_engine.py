@@ -68,10 +68,54 @@ def _collision_shape(client: int, shape: s3.Shape3D) -> int:
     )
 
 
+def _configure(client: int, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
+    """The engine parameters and gravity."""
+    engine_kw = {k: params[k] for k in ENGINE_PARAMS if params[k] is not None}
+    pybullet.setPhysicsEngineParameter(
+        fixedTimeStep=settings.dt, numSolverIterations=settings.iterations, physicsClientId=client, **engine_kw
+    )
+    pybullet.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=client)
+
+
+def _add_bodies(client: int, scene: s3.Scene3D, params: Mapping[str, Any], shapes: tuple[int, int]) -> tuple[int, int]:
+    """The scene's bodies (scene order) on their collision shapes, posed and moving."""
+    index1 = s3.contact(scene).index1
+    body_kw = {k: float(params[k]) for k in BODY_PARAMS if k != "jointDamping" and params[k] is not None}
+    ids = []
+    for index, (body, shape) in enumerate(zip(scene.bodies, shapes)):
+        if body.is_ground:
+            ids.append(pybullet.createMultiBody(0.0, shape, physicsClientId=client))
+            pybullet.changeDynamics(ids[-1], -1, restitution=1.0, lateralFriction=1.0, physicsClientId=client)
+            continue
+        body_id = pybullet.createMultiBody(
+            body.mass,
+            shape,
+            basePosition=list(body.position),
+            baseOrientation=_xyzw(body.orientation),
+            physicsClientId=client,
+        )
+        first = index == index1
+        pybullet.changeDynamics(
+            body_id,
+            -1,
+            localInertiaDiagonal=list(s3.principal_inertia(body)),
+            restitution=scene.e if first else 1.0,
+            lateralFriction=scene.mu if first else 1.0,
+            physicsClientId=client,
+            **body_kw,
+        )
+        pybullet.resetBaseVelocity(body_id, list(body.velocity), list(body.omega), physicsClientId=client)
+        ids.append(body_id)
+    return ids[0], ids[1]
+
+
 @dataclass(slots=True)
 class _World:
     client: int
+    shapes: tuple[int, int]
+    """Collision shapes, scene order."""
     ids: tuple[int, int]
+    """Bodies, scene order."""
 
 
 class Pybullet3DEngine(Spatial):
@@ -105,43 +149,20 @@ class Pybullet3DEngine(Spatial):
         if client < 0:
             raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
         try:
-            engine_kw = {k: params[k] for k in ENGINE_PARAMS if params[k] is not None}
-            pybullet.setPhysicsEngineParameter(
-                fixedTimeStep=settings.dt, numSolverIterations=settings.iterations, physicsClientId=client, **engine_kw
-            )
-            pybullet.setGravity(0.0, 0.0, -scene.gravity, physicsClientId=client)
-            index1 = s3.contact(scene).index1
-            body_kw = {k: float(params[k]) for k in BODY_PARAMS if k != "jointDamping" and params[k] is not None}
-            ids = []
-            for index, body in enumerate(scene.bodies):
-                shape = _collision_shape(client, body.shape)
-                if body.is_ground:
-                    ids.append(pybullet.createMultiBody(0.0, shape, physicsClientId=client))
-                    pybullet.changeDynamics(ids[-1], -1, restitution=1.0, lateralFriction=1.0, physicsClientId=client)
-                    continue
-                body_id = pybullet.createMultiBody(
-                    body.mass,
-                    shape,
-                    basePosition=list(body.position),
-                    baseOrientation=_xyzw(body.orientation),
-                    physicsClientId=client,
-                )
-                first = index == index1
-                pybullet.changeDynamics(
-                    body_id,
-                    -1,
-                    localInertiaDiagonal=list(s3.principal_inertia(body)),
-                    restitution=scene.e if first else 1.0,
-                    lateralFriction=scene.mu if first else 1.0,
-                    physicsClientId=client,
-                    **body_kw,
-                )
-                pybullet.resetBaseVelocity(body_id, list(body.velocity), list(body.omega), physicsClientId=client)
-                ids.append(body_id)
+            _configure(client, scene, settings, params)
+            first, second = (_collision_shape(client, body.shape) for body in scene.bodies)
+            return _World(client, (first, second), _add_bodies(client, scene, params, (first, second)))
         except BaseException:
             pybullet.disconnect(client)
             raise
-        return _World(client, (ids[0], ids[1]))
+
+    def reset(self, world: _World, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
+        """The bodies removed (and their contact manifolds with them) and made again on
+        the same collision shapes, as :meth:`build` makes them (the parameters, gravity
+        and shapes are the family's): the connection is what a cached world saves."""
+        for body_id in world.ids:
+            pybullet.removeBody(body_id, physicsClientId=world.client)
+        world.ids = _add_bodies(world.client, scene, params, world.shapes)
 
     def release(self, world: _World) -> None:
         if pybullet.isConnected(world.client):

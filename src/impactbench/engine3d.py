@@ -11,14 +11,21 @@ is planar (:data:`PLANAR`). The 3-D adapter shares the planar adapter's
 settings: the same :class:`~impactbench.engine_api.Settings`, schema, presets
 (plus variants of its own, e.g. the friction cone) and failure categories.
 
-The procedure mirrors :meth:`~impactbench.engine_api.EngineBase.replay`: the
-base checks the scene (one contact point, touching) and the params, times
-the build and the loop, and applies the harness's rules to the adapter's
-:class:`Trace3D` (NaN, tunnelling, no contact, no separation, energy gain
-without gravity); the adapter supplies ``build`` (a fresh world) and ``run``
-(the stepping loop until :data:`~impactbench.engine_api.SEPARATED_STEPS` quiet
-steps after the contact carried impulse). Worlds are not cached: a 3-D build
-costs well under a millisecond for these two-body scenes.
+The procedure is the planar replays' own
+(:class:`~impactbench.engine_api.Harness`, which
+:class:`~impactbench.engine_api.EngineBase` is built on too): the base checks
+the params and the scene (one contact point, touching), takes a world from
+the cache or builds one, times the build apart from the loop, applies the
+one set of rules to the adapter's :class:`Trace3D` (NaN, tunnelling beyond
+the thinner body's width along the normal, no contact, no separation,
+energy gain without gravity) and adds the common notes (deep overlap, an
+ignored ``mu_static``). The adapter supplies ``build`` (a fresh world, posed
+and moving) and ``run`` (the stepping loop until
+:data:`~impactbench.engine_api.SEPARATED_STEPS` quiet steps after the contact
+carried impulse), optionally ``release`` (free a world) and ``reset`` (pose a
+used world of the same :meth:`Spatial.family` as good as fresh): with
+``reset`` its worlds are cached per family, as the planar ones, and a failed
+replay leaves no cache behind.
 """
 
 from __future__ import annotations
@@ -26,15 +33,36 @@ from __future__ import annotations
 import abc
 import importlib
 import math
-import time
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-from impactbench import scene3d as s3
-from impactbench.engine_api import ENERGY_GAIN, EngineError, Param, Settings, check_params, mu_static_note
+import numpy as np
 
-__all__ = ["PLANAR", "Replay3D", "Spatial", "Trace3D", "check_trace3d", "spatial_engine"]
+from impactbench import scene3d as s3
+from impactbench.engine_api import (
+    Facts,
+    Harness,
+    Param,
+    Settings,
+    apply_rules,
+    common_notes,
+    mu_static_note,
+    world_family,
+)
+
+__all__ = [
+    "PLANAR",
+    "Replay3D",
+    "Spatial",
+    "Trace3D",
+    "check_trace3d",
+    "extent_along3d",
+    "family_of_bodies3d",
+    "half_thickness3d",
+    "spatial_engine",
+    "tunnel_depth3d",
+]
 
 PLANAR = "planar engine"
 """The answer of an engine that has no 3-D replay."""
@@ -89,60 +117,74 @@ class Replay3D:
         }
 
 
-def _smallest_extent(body: s3.Body3D) -> float:
-    """Half the body's smallest width, m (what an overlap may not exceed)."""
+def half_thickness3d(body: s3.Body3D) -> float:
+    """Half the thinnest size of a body's shape, m (inf for the ground): a sphere's or
+    capsule's radius, half a box's smallest edge, a cylinder's radius or half length."""
     shape = body.shape
-    if isinstance(shape, s3.Sphere | s3.Capsule | s3.Cylinder):
+    if isinstance(shape, s3.Sphere | s3.Capsule):
         return shape.radius
     if isinstance(shape, s3.Box):
         return 0.5 * min(shape.size)
+    if isinstance(shape, s3.Cylinder):
+        return min(shape.radius, 0.5 * shape.length)
     return math.inf
 
 
-def check_trace3d(scene: s3.Scene3D, settings: Settings, trace: Trace3D) -> None:
-    """Raise EngineError, with its category, when a 3-D trace is no answer (the
-    planar :func:`~impactbench.engine_api.check_trace`'s rules; tunnelling is an
-    overlap beyond the thinner body's half-width)."""
-    values = [q for b in trace.bodies for q in (*b.velocity, *b.omega)]
-    if not all(math.isfinite(q) for q in values):
-        raise EngineError(f"non-finite velocities after {trace.steps} steps", category="nan")
-    depth = min(_smallest_extent(b) for b in scene.bodies)
-    if trace.max_penetration > depth:
-        raise EngineError(
-            f"tunnelling: overlap {trace.max_penetration:.3g} m exceeds the thinner body's half-width {depth:.3g} m",
-            category="tunnelled",
-        )
-    if trace.contact_steps == 0:
-        raise EngineError(
-            f"no contact within {trace.steps} steps of {settings.dt:g} s: the bodies missed", category="no-contact"
-        )
-    if not trace.separated:
-        raise EngineError(
-            f"no separation within max_steps {settings.max_steps} ({trace.contact_steps} steps with impulse)",
-            category="no-separation",
-        )
-    if scene.gravity == 0.0:
-        before, after = s3.kinetic_energy(scene), s3.kinetic_energy(scene, trace.bodies)
-        if after > before * (1.0 + ENERGY_GAIN):
-            raise EngineError(
-                f"energy gain: kinetic energy {before:.6g} J before the impact, {after:.6g} J after",
-                category="energy-gain",
-            )
+def extent_along3d(body: s3.Body3D, normal: Sequence[float]) -> float:
+    """Width of a body's shape along the unit vector ``normal`` (world) at its scene pose, m
+    (inf for the ground): the overlap at which it lies wholly inside the other body."""
+    shape = body.shape
+    if isinstance(shape, s3.Ground):
+        return math.inf
+    if isinstance(shape, s3.Sphere):
+        return 2.0 * shape.radius
+    along = np.abs(s3.rotation_matrix(body.orientation).T @ np.asarray(normal, dtype=np.float64))
+    if isinstance(shape, s3.Box):
+        return float(np.dot(shape.size, along))
+    if isinstance(shape, s3.Capsule):
+        return shape.length * float(along[0]) + 2.0 * shape.radius
+    return shape.length * float(along[0]) + 2.0 * shape.radius * math.sqrt(max(1.0 - float(along[0]) ** 2, 0.0))
 
 
-class Spatial(abc.ABC):
-    """A 3-D adapter: the planar adapter's settings, a 3-D world and loop."""
+def tunnel_depth3d(scene: s3.Scene3D) -> float:
+    """The overlap, m, beyond which a 3-D replay has tunnelled: the smaller of the two
+    bodies' widths along the contact normal (the planar
+    :func:`~impactbench.engine_api.tunnel_depth`'s rule)."""
+    normal = s3.contact(scene).normal
+    return min(extent_along3d(b, normal) for b in scene.bodies)
+
+
+def family_of_bodies3d(scene: s3.Scene3D) -> tuple[Any, ...]:
+    """Shape, mass and principal moments of each body (what a world's bodies are made of)."""
+    return tuple((b.shape, None if b.is_ground else (float(b.mass), s3.principal_inertia(b))) for b in scene.bodies)
+
+
+def check_trace3d(scene: s3.Scene3D, settings: Settings, trace: Trace3D, facts: Facts | None = None) -> None:
+    """Raise EngineError, with its category, when a 3-D trace is no answer (the planar
+    rules, :func:`~impactbench.engine_api.apply_rules`; the overlap limit is
+    :func:`tunnel_depth3d`)."""
+
+    def energies() -> tuple[float, float]:
+        before = s3.kinetic_energy(scene) if facts is None else facts.energy
+        return before, s3.kinetic_energy(scene, trace.bodies)
+
+    apply_rules(
+        trace,
+        settings,
+        finite=math.isfinite(sum(q for b in trace.bodies for q in (*b.velocity, *b.omega))),
+        depth=tunnel_depth3d(scene) if facts is None else facts.tunnel_depth,
+        gravity=scene.gravity,
+        energies=energies,
+    )
+
+
+class Spatial(Harness[s3.Scene3D, Trace3D, Any, Replay3D]):
+    """A 3-D adapter: the planar adapter's settings, a 3-D world and loop, on the
+    planar replays' procedure (:class:`~impactbench.engine_api.Harness`)."""
 
     name: ClassVar[str]
     PARAMS: ClassVar[Mapping[str, Param]]
     """The planar adapter's settings schema (the same knobs, the same rules)."""
-    ONE_FRICTION: ClassVar[bool] = True
-    """True if the engine has one friction coefficient (``mu_static`` is noted as ignored)."""
-
-    @property
-    @abc.abstractmethod
-    def version(self) -> str:
-        """The engine's version string."""
 
     @abc.abstractmethod
     def presets(self) -> Mapping[str, Settings]:
@@ -156,12 +198,17 @@ class Spatial(abc.ABC):
     def run(self, world: Any, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Trace3D:
         """The stepping loop with its readout (the planar rules, 3-D quantities)."""
 
-    def release(self, world: Any) -> None:  # noqa: B027 - optional, like EngineBase.release
-        """Free a world's engine resources (optional; nothing by default)."""
+    def reset(self, world: Any, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Optional: pose and set moving the scene's bodies in a world that ``build`` made
+        for an earlier scene of the same :meth:`family` and that has run, so that it then
+        behaves as a fresh one. An adapter that supplies it has its worlds cached."""
+        raise NotImplementedError(f"{self.name}: 3-D worlds are built afresh for every replay")
 
-    def _common_notes(self, scene: s3.Scene3D) -> list[str]:
-        note = mu_static_note(self.name, scene) if self.ONE_FRICTION else None
-        return [note] if note else []
+    def family(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Hashable:
+        """What a built world depends on besides poses and velocities: replays with
+        equal keys share a world (when the adapter has :meth:`reset`). Default:
+        shapes, masses, inertia, material, gravity, time step, iterations and params."""
+        return world_family(family_of_bodies3d(scene), scene, settings, params)
 
     def replay3d(self, scene: s3.Scene3D, settings: Settings | str | None = None) -> Replay3D:
         """Play the scene's impact; ``settings`` a Settings or a preset name (None: ``default``)."""
@@ -171,16 +218,27 @@ class Spatial(abc.ABC):
             if name not in presets:
                 raise ValueError(f"preset must be one of {', '.join(presets)} for {self.name}, got {name!r}")
             settings = presets[name]
-        params = check_params(self.name, self.PARAMS, settings.params)
-        s3.contact(scene)  # one point, touching; ValueError naming the field otherwise
-        t0 = time.perf_counter()
-        world = self.build(scene, settings, params)
-        try:
-            build_s = time.perf_counter() - t0
-            trace = self.run(world, scene, settings, params)
-        finally:
-            self.release(world)
-        check_trace3d(scene, settings, trace)
+        return self._play(scene, settings)
+
+    def _facts(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Facts:
+        """One contact point, touching (ValueError naming the field otherwise), and the rules' facts."""
+        normal = s3.contact(scene).normal
+        reuses = type(self).reset is not Spatial.reset
+        return Facts(
+            family=self.family(scene, settings, params) if reuses else None,
+            tunnel_depth=min(extent_along3d(b, normal) for b in scene.bodies),
+            thinnest=min(half_thickness3d(b) for b in scene.bodies),
+            energy=s3.kinetic_energy(scene),
+            speed=max(math.sqrt(sum(c * c for c in b.velocity)) for b in scene.bodies),
+            mu_static_note=mu_static_note(self.name, scene) if self.ONE_FRICTION else None,
+        )
+
+    def _ready(self, world: Any, fresh: bool, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
+        if not fresh:
+            self.reset(world, scene, settings, params)
+
+    def _finish(self, scene: s3.Scene3D, settings: Settings, facts: Facts, trace: Trace3D, build_s: float) -> Replay3D:
+        check_trace3d(scene, settings, trace, facts)
         return Replay3D(
             engine=self.name,
             version=self.version,
@@ -191,7 +249,7 @@ class Spatial(abc.ABC):
             steps=trace.steps,
             wall_s=trace.wall_s,
             build_s=build_s,
-            notes=tuple(dict.fromkeys([*self._common_notes(scene), *trace.notes])),
+            notes=common_notes(trace.notes, trace.max_penetration, facts),
         )
 
 

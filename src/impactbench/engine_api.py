@@ -8,7 +8,10 @@ impulse on body 1, eq. 1).
 
 The split follows dm_control's ``Physics`` / ``Environment``: the base class
 :class:`EngineBase` owns the procedure of a replay, the adapter the engine's
-primitives.
+primitives. The procedure itself is :class:`Harness`, which the 3-D adapters'
+base (:class:`impactbench.engine3d.Spatial`) shares: one set of termination
+rules (:func:`apply_rules`), common notes (:func:`common_notes`) and one world
+cache for planar and 3-D replays.
 
 The base owns: the settings schema (one table of defaults and validators per
 engine, :class:`Param`), scene checks including the sizes and speeds the
@@ -112,14 +115,18 @@ __all__ = [
     "EngineAdapter",
     "EngineBase",
     "EngineError",
+    "Facts",
+    "Harness",
     "Limits",
     "Param",
     "Replay",
     "Settings",
     "Trace",
+    "apply_rules",
     "check_params",
     "check_trace",
     "choice",
+    "common_notes",
     "contact_pair",
     "extent_along",
     "family_of_bodies",
@@ -128,11 +135,13 @@ __all__ = [
     "hashable",
     "kinetic_energy",
     "make_param",
+    "mu_static_note",
     "number",
     "numbers",
     "regime_from_slip",
     "sweep_rung",
     "tunnel_depth",
+    "world_family",
 ]
 
 FAILURE_CATEGORIES: tuple[str, ...] = (
@@ -578,6 +587,9 @@ class Trace:
 
 
 W = TypeVar("W")
+SceneT = TypeVar("SceneT")
+TraceT = TypeVar("TraceT")
+ReplayT = TypeVar("ReplayT")
 
 
 def mu_static_note(engine: str, scene: Any) -> str | None:
@@ -591,26 +603,43 @@ def mu_static_note(engine: str, scene: Any) -> str | None:
     )
 
 
-class EngineBase(abc.ABC, Generic[W]):
-    """The procedure of a replay; subclasses supply the engine's primitives
-    (see the module docstring). ``W`` is the adapter's world type."""
+@dataclass(frozen=True, slots=True)
+class Facts:
+    """What the harness derives once per scene and settings (planar or 3-D)."""
+
+    family: Hashable | None
+    """The world's cache key (None: the world is not kept)."""
+    tunnel_depth: float
+    """Overlap beyond which the replay has tunnelled, m (:func:`tunnel_depth`)."""
+    thinnest: float
+    """Half-thickness of the thinner body, m."""
+    energy: float
+    """Kinetic energy before the impact, J."""
+    speed: float
+    """Largest speed of a body's cg, m/s."""
+    mu_static_note: str | None
+    inertia: tuple[tuple[float, float], ...] = ()
+    """Planar: (mass kg, moment of inertia kg*m**2) per body, zeros for the ground."""
+
+
+class Harness(abc.ABC, Generic[SceneT, TraceT, W, ReplayT]):
+    """The procedure of a replay, planar or 3-D: the checked params, the scene's
+    facts, the world cache (a world is taken out while a replay uses it and put
+    back only when the replay succeeded), the build timed apart from the loop,
+    and the one set of termination rules (:func:`apply_rules`) and common notes
+    (:func:`common_notes`). Subclasses say how a scene is checked
+    (``_facts``), how a world is made ready (``_ready``) and what record a
+    trace becomes (``_finish``)."""
 
     name: ClassVar[str]
     PARAMS: ClassVar[Mapping[str, Param]] = MappingProxyType({})
     """The settings schema: accepted ``Settings.params`` keys, defaults and rules."""
-    LIMITS: ClassVar[Limits] = Limits()
-    """Sizes, masses and speeds the engine represents."""
     ONE_FRICTION: ClassVar[bool] = True
     """True if the engine has one friction coefficient (``mu_static`` is noted as ignored)."""
     CACHE_SIZE: ClassVar[int] = 8
     """Worlds kept per adapter class, least recently used dropped first."""
-    ACCURACY: ClassVar[Mapping[str, Mapping[str, float]]] = MappingProxyType({})
-    """Recorded bound, per preset and regime (sliding, sticking), on the velocity
-    error over C0 against newton-lcp on the registry's single-mode scenes (not
-    tagged hard): a measurement, rounded up to 1, 2 or 5; the conformance suite
-    holds the engine to it."""
 
-    _worlds: ClassVar[OrderedDict[Hashable, Any]]
+    _worlds: ClassVar[OrderedDict[Hashable, tuple[Any, Callable[[Any], None]]]]
     _lock: ClassVar[threading.Lock]
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -621,10 +650,8 @@ class EngineBase(abc.ABC, Generic[W]):
         # objects call back into Python when freed (pymunk) complain when freed later.
         atexit.register(cls.clear_cache)
 
-    def __init__(self) -> None:
-        self._checked: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
-        self._last: tuple[Scene, Settings, _Facts] | None = None
-        self._default_settings: Settings | None = None
+    _last: tuple[Any, Settings, Facts] | None = None
+    """The last scene and settings objects and their facts (set per instance)."""
 
     # ---- what the adapter supplies
     @property
@@ -637,20 +664,142 @@ class EngineBase(abc.ABC, Generic[W]):
         """Named settings: at least ``default`` (out of the box) and ``accurate``."""
 
     @abc.abstractmethod
+    def build(self, scene: SceneT, settings: Settings, params: Mapping[str, Any]) -> W:
+        """A new world for the scene."""
+
+    @abc.abstractmethod
+    def run(self, world: W, scene: SceneT, settings: Settings, params: Mapping[str, Any]) -> TraceT:
+        """The stepping loop with its readout."""
+
+    def release(self, world: Any) -> None:
+        """Free a world's engine resources (optional; nothing by default)."""
+
+    # ---- what the dimension supplies
+    @abc.abstractmethod
+    def _facts(self, scene: SceneT, settings: Settings, params: Mapping[str, Any]) -> Facts:
+        """Validate the scene (ValueError / EngineError naming the field) and derive the rules' facts."""
+
+    @abc.abstractmethod
+    def _ready(self, world: W, fresh: bool, scene: SceneT, settings: Settings, params: Mapping[str, Any]) -> None:
+        """Make a world (``fresh`` from ``build``, else from the cache) ready to run the scene."""
+
+    @abc.abstractmethod
+    def _finish(self, scene: SceneT, settings: Settings, facts: Facts, trace: TraceT, build_s: float) -> ReplayT:
+        """The rules (:func:`apply_rules`) and notes (:func:`common_notes`) on a trace, and the record."""
+
+    # ---- the procedure
+    def _play(self, scene: SceneT, settings: Settings) -> ReplayT:
+        """Check, build or take a world, time, run, judge; the world goes back to the
+        cache only after a replay that gave an answer."""
+        params = self._params(settings)
+        facts = self._remembered_facts(scene, settings, params)
+        key = facts.family
+        t0 = time.perf_counter()
+        world = None if key is None else self._take(key)
+        fresh = world is None
+        if world is None:
+            world = self.build(scene, settings, params)
+        try:
+            self._ready(world, fresh, scene, settings, params)
+            build_s = time.perf_counter() - t0
+            trace = self.run(world, scene, settings, params)
+            replay = self._finish(scene, settings, facts, trace, build_s)
+        except BaseException:
+            self.release(world)
+            raise
+        if key is None:
+            self.release(world)
+        else:
+            self._give_back(key, world)
+        return replay
+
+    @classmethod
+    def clear_cache(cls) -> None:
+        """Forget (and release) every cached world of this engine."""
+        with cls._lock:
+            worlds = list(cls._worlds.values())
+            cls._worlds.clear()
+        for world, release in worlds:
+            release(world)
+
+    @classmethod
+    def cached_families(cls) -> tuple[Hashable, ...]:
+        """Family keys of the worlds now in the cache, least recently used first."""
+        with cls._lock:
+            return tuple(cls._worlds)
+
+    def _memo(self) -> OrderedDict[int, tuple[Any, Any]]:
+        """Checked params per Settings object (made on first use: adapters need not call __init__)."""
+        memo: OrderedDict[int, tuple[Any, Any]] | None = self.__dict__.get("_checked")
+        if memo is None:
+            memo = self.__dict__["_checked"] = OrderedDict()
+        return memo
+
+    def _remember(self, key: int, value: tuple[Any, Any]) -> None:
+        memo = self._memo()
+        memo[key] = value
+        while len(memo) > 64:
+            memo.popitem(last=False)
+
+    def _params(self, settings: Settings) -> dict[str, Any]:
+        """Checked params of ``settings`` (remembered per Settings object, which is immutable)."""
+        entry = self._memo().get(id(settings))
+        if entry is not None and entry[0] is settings:
+            params: dict[str, Any] = entry[1]
+            return params
+        params = check_params(self.name, self.PARAMS, settings.params)
+        self._remember(id(settings), (settings, params))
+        return params
+
+    def _remembered_facts(self, scene: SceneT, settings: Settings, params: Mapping[str, Any]) -> Facts:
+        """:meth:`_facts`, remembered for the last scene and settings objects (both immutable)."""
+        last = self._last
+        if last is not None and last[0] is scene and last[1] is settings:
+            return last[2]
+        facts = self._facts(scene, settings, params)
+        self._last = (scene, settings, facts)
+        return facts
+
+    def _take(self, key: Hashable) -> W | None:
+        with self._lock:
+            entry = self._worlds.pop(key, None)
+        return None if entry is None else entry[0]
+
+    def _give_back(self, key: Hashable, world: W) -> None:
+        dropped: list[tuple[Any, Callable[[Any], None]]] = []
+        with self._lock:
+            if key in self._worlds:  # another replay of the family finished first
+                dropped.append((world, self.release))
+            else:
+                self._worlds[key] = (world, self.release)
+            while len(self._worlds) > self.CACHE_SIZE:
+                dropped.append(self._worlds.popitem(last=False)[1])
+        for old, release in dropped:
+            release(old)
+
+
+class EngineBase(Harness[Scene, Trace, W, Replay]):
+    """The procedure of a planar replay; subclasses supply the engine's primitives
+    (see the module docstring). ``W`` is the adapter's world type."""
+
+    LIMITS: ClassVar[Limits] = Limits()
+    """Sizes, masses and speeds the engine represents."""
+    ACCURACY: ClassVar[Mapping[str, Mapping[str, float]]] = MappingProxyType({})
+    """Recorded bound, per preset and regime (sliding, sticking), on the velocity
+    error over C0 against newton-lcp on the registry's single-mode scenes (not
+    tagged hard): a measurement, rounded up to 1, 2 or 5; the conformance suite
+    holds the engine to it."""
+
+    _default_settings: Settings | None = None
+
+    # ---- what the adapter supplies besides build, run and release
+    @abc.abstractmethod
     def sweep(self) -> tuple[Settings, ...]:
         """The settings ladder for the benchmark (:func:`sweep_rung` per rung)."""
 
     @abc.abstractmethod
-    def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> W:
-        """A new world for the scene's family (everything :meth:`family` names)."""
-
-    @abc.abstractmethod
     def reset(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """Pose the scene's bodies in a built world, which then behaves as a fresh one."""
-
-    @abc.abstractmethod
-    def run(self, world: W, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Trace:
-        """The stepping loop with its readout (rules in the module docstring)."""
 
     def bare_loop(self, world: W, settings: Settings, steps: int) -> float:
         """Wall time, s, of ``steps`` plain engine steps of a reset world with no
@@ -661,15 +810,7 @@ class EngineBase(abc.ABC, Generic[W]):
         """What a built world depends on besides poses and velocities: replays
         with equal keys share a world. Default: shapes, masses, k, material,
         gravity, time step, iterations and params."""
-        return (
-            family_of_bodies(scene),
-            scene.e,
-            scene.mu,
-            scene.gravity,
-            settings.dt,
-            settings.iterations,
-            hashable(params),
-        )
+        return world_family(family_of_bodies(scene), scene, settings, params)
 
     def check_scene(self, scene: Scene) -> None:
         """Engine-specific scene rules beyond :attr:`LIMITS` (raise ValueError or EngineError)."""
@@ -682,40 +823,7 @@ class EngineBase(abc.ABC, Generic[W]):
     # ---- the procedure
     def replay(self, scene: Scene, settings: Settings | None = None) -> Replay:
         """Play the scene's impact: velocities world frame, impulses in the contact frame."""
-        if settings is None:
-            settings = self._default()
-        params = self._params(settings)
-        facts = self._facts(scene, settings, params)
-        key = facts.family
-        t0 = time.perf_counter()
-        world = self._take(key)
-        if world is None:
-            world = self.build(scene, settings, params)
-        try:
-            self.reset(world, scene, settings, params)
-            build_s = time.perf_counter() - t0
-            trace = self.run(world, scene, settings, params)
-            replay = self._finish(scene, settings, facts, trace, build_s)
-        except BaseException:
-            self.release(world)
-            raise
-        self._give_back(key, world)
-        return replay
-
-    @classmethod
-    def clear_cache(cls) -> None:
-        """Forget (and release) every cached world of this engine."""
-        with cls._lock:
-            worlds = list(cls._worlds.values())
-            cls._worlds.clear()
-        for world in worlds:
-            cls.release(world)
-
-    @classmethod
-    def cached_families(cls) -> tuple[Hashable, ...]:
-        """Family keys of the worlds now in the cache, least recently used first."""
-        with cls._lock:
-            return tuple(cls._worlds)
+        return self._play(scene, self._default() if settings is None else settings)
 
     def _default(self) -> Settings:
         """The ``default`` preset, made once per adapter (Settings are frozen)."""
@@ -723,27 +831,8 @@ class EngineBase(abc.ABC, Generic[W]):
             self._default_settings = self.presets()["default"]
         return self._default_settings
 
-    def _remember(self, key: int, value: tuple[Any, Any]) -> None:
-        self._checked[key] = value
-        while len(self._checked) > 64:
-            self._checked.popitem(last=False)
-
-    def _params(self, settings: Settings) -> dict[str, Any]:
-        """Checked params of ``settings`` (remembered per Settings object, which is immutable)."""
-        entry = self._checked.get(id(settings))
-        if entry is not None and entry[0] is settings:
-            params: dict[str, Any] = entry[1]
-            return params
-        params = check_params(self.name, self.PARAMS, settings.params)
-        self._remember(id(settings), (settings, params))
-        return params
-
-    def _facts(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _Facts:
-        """Validate the scene and its limits, and what the rules need of it
-        (remembered for the last scene and settings objects, both immutable)."""
-        last = self._last
-        if last is not None and last[0] is scene and last[1] is settings:
-            return last[2]
+    def _facts(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Facts:
+        """Validate the scene and its limits, and what the rules need of it."""
         validate_scene(scene)
         self.LIMITS.check(scene)
         self.check_scene(scene)
@@ -751,46 +840,22 @@ class EngineBase(abc.ABC, Generic[W]):
             (0.0, 0.0) if isinstance(b.shape, Ground) else (b.mass, b.mass * radius_of_gyration(b) ** 2)
             for b in scene.bodies
         )
-        facts = _Facts(
+        return Facts(
             family=self.family(scene, settings, params),
             tunnel_depth=tunnel_depth(scene),
             thinnest=min(half_thickness(b) for b in scene.bodies),
             energy=_energy(inertia, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies)),
-            inertia=inertia,
             speed=max(math.hypot(*b.velocity) for b in scene.bodies),
             mu_static_note=mu_static_note(self.name, scene) if self.ONE_FRICTION else None,
+            inertia=inertia,
         )
-        self._last = (scene, settings, facts)
-        return facts
 
-    def _take(self, key: Hashable) -> W | None:
-        with self._lock:
-            world: W | None = self._worlds.pop(key, None)
-            return world
+    def _ready(self, world: W, fresh: bool, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
+        self.reset(world, scene, settings, params)
 
-    def _give_back(self, key: Hashable, world: W) -> None:
-        dropped = []
-        with self._lock:
-            if key in self._worlds:  # another replay of the family finished first
-                dropped.append(world)
-            else:
-                self._worlds[key] = world
-            while len(self._worlds) > self.CACHE_SIZE:
-                dropped.append(self._worlds.popitem(last=False)[1])
-        for old in dropped:
-            self.release(old)
-
-    def _finish(self, scene: Scene, settings: Settings, facts: _Facts, trace: Trace, build_s: float) -> Replay:
+    def _finish(self, scene: Scene, settings: Settings, facts: Facts, trace: Trace, build_s: float) -> Replay:
         """The termination, tunnelling and energy rules, the regime, the common notes, the record."""
         check_trace(scene, settings, trace, facts)
-        notes = trace.notes
-        if trace.max_penetration > DEEP_OVERLAP * facts.thinnest:
-            notes.append(
-                f"deep overlap: {trace.max_penetration:.3g} m, more than the thinner body's half-thickness "
-                f"{facts.thinnest:.3g} m"
-            )
-        if facts.mu_static_note is not None:
-            notes.append(facts.mu_static_note)
         slip = trace.slip
         scale = max(abs(float(slip[0])) if slip.size else 0.0, facts.speed, 1e-300)
         path = trace.impulse_path
@@ -808,39 +873,39 @@ class EngineBase(abc.ABC, Generic[W]):
             steps=trace.steps,
             wall_s=trace.wall_s,
             build_s=build_s,
-            notes=tuple(dict.fromkeys(notes)),
+            notes=common_notes(trace.notes, trace.max_penetration, facts),
             impulse_path=_no_path() if path is None else path,
         )
 
 
-@dataclass(frozen=True, slots=True)
-class _Facts:
-    """What the harness derives once per scene and settings."""
+class _Readout(Protocol):
+    """What the rules read of a trace, planar (:class:`Trace`) or 3-D."""
 
-    family: Hashable
-    tunnel_depth: float
-    """Overlap beyond which the replay has tunnelled, m (:func:`tunnel_depth`)."""
-    thinnest: float
-    """Half-thickness of the thinner body, m."""
-    energy: float
-    """Kinetic energy before the impact, J."""
-    inertia: tuple[tuple[float, float], ...]
-    """(mass kg, moment of inertia kg*m**2) per body, zeros for the ground."""
-    speed: float
-    """Largest speed of a body's cg, m/s."""
-    mu_static_note: str | None
+    max_penetration: float
+    steps: int
+    contact_steps: int
+    separated: bool
 
 
-def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: _Facts | None = None) -> None:
-    """Raise EngineError, with its category, when a trace is no answer: NaN,
-    tunnelling (seen by the loop, or an overlap beyond the thinner body's width
-    along the normal, :func:`tunnel_depth`), no contact, no separation within
-    the budget, or a kinetic-energy gain without gravity (beyond :data:`ENERGY_GAIN`)."""
-    if not math.isfinite(sum(q for b in trace.bodies for q in (b.u, b.v, b.omega))):
+def apply_rules(
+    trace: _Readout,
+    settings: Settings,
+    *,
+    finite: bool,
+    depth: float,
+    gravity: float,
+    energies: Callable[[], tuple[float, float]],
+    passed_through: str | None = None,
+) -> None:
+    """The harness's termination rules, planar and 3-D alike: raise EngineError, with
+    its category, for non-finite velocities (``finite`` False), bodies seen to pass
+    through each other, an overlap beyond ``depth`` m (the thinner body's width along
+    the normal), no contact, no separation within the budget, or, without gravity,
+    a kinetic-energy gain beyond :data:`ENERGY_GAIN` (``energies()`` = (before, after), J)."""
+    if not finite:
         raise EngineError(f"non-finite velocities after {trace.steps} steps", category="nan")
-    if trace.passed_through is not None:
-        raise EngineError(f"tunnelling: {trace.passed_through}", category="tunnelled")
-    depth = tunnel_depth(scene) if facts is None else facts.tunnel_depth
+    if passed_through is not None:
+        raise EngineError(f"tunnelling: {passed_through}", category="tunnelled")
     if trace.max_penetration > depth:
         raise EngineError(
             f"tunnelling: overlap {trace.max_penetration:.3g} m exceeds the thinner body's width "
@@ -856,18 +921,47 @@ def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: _Facts | 
             f"no separation within max_steps {settings.max_steps} ({trace.contact_steps} steps with impulse)",
             category="no-separation",
         )
-    if scene.gravity == 0.0:
-        if facts is None:
-            before = kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies))
-            after = kinetic_energy(scene, trace.bodies)
-        else:
-            before = facts.energy
-            after = _energy(facts.inertia, trace.bodies)
+    if gravity == 0.0:
+        before, after = energies()
         if after > before * (1.0 + ENERGY_GAIN):
             raise EngineError(
                 f"energy gain: kinetic energy {before:.6g} J before the impact, {after:.6g} J after",
                 category="energy-gain",
             )
+
+
+def common_notes(notes: list[str], max_penetration: float, facts: Facts) -> tuple[str, ...]:
+    """The adapter's notes, then those every engine shares (a deep overlap, an ignored
+    ``mu_static``), each once."""
+    notes = list(notes)
+    if max_penetration > DEEP_OVERLAP * facts.thinnest:
+        notes.append(
+            f"deep overlap: {max_penetration:.3g} m, more than the thinner body's half-thickness {facts.thinnest:.3g} m"
+        )
+    if facts.mu_static_note is not None:
+        notes.append(facts.mu_static_note)
+    return tuple(dict.fromkeys(notes))
+
+
+def check_trace(scene: Scene, settings: Settings, trace: Trace, facts: Facts | None = None) -> None:
+    """Raise EngineError, with its category, when a planar trace is no answer
+    (:func:`apply_rules`; the overlap limit is :func:`tunnel_depth`)."""
+
+    def energies() -> tuple[float, float]:
+        if facts is None:
+            before = kinetic_energy(scene, tuple(BodyState(*b.velocity, b.omega) for b in scene.bodies))
+            return before, kinetic_energy(scene, trace.bodies)
+        return facts.energy, _energy(facts.inertia, trace.bodies)
+
+    apply_rules(
+        trace,
+        settings,
+        finite=math.isfinite(sum(q for b in trace.bodies for q in (b.u, b.v, b.omega))),
+        depth=tunnel_depth(scene) if facts is None else facts.tunnel_depth,
+        gravity=scene.gravity,
+        energies=energies,
+        passed_through=trace.passed_through,
+    )
 
 
 def _energy(inertia: tuple[tuple[float, float], ...], states: tuple[BodyState, ...]) -> float:
@@ -891,6 +985,12 @@ def family_of_bodies(scene: Scene) -> tuple[Any, ...]:
     return tuple(
         (b.shape, None if isinstance(b.shape, Ground) else (float(b.mass), radius_of_gyration(b))) for b in scene.bodies
     )
+
+
+def world_family(bodies: Hashable, scene: Any, settings: Settings, params: Mapping[str, Any]) -> tuple[Any, ...]:
+    """The default family key of a world, planar or 3-D: what its ``bodies`` are made of,
+    the material, gravity, time step, iterations and params."""
+    return (bodies, scene.e, scene.mu, scene.gravity, settings.dt, settings.iterations, hashable(params))
 
 
 def hashable(params: Mapping[str, Any]) -> tuple[tuple[str, Any], ...]:

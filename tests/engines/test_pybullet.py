@@ -61,7 +61,7 @@ def engine() -> Iterator[PybulletEngine]:
 def built(engine: PybulletEngine, scene: Scene):  # type: ignore[no-untyped-def]
     """A new world for the scene with PyBullet's own parameters (closed by the fixture's close)."""
     world = engine.build(scene, engine.presets()["default"], check_params("pybullet", SCHEMA, {}))
-    PybulletEngine._worlds[("test", id(world))] = world
+    PybulletEngine._worlds[("test", id(world))] = (world, PybulletEngine.release)
     return world
 
 

@@ -609,7 +609,7 @@ def test_reset_drops_the_cached_arbiter() -> None:
     to the next contact of the pair. reset() leaves no arbiter in the Space."""
     PymunkEngine.clear_cache()
     get_engine("pymunk").replay(disk_scene(), PRESETS["default"])
-    (world,) = PymunkEngine._worlds.values()
+    ((world, _),) = PymunkEngine._worlds.values()
     fields = pymunk.batch.ArbiterFields.BODY_A_ID | pymunk.batch.ArbiterFields.TOTAL_IMPULSE
     cached = pymunk.batch.Buffer()
     pymunk.batch.get_space_arbiters(world.space, fields, cached)
