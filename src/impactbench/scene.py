@@ -9,7 +9,8 @@ of a body's local x axis from world x (rad); ``omega`` counter-clockwise
 This module gathers the public names of four modules, one per concept:
 
 - :mod:`impactbench.scene_model`: the records (shapes, :class:`SceneBody`,
-  :class:`Scene`, :class:`BodyState`) and the shapes' sizes and inertia;
+  :class:`Scene`, :class:`BodyState`, and the bases they share with the 3-D
+  records) and the shapes' sizes and inertia;
 - :mod:`impactbench.scene_io`: :func:`validate_scene`, and the JSON / TOML
   shape (:func:`scene_from_dict`, :func:`scene_to_dict`, :func:`load_scene`);
 - :mod:`impactbench.geometry`: :func:`contact`, the point of impact and both
@@ -24,12 +25,14 @@ from __future__ import annotations
 from .geometry import FLAT_TOLERANCE, GAP_TOLERANCE, OVERLAP_TOLERANCE, Contact, contact
 from .scene_io import load_scene, scene_from_dict, scene_to_dict, validate_scene
 from .scene_model import (
+    BodyBase,
     BodyState,
     Box,
     Disk,
     Ground,
     Rod,
     Scene,
+    SceneBase,
     SceneBody,
     Shape,
     bounding_radius,
@@ -41,6 +44,7 @@ __all__ = [
     "FLAT_TOLERANCE",
     "GAP_TOLERANCE",
     "OVERLAP_TOLERANCE",
+    "BodyBase",
     "BodyState",
     "Box",
     "Contact",
@@ -48,6 +52,7 @@ __all__ = [
     "Ground",
     "Rod",
     "Scene",
+    "SceneBase",
     "SceneBody",
     "Shape",
     "Truth",

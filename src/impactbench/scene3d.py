@@ -38,6 +38,7 @@ import numpy.typing as npt
 
 from .scene import FLAT_TOLERANCE, GAP_TOLERANCE, OVERLAP_TOLERANCE
 from .scene_io import check_material, finite_number, is_real, positive_number
+from .scene_model import BodyBase, Ground, SceneBase
 
 __all__ = [
     "FLAT_TOLERANCE",
@@ -110,21 +111,13 @@ class Cylinder:
     radius: float
 
 
-@dataclass(frozen=True, slots=True)
-class Ground:
-    """The immovable half-space z <= 0."""
-
-
 Shape3D = Sphere | Box | Capsule | Cylinder | Ground
 
 
 @dataclass(frozen=True, slots=True)
-class Body3D:
+class Body3D(BodyBase[Shape3D]):
     """One body of a 3-D scene: shape, mass, pose and motion (world frame)."""
 
-    shape: Shape3D
-    mass: float = math.inf
-    """kg; ``math.inf`` for the ground."""
     position: Vec3 = (0.0, 0.0, 0.0)
     """Centre of gravity, m."""
     orientation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
@@ -136,23 +129,10 @@ class Body3D:
     inertia: Vec3 | None = None
     """Principal moments about the body axes, kg m**2; None for the uniform shape's."""
 
-    @property
-    def is_ground(self) -> bool:
-        return isinstance(self.shape, Ground)
-
 
 @dataclass(frozen=True, slots=True)
-class Scene3D:
-    """Two bodies about to collide at one point, with their contact's material."""
-
-    name: str
-    bodies: tuple[Body3D, Body3D]
-    e: float
-    mu: float
-    mu_static: float | None = None
-    gravity: float = 0.0
-    """Magnitude of gravity along -z, m/s**2 (0: the impact alone)."""
-    tags: tuple[str, ...] = ()
+class Scene3D(SceneBase[Body3D]):
+    """Two bodies about to collide at one point, with their contact's material (gravity along -z)."""
 
 
 @dataclass(frozen=True, slots=True)

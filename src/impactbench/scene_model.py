@@ -4,21 +4,28 @@ World frame: x to the right, y up; ``angle`` is the counter-clockwise rotation
 of a body's local x axis from world x (rad); ``omega`` counter-clockwise
 (rad/s). Every record is a frozen dataclass; :mod:`impactbench.scene_io`
 validates them and reads and writes their JSON / TOML shape.
+
+What planar and 3-D scenes (:mod:`impactbench.scene3d`) have in common is
+here once: the :class:`Ground`, a body's leading fields (:class:`BodyBase`:
+shape and mass) and a scene's fields (:class:`SceneBase`: name, two bodies,
+material, gravity, tags).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Generic, Literal, TypeVar
 
 __all__ = [
+    "BodyBase",
     "BodyState",
     "Box",
     "Disk",
     "Ground",
     "Rod",
     "Scene",
+    "SceneBase",
     "SceneBody",
     "Shape",
     "bounding_radius",
@@ -54,19 +61,48 @@ class Box:
 
 @dataclass(frozen=True, slots=True)
 class Ground:
-    """The immovable half-space y <= 0."""
+    """The immovable ground: the half-space below the scene's floor, y <= 0 in a
+    planar scene, z <= 0 in a 3-D one."""
 
 
 Shape = Disk | Rod | Box | Ground
+ShapeT = TypeVar("ShapeT")
+BodyT = TypeVar("BodyT")
 
 
 @dataclass(frozen=True, slots=True)
-class SceneBody:
-    """One body of a scene: shape, mass, pose and velocity (world frame)."""
+class BodyBase(Generic[ShapeT]):
+    """The leading fields of a body, planar or 3-D: its shape and mass."""
 
-    shape: Shape
+    shape: ShapeT
     mass: float = math.inf
     """kg; ``math.inf`` for the ground."""
+
+    @property
+    def is_ground(self) -> bool:
+        return isinstance(self.shape, Ground)
+
+
+@dataclass(frozen=True, slots=True)
+class SceneBase(Generic[BodyT]):
+    """The fields of a scene, planar or 3-D: two bodies about to collide, with their
+    contact's material."""
+
+    name: str
+    bodies: tuple[BodyT, BodyT]
+    e: float
+    mu: float
+    mu_static: float | None = None
+    gravity: float = 0.0
+    """Magnitude of gravity along the scene's down axis (-y planar, -z in 3-D), m/s**2
+    (0: the impact alone)."""
+    tags: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class SceneBody(BodyBase[Shape]):
+    """One body of a scene: shape, mass, pose and velocity (world frame)."""
+
     position: tuple[float, float] = (0.0, 0.0)
     """Centre of gravity, m."""
     angle: float = 0.0
@@ -80,17 +116,8 @@ class SceneBody:
 
 
 @dataclass(frozen=True, slots=True)
-class Scene:
-    """Two bodies about to collide, with their contact's material."""
-
-    name: str
-    bodies: tuple[SceneBody, SceneBody]
-    e: float
-    mu: float
-    mu_static: float | None = None
-    gravity: float = 0.0
-    """Magnitude of gravity along -y, m/s**2 (0: the impact alone)."""
-    tags: tuple[str, ...] = ()
+class Scene(SceneBase[SceneBody]):
+    """Two bodies in the plane about to collide, with their contact's material (gravity along -y)."""
 
 
 @dataclass(frozen=True, slots=True)
