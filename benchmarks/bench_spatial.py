@@ -88,7 +88,7 @@ def time_per_tier(repeat: int) -> None:
 def cost_per_digit(repeat: int) -> None:
     print("\ntier 3 accuracy against the 30-digit references, by DOP853 rtol")
     print(
-        f"{'case':24s} {'rtol':>7s} {'rel. error':>11s} {'digits':>7s} {'evals':>7s} {'evals/digit':>11s} {'ms':>8s} {'ms/digit':>9s}"
+        f"{'case':30s} {'rtol':>7s} {'rel. error':>11s} {'digits':>7s} {'evals':>7s} {'evals/digit':>11s} {'ms':>8s} {'ms/digit':>9s}"
     )
     for case in reference_cases():
         W, v0 = case_problem(case)
@@ -102,7 +102,7 @@ def cost_per_digit(repeat: int) -> None:
                 lambda W=W, v0=v0, kw=kwargs, r=rtol: sp.solve_contact(W, v0, rtol=r, **kw), repeat
             )
             print(
-                f"{case['name']:24s} {rtol:7.0e} {error:11.2e} {digits:7.1f} {out.evaluations:7d} "
+                f"{case['name']:30s} {rtol:7.0e} {error:11.2e} {digits:7.1f} {out.evaluations:7d} "
                 f"{out.evaluations / digits:11.0f} {seconds * 1e3:8.2f} {seconds * 1e3 / digits:9.3f}"
             )
 

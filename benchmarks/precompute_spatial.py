@@ -1,7 +1,8 @@
 """Reference values of tier 3 (general 3-D impacts), computed once at 30 digits with mpmath.
 
-Run: ``.venv/bin/python benchmarks/precompute_spatial.py`` (about 12 minutes, the two
-sticking cases most of it);
+Run: ``.venv/bin/python benchmarks/precompute_spatial.py`` (about 6 minutes a case
+that stops, the ln|v_t| integration most of it; ``--fresh`` recomputes every case,
+else a case whose stored inputs are unchanged keeps its stored reference);
 it writes ``tests/data/spatial_reference.json``, which the tests read. As in
 SciPy's ``_precompute`` scripts, nothing here runs in the test suite.
 
@@ -12,12 +13,15 @@ solution is independent of :mod:`impactbench.spatial`'s integrator: Keller's
 equations are integrated by mpmath's Taylor-series ``odefun`` at 30 digits,
 in the normal impulse p while slip is fast and in tau = -ln|v_t| near a stop
 (where the equations in p are singular), events located by ``findroot`` on
-the dense solution; after a stop the rest is closed form.
+the dense solution; after a stop the rest is closed form: stuck, or sliding
+along the invariant ray (found by ``findroot`` at 30 digits) for the two
+reversal cases, whose slip starts out of every plane that W maps into itself.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -27,6 +31,7 @@ import mpmath as mp
 import numpy as np
 
 from impactbench import scene3d as s3
+from impactbench import spatial as sp
 from impactbench.spatial import solve_scene
 
 mp.mp.dps = 30
@@ -39,6 +44,16 @@ def corner_scene(name: str, q: tuple[float, ...], velocity, omega, *, mu: float,
     body = s3.Body3D(s3.Box(size), mass=1.7, orientation=tuple(map(float, q_)), velocity=velocity, omega=omega)
     body = s3.placed_on_ground(body)
     return s3.Scene3D(name, (body, s3.Body3D(s3.Ground())), e=e, mu=mu)
+
+
+def tilted_capsule(name: str, tilt: float, velocity, *, mu: float, e: float):
+    """A capsule of 1.3 kg (0.6 m between its end centres, radius 0.03 m) tilted by ``tilt``
+    rad about world y, its lower end touching the ground, not spinning."""
+    half = 0.5 * tilt
+    body = s3.Body3D(
+        s3.Capsule(0.6, 0.03), mass=1.3, orientation=(math.cos(half), 0.0, math.sin(half), 0.0), velocity=velocity
+    )
+    return s3.Scene3D(name, (s3.placed_on_ground(body), s3.Body3D(s3.Ground())), e=e, mu=mu)
 
 
 CASES: list[tuple[str, Any, str]] = [
@@ -66,6 +81,27 @@ CASES: list[tuple[str, Any, str]] = [
         "corner-stick-stronge",
         corner_scene("c2", (0.8, -0.2, 0.4, 0.3), (-0.3, 0.4, -1.5), (1.0, 0.5, -0.2), mu=0.8, e=0.6),
         "stronge",
+    ),
+    (
+        # slip across the symmetry plane (v_t2 = 0.06 m/s) converges onto the in-plane ray
+        # opposite W_tn, stops, and resumes along the invariant ray: |W_tt^-1 W_tn| 0.678 > mu
+        "capsule-reversal-out-of-plane",
+        tilted_capsule("c3", math.radians(15.0), (-0.1, 0.06, -1.0), mu=0.3, e=0.5),
+        "poisson",
+    ),
+    (
+        # no symmetry plane: slip 0.75 rad off the attracting converging ray stops on it
+        "corner-reversal-out-of-plane",
+        corner_scene(
+            "c4",
+            (-0.178, -0.206, -0.273, 0.922),
+            (0.08, 0.05, -1.0),
+            (0.0, 0.0, 0.0),
+            mu=0.588,
+            e=0.5,
+            size=(0.34, 0.064, 0.09),
+        ),
+        "poisson",
     ),
 ]
 
@@ -171,9 +207,28 @@ def _slid_to_end(k: Keller, sol, lo, hi, p_c) -> dict[str, Any]:
     return _result(k, [*k.Pt(y[:2], p_end), p_end], "sliding", p_c, None)
 
 
+def _invariant_ray(k: Keller) -> list[Any]:
+    """The unit s with W_tn - mu W_tt s = lambda s, lambda > 0, at 30 digits (from the float guess)."""
+    W = np.array([[float(k.W[i, j]) for j in range(3)] for i in range(3)])
+    guess = sp.invariant_ray(W, float(k.mu))
+
+    def across(phi):
+        s = [mp.cos(phi), mp.sin(phi)]
+        g = k.g(s)
+        return s[0] * g[1] - s[1] * g[0]
+
+    phi = mp.findroot(across, mp.atan2(guess[1], guess[0]))
+    s = [mp.cos(phi), mp.sin(phi)]
+    g = k.g(s)
+    assert s[0] * g[0] + s[1] * g[1] > 0, "the ray found is not a diverging one"
+    return s
+
+
 def _after_stop(k: Keller, p_stop, work) -> dict[str, Any]:
     rate = [-(k.Wtt_inv[i, 0] * k.Wtn[0] + k.Wtt_inv[i, 1] * k.Wtn[1]) for i in range(2)]
-    assert mp.sqrt(rate[0] ** 2 + rate[1] ** 2) <= k.mu_s, "reference cases stick once they stop"
+    regime = "sticking"
+    if mp.sqrt(rate[0] ** 2 + rate[1] ** 2) > k.mu_s:  # cannot stick: slide along the invariant ray
+        regime, rate = "reversal", [-k.mu * c for c in _invariant_ray(k)]
     P0 = k.Pt([0, 0], p_stop)
     vn0 = k.vn([0, 0], p_stop)
     kappa = k.W[2, 2] + k.W[2, 0] * rate[0] + k.W[2, 1] * rate[1]
@@ -186,7 +241,7 @@ def _after_stop(k: Keller, p_stop, work) -> dict[str, Any]:
     else:
         p_end = p_c + mp.sqrt(2 * (-(k.e**2) * work_c) / kappa)
     impulse = [P0[i] + rate[i] * (p_end - p_stop) for i in range(2)] + [p_end]
-    return _result(k, impulse, "sticking", p_c, p_stop)
+    return _result(k, impulse, regime, p_c, p_stop)
 
 
 def _result(k: Keller, impulse, regime: str, p_c, p_stop) -> dict[str, Any]:
@@ -203,6 +258,8 @@ def _result(k: Keller, impulse, regime: str, p_c, p_stop) -> dict[str, Any]:
 
 
 def main() -> int:
+    fresh = "--fresh" in sys.argv[1:]
+    stored = {} if fresh or not OUT.exists() else {c["name"]: c for c in json.loads(OUT.read_text())["cases"]}
     cases = []
     for name, scene, law in CASES:
         float_answer = solve_scene(scene, law=law)  # only to take W and v0 in the contact frame
@@ -215,6 +272,11 @@ def main() -> int:
             "mu_static": scene.mu if scene.mu_static is None else scene.mu_static,
             "law": law,
         }
+        old = stored.get(name)
+        if old is not None and {k: old[k] for k in case} == case:
+            print(f"{name}: inputs unchanged, stored reference kept", file=sys.stderr)
+            cases.append(old)
+            continue
         start = time.perf_counter()
         case["reference"] = solve_reference(case)
         print(f"{name}: {case['reference']['regime']}, {time.perf_counter() - start:.1f} s", file=sys.stderr)

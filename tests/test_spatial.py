@@ -245,7 +245,7 @@ def test_tier3_agrees_with_the_closed_forms(scene, law):
 
 TIER3_AGAINST_REFERENCE = 1e-13
 """Largest |P - P_ref| / |P_ref| allowed against the 30-digit values; measured maximum 2.1e-15
-(p_stick: 9.5e-15) with DOP853 at rtol 1e-13."""
+(p_stick: 9.6e-15) over the seven cases with DOP853 at rtol 1e-13."""
 
 
 @pytest.mark.parametrize("case", REFERENCE["cases"], ids=[c["name"] for c in REFERENCE["cases"]])
@@ -289,9 +289,9 @@ def random_corner(seed: int) -> tuple[Scene3D, str]:
 
 
 def reversing_capsule(tilt: float) -> Scene3D:
-    """A capsule tilted in the x-z plane, slipping against the pull of the normal impulse:
-    slip stops and resumes (off that plane the opposite ray is unstable, and 3-D slip
-    generically turns past zero instead: reversal needs the plane)."""
+    """A capsule tilted in the x-z plane, slipping in it against the pull of the normal
+    impulse: slip stops and resumes. (Slip across the plane stops too where the in-plane
+    ray attracts, mu (lam_y - lam_x) > |W_tn|: spatial.slip_rays, tested below.)"""
     return on_ground(Capsule(0.6, 0.03), about_y(tilt), (-0.1, 0.0, -1.0), (0.0, 0.0, 0.0), e=0.6)
 
 
@@ -513,3 +513,120 @@ def test_a_free_pair_keeps_its_momentum():
         before = angular_momentum_about(body, s3.State3D(body.velocity, body.omega), point)
         assert_close(angular_momentum_about(body, state, point), before, 1e-14, 1.0)
     assert out.solution.velocity_end[2] > 0.0 and out.energy_loss > 0.0
+
+
+# ---------------------------------------------------------------------------
+# Reversal with out-of-plane slip (the argument is spatial.slip_rays' docstring)
+# ---------------------------------------------------------------------------
+
+OUT_OF_PLANE = [c for c in REFERENCE["cases"] if c["name"].endswith("-out-of-plane")]
+
+
+def reference_contact(name: str) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """W and v0 of a stored reference case (benchmarks/precompute_spatial.py), and the case."""
+    case = next(c for c in REFERENCE["cases"] if c["name"] == name)
+    W = np.array([[float(x) for x in row] for row in case["W"]])
+    return W, np.array([float(x) for x in case["v0"]]), case
+
+
+def angle_between(a, b) -> float:
+    return abs(math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]))
+
+
+@pytest.mark.parametrize("name", [c["name"] for c in OUT_OF_PLANE])
+def test_out_of_plane_slip_stops_on_an_attracting_ray_and_resumes_on_the_invariant_ray(name):
+    """Slip that starts out of every plane W maps into itself (tier 3) turns by more than
+    0.5 rad onto an attracting converging ray, stops there (p_stick against 30 digits in
+    the reference test above) and, unable to stick (|W_tt^-1 W_tn| > mu_static), slides
+    on along the invariant ray. The direction settles as |v_t|**(-h'/a) (slip_rays), slowly
+    on the corner's ray: 5e-4 rad off at |v_t| = 1e-28 m/s, measured."""
+    W, v0, case = reference_contact(name)
+    assert sp.classify(W, v0)[0] == 3
+    out = sp.solve_contact(W, v0, e=case["e"], mu=case["mu"], mu_static=case["mu_static"], law=case["law"])
+    assert out.regime == "reversal" and 0.0 < out.p_stick < out.p_compression
+    assert np.linalg.norm(np.linalg.solve(W[:2, :2], W[:2, 2])) > case["mu_static"]
+    attracting = [r.direction for r in sp.slip_rays(W, case["mu"]) if not r.diverging and r.attracting]
+    assert len(attracting) == 1
+    slip = out.path[:, 3:5]
+    speed = np.hypot(slip[:, 0], slip[:, 1])
+    last = int(np.flatnonzero(speed == 0.0)[0]) - 1  # the last row still sliding before the stop
+    assert speed[last] < 1e-25 * np.linalg.norm(v0)
+    assert angle_between(slip[0], attracting[0]) > 0.5
+    assert angle_between(slip[last], attracting[0]) < 1e-3
+    assert angle_between(slip[-1], sp.invariant_ray(W, case["mu"])) < 1e-12
+
+
+def test_the_capsule_meets_the_docstring_criterion():
+    """slip_rays' closed form for a capsule tilted in the x-z plane: the ray -x attracts
+    iff mu (lam_y - lam_x) > w, and the contact cannot stick iff mu_static < w / lam_x;
+    the stored capsule case (15 deg, mu = mu_static = 0.3) lies inside both."""
+    W, _, case = reference_contact("capsule-reversal-out-of-plane")
+    lam_x, lam_y, w, mu = W[0, 0], W[1, 1], W[0, 2], case["mu"]
+    assert W[0, 1] == 0.0 and W[1, 2] == 0.0 and w > 0.0  # the x-z plane is a symmetry plane
+    assert w / (lam_y - lam_x) < mu <= case["mu_static"] < w / lam_x
+    for trial_mu in (0.5 * w / (lam_y - lam_x), mu, 0.99 * w / lam_x):
+        ray = next(r for r in sp.slip_rays(W, trial_mu) if r.direction[0] < -0.999)
+        assert not ray.diverging and ray.attracting == (trial_mu * (lam_y - lam_x) > w)
+
+
+ISOTROPIC = np.array([[2.0, 0.0, 0.9], [0.0, 2.0, -0.5], [0.9, -0.5, 2.5]])
+"""W_tt = 2 I, W_tn = (0.9, -0.5): |W_tt^-1 W_tn| = 0.51 > mu = 0.3, so slip cannot stick."""
+
+
+def test_isotropic_tangent_mobility_stops_only_in_the_plane_of_w_tn():
+    """With W_tt isotropic the one converging ray, -W_tn/|W_tn|, repels (slip_rays): slip
+    exactly along it stops and reverses (tier 2); turned off it by delta it never stops.
+    Near the ray delta ~ |v_t|**(-h'/a), h' = |W_tn| and a = -(|W_tn| + mu lam), so the
+    closest approach scales as delta**((|W_tn| + mu lam) / |W_tn|) = delta**1.5828: a
+    tenfold smaller delta, 10**1.5828 = 38.3 times closer (measured 38.26 and 38.2)."""
+    mu, lam, w = 0.3, 2.0, float(np.linalg.norm(ISOTROPIC[:2, 2]))
+    rays = sp.slip_rays(ISOTROPIC, mu)
+    assert [(r.diverging, r.attracting) for r in rays] == [(True, True), (False, False)]
+    back = math.atan2(-ISOTROPIC[1, 2], -ISOTROPIC[0, 2])
+    closest = {}
+    for delta in (0.0, 1e-3, 1e-2, 1e-1, 1.0):
+        v0 = np.array([0.1 * math.cos(back + delta), 0.1 * math.sin(back + delta), -1.0])
+        out = sp.solve_contact(ISOTROPIC, v0, e=0.5, mu=mu)
+        closest[delta] = float(np.hypot(out.path[:, 3], out.path[:, 4]).min())
+        assert (out.tier, out.regime) == ((2, "reversal") if delta == 0.0 else (3, "sliding"))
+    exponent = (w + mu * lam) / w
+    for small, large in ((1e-3, 1e-2), (1e-2, 1e-1)):
+        assert math.log10(closest[large] / closest[small]) == pytest.approx(exponent, rel=0.01)
+
+
+def test_continuity_across_the_resume_boundary_with_out_of_plane_slip():
+    """The capsule's slip across its plane, with mu_static = mu around |W_tt^-1 W_tn| =
+    0.678: just below it slip stops and resumes along the invariant ray, just above it
+    sticks, with the same impulse in between (measured 0.66 dmu / mu)."""
+    W, v0, case = reference_contact("capsule-reversal-out-of-plane")
+    threshold = float(np.linalg.norm(np.linalg.solve(W[:2, :2], W[:2, 2])))
+    for step in (1e-3, 1e-6, 1e-9):
+        below = sp.solve_contact(W, v0, e=case["e"], mu=threshold * (1 - step))
+        above = sp.solve_contact(W, v0, e=case["e"], mu=threshold * (1 + step))
+        assert below.regime == "reversal" and above.regime == "sticking"
+        assert np.linalg.norm(below.impulse - above.impulse) <= step * np.linalg.norm(above.impulse)
+
+
+def test_continuity_across_the_edge_of_the_attracting_rays_basin():
+    """The capsule's basin is bounded by the repelling rays at +-2.3488 rad: slip started
+    just inside one stops (reversal), just outside it slides on, and the answer joins
+    both sides (measured: 1.5e-14 apart at the bisected edge, 0.244 dphi on either side).
+    Slip started within 1e-6 rad of that ray creeps down to |v_t| ~ 1e-16 m/s before it
+    turns: the integrator counts slip below spatial._STOP_FLOOR as stopped."""
+    W, v0, case = reference_contact("capsule-reversal-out-of-plane")
+    speed = math.hypot(v0[0], v0[1])
+
+    def solve(phi: float) -> sp.ContactSolution:
+        return sp.solve_contact(W, [speed * math.cos(phi), speed * math.sin(phi), v0[2]], e=case["e"], mu=case["mu"])
+
+    lo, hi = 2.0, 2.6
+    assert solve(lo).regime == "sliding" and solve(hi).regime == "reversal"
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if solve(mid).regime == "sliding" else (lo, mid)
+    edge = next(r.direction for r in sp.slip_rays(W, case["mu"]) if not r.attracting and r.direction[1] > 0)
+    assert hi == pytest.approx(math.atan2(edge[1], edge[0]), abs=1e-5)
+    scale = np.linalg.norm(solve(hi).impulse)
+    assert np.linalg.norm(solve(lo).impulse - solve(hi).impulse) <= 1e-12 * scale
+    for step in (1e-2, 1e-4):
+        assert np.linalg.norm(solve(lo - step).impulse - solve(hi + step).impulse) <= step * scale

@@ -25,7 +25,11 @@ Laws: ``poisson`` (restitution impulse = e x compression impulse), ``newton``
 (final normal velocity = -e x initial), ``stronge`` (restitution work of the
 normal impulse = e**2 x compression work). Regimes: ``sliding`` (slip never
 stops), ``sticking`` (it stops and holds, or never starts), ``reversal`` (it
-stops and resumes along the invariant ray).
+stops and resumes along the invariant ray). Slip that starts out of every
+plane W maps into itself stops only on an attracting converging ray
+(:func:`slip_rays` gives the argument): never when W_tt is isotropic, and
+for some anisotropic contacts (a tilted capsule slipping across its plane, a
+box corner), which then reverse in 3-D.
 """
 
 from __future__ import annotations
@@ -47,9 +51,11 @@ from .routh import solve as solve_planar
 __all__ = [
     "LAWS_3D",
     "ContactSolution",
+    "SlipRay",
     "SpatialOutcome",
     "classify",
     "invariant_ray",
+    "slip_rays",
     "solve_contact",
     "solve_scene",
 ]
@@ -70,6 +76,10 @@ _MAX_PHASES = 200
 """Most integration phases (p, ln|v_t|, events) tier 3 runs before it gives up."""
 _STICK_DEPTH = 60.0
 """How far down in ln|v_t| tier 3 follows the slip before calling it stuck (e**-60 ~ 1e-26)."""
+_STOP_FLOOR = 1e-14
+"""Slip below this fraction of |v0| between two phases counts as stopped: v_t = v0_t + (W P)_t
+is rounded to a few 1e-16 |v0|, so below the floor its direction is rounding (slip that
+creeps along a repelling ray, as near the edge of an attracting ray's basin, gets there)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -238,27 +248,81 @@ def _loss(W: Array, v0: Array, impulse: Array) -> float:
     return -float(v0 @ impulse + 0.5 * impulse @ W @ impulse)
 
 
-def invariant_ray(W: Array, mu: float) -> Array:
-    """The unit slip direction s (t1, t2) along which slip resumes after a stop:
-    ``W_tn - mu W_tt s = lambda s`` with ``lambda > 0`` (unique when the contact cannot stick)."""
+@dataclass(frozen=True, slots=True)
+class SlipRay:
+    """A direction s (t1, t2) along which sliding slip keeps its direction: ``W_tn - mu W_tt s``
+    parallel to s. Slip grows along a diverging ray and shrinks along a converging one."""
+
+    direction: Array
+    """Unit slip direction (t1, t2), shape (2,)."""
+    diverging: bool
+    """True where |v_t| grows along the ray (s . g > 0), False where it shrinks."""
+    attracting: bool
+    """True where nearby slip directions turn onto the ray: as |v_t| -> 0 for a
+    converging ray (slip off it still stops along it), as |v_t| grows for a diverging one."""
+
+
+def slip_rays(W: Array, mu: float) -> tuple[SlipRay, ...]:
+    """Every invariant ray of sliding slip, ordered by angle from -pi.
+
+    Why 3-D slip that starts out of plane can stop, and when it cannot. With
+    v_t = r s(phi), s = (cos phi, sin phi), s_perp = (-sin phi, cos phi) and
+    g(s) = W_tn - mu W_tt s, sliding gives dr/dp = a = s . g and
+    r dphi/dp = h = s_perp . g, so dphi/d(ln r) = h / a. Rays are the zeros of h,
+    and h' = dh/dphi = -s . g - mu s_perp . W_tt s_perp. Near a converging ray
+    (a* < 0), delta = phi - phi* obeys d delta / d(ln r) = (h'/a*) delta, so
+    delta ~ r**(h'/a*): as r -> 0 the slip direction settles on the ray iff
+    h' < 0 (attracting), i.e. iff
+
+        mu (s_perp . W_tt s_perp - s . W_tt s) > -s . W_tn;
+
+    at a repelling ray (h' > 0) only slip exactly on it stops, and slip beside it
+    turns past zero. Hence:
+
+    - W_tn = 0 (tier 1): every direction is a converging ray, and slip that stops
+      sticks (|W_tt^-1 W_tn| = 0 <= mu_static): there is no reversal at all.
+    - W_tt isotropic (= lam I) and W_tn != 0: the one converging ray is
+      s* = -W_tn/|W_tn|, where the criterion's left side is 0 and its right side
+      |W_tn| > 0: it repels. Slip stops only when it starts exactly along -W_tn,
+      in the plane of n and W_tn, which W then maps into itself (tier 2): reversal
+      with out-of-plane slip cannot occur.
+    - W_tt anisotropic: the criterion can hold. A capsule tilted in the x-z plane
+      (in-plane mobility lam_x, across lam_y, W_tn = w x, w > 0) has at s* = -x
+      h' = w - mu (lam_y - lam_x): slip across the plane converges onto s* when
+      mu (lam_y - lam_x) > w, and it cannot stick there when mu_static < w / lam_x,
+      so it stops and resumes along the invariant ray (3-D reversal) for
+      w / (lam_y - lam_x) < mu <= mu_static < w / lam_x.
+    """
     Wtt, Wtn = W[:2, :2], W[:2, 2]
 
-    def along(phi: float) -> tuple[float, float]:
+    def across(phi: float) -> float:
         s = np.array([math.cos(phi), math.sin(phi)])
         g = Wtn - mu * Wtt @ s
-        return float(s[0] * g[1] - s[1] * g[0]), float(s @ g)
+        return float(s[0] * g[1] - s[1] * g[0])
 
-    grid = np.linspace(-math.pi, math.pi, 721)
-    values = [along(phi)[0] for phi in grid]
+    # One period, from an angle no symmetric contact puts a ray on, closed (last = first + 2 pi).
+    grid = -math.pi + 1e-3 + np.linspace(0.0, 2.0 * math.pi, 721)
+    values = [across(phi) for phi in grid]
     rays = []
     for lo, hi, f_lo, f_hi in zip(grid, grid[1:], values, values[1:]):
         if f_lo == 0.0 or f_lo * f_hi < 0.0:
-            phi = lo if f_lo == 0.0 else brentq(lambda x: along(x)[0], lo, hi, xtol=1e-16, rtol=1e-15)
-            if along(phi)[1] > 0.0:
-                rays.append(phi)
+            phi = lo if f_lo == 0.0 else brentq(across, lo, hi, xtol=1e-16, rtol=1e-15)
+            s = np.array([math.cos(phi), math.sin(phi)])
+            s_perp = np.array([-s[1], s[0]])
+            g = Wtn - mu * Wtt @ s
+            slope = -float(s @ g) - mu * float(s_perp @ Wtt @ s_perp)
+            rays.append(SlipRay(s, diverging=float(s @ g) > 0.0, attracting=slope < 0.0))
+    return tuple(rays)
+
+
+def invariant_ray(W: Array, mu: float) -> Array:
+    """The unit slip direction s (t1, t2) along which slip resumes after a stop:
+    ``W_tn - mu W_tt s = lambda s`` with ``lambda > 0`` (unique when the contact cannot
+    stick): the diverging one of :func:`slip_rays`."""
+    rays = [ray.direction for ray in slip_rays(W, mu) if ray.diverging]
     if len(rays) != 1:
         raise RuntimeError(f"expected one invariant ray of slip, found {len(rays)}")
-    return np.array([math.cos(rays[0]), math.sin(rays[0])])
+    return rays[0]
 
 
 # ---------------------------------------------------------------------------
@@ -482,6 +546,8 @@ def _integrate(W: Array, v0: Array, e: float, mu: float, mu_s: float, law: str, 
         else:
             which, p, vt, work = _slide_in_log_slip(k, p, vt, work)
         if which in ("slow", "fast"):
+            if math.hypot(*vt) <= _STOP_FLOOR * k.speed:
+                stop = p
             mode = "u" if which == "slow" else "p"
         elif which == "stick":
             stop = p
