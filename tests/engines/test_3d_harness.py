@@ -222,6 +222,8 @@ def test_a_cached_world_answers_as_a_fresh_one(name):
 def test_a_failed_3d_replay_leaves_no_cache(name):
     adapter = spatial_engine(name)
     assert adapter is not None
+    if type(adapter).reset is Spatial.reset:
+        pytest.skip(f"{name} builds a fresh 3-D world for every replay")
     type(adapter).clear_cache()
     with pytest.raises(EngineError) as failure:
         adapter.replay3d(sliding_sphere(vz=1.0))  # moving away: the harness's no-contact
