@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
-__all__ = ["ServiceConfig"]
+__all__ = ["ConfigError", "ServiceConfig"]
 
 _PREFIX = "IMPACTBENCH_"
 
@@ -47,45 +48,90 @@ class ServiceConfig:
     """Bearer token required by ``/compare`` and ``/solve/batch``; None: open."""
     cors_origins: tuple[str, ...] = ()
     """Origins allowed by CORS (comma-separated in the variable); empty: CORS off."""
+    max_probe_angles: int = 24
+    """Most angles of one ``/probe``."""
+    max_probe_engines: int = 8
+    """Most engines (``name`` or ``name:preset``) of one ``/probe``."""
 
     def __post_init__(self) -> None:
-        for name in (
-            "max_body_bytes",
-            "max_batch_body_bytes",
-            "max_batch_rows",
-            "max_batch_impacts",
-            "max_steps",
-            "max_iterations",
-            "workers",
-        ):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{_PREFIX}{name.upper()} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("min_dt", "compare_budget_s", "worker_wait_s"):
-            if not 0 < getattr(self, name) < math.inf:
-                raise ValueError(f"{_PREFIX}{name.upper()} must be positive and finite, got {getattr(self, name)!r}")
-        if self.max_waiting < 0:
-            raise ValueError(f"{_PREFIX}MAX_WAITING must be >= 0, got {self.max_waiting!r}")
+        for field in fields(self):
+            problem = _problem(field.name, getattr(self, field.name))
+            if problem:
+                raise ConfigError(f"{_variable(field.name)} must be {problem}, got {getattr(self, field.name)!r}")
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None) -> ServiceConfig:
-        """The defaults, overridden by ``IMPACTBENCH_<FIELD>`` variables that are set and not empty."""
+        """The defaults, overridden by ``IMPACTBENCH_<FIELD>`` variables that are set and not blank.
+
+        ConfigError names the variable, the expected form and the value given."""
         env = os.environ if environ is None else environ
         values: dict[str, object] = {}
         for field in fields(cls):
-            raw = env.get(_PREFIX + field.name.upper(), "").strip()
-            if not raw:
+            raw = env.get(_variable(field.name))
+            if raw is None or (not raw.strip() and field.name != "token"):
                 continue
-            values[field.name] = _parse(field.name, raw, field.type)
+            value = _parse(field.name, raw, field.type)
+            problem = _problem(field.name, value)
+            if problem:
+                raise ConfigError(f"{_variable(field.name)} must be {problem}, got {raw!r}")
+            values[field.name] = value
         return cls(**values)  # type: ignore[arg-type]
 
 
+class ConfigError(ValueError):
+    """An ``IMPACTBENCH_*`` variable that does not parse or is out of range; the message names it."""
+
+
+_WHOLE = ("max_body_bytes", "max_batch_body_bytes", "max_batch_rows", "max_batch_impacts", "max_steps",
+          "max_iterations", "workers", "max_probe_angles", "max_probe_engines")  # fmt: skip
+_SECONDS = ("min_dt", "compare_budget_s", "worker_wait_s")
+
+
+def _variable(name: str) -> str:
+    return _PREFIX + name.upper()
+
+
+def _form(name: str) -> str:
+    """The expected form of a field's variable, as the error message says it."""
+    example = _DEFAULTS.get(name)
+    if name in _WHOLE:
+        return f"a whole number >= 1 (e.g. {example})"
+    if name == "max_waiting":
+        return f"a whole number >= 0 (e.g. {example})"
+    if name in _SECONDS:
+        return f"a positive finite number of seconds (e.g. {example:g})"
+    if name == "token":
+        return "printable ASCII, not blank, without leading or trailing spaces"
+    return "comma-separated origins scheme://host[:port] (e.g. http://127.0.0.1:3000), or *"
+
+
+def _problem(name: str, value: object) -> str | None:
+    """The expected form if ``value`` breaks the field's rule, else None."""
+    if name in _WHOLE or name == "max_waiting":
+        low = 0 if name == "max_waiting" else 1
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
+    elif name in _SECONDS:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf
+    elif name == "token":
+        ok = value is None or (isinstance(value, str) and _TOKEN.fullmatch(value) is not None)
+    else:
+        ok = isinstance(value, tuple) and all(isinstance(o, str) and _ORIGIN.fullmatch(o) for o in value)
+    return None if ok else _form(name)
+
+
+_DEFAULTS: dict[str, object] = {field.name: field.default for field in fields(ServiceConfig)}
+_TOKEN = re.compile(r"[!-~](?:[ -~]*[!-~])?")
+_ORIGIN = re.compile(r"\*|[a-z][a-z0-9+.-]*://[^\s/,]+")
+
+
 def _parse(name: str, raw: str, kind: object) -> object:
-    variable = _PREFIX + name.upper()
+    """The value of a variable's text; ConfigError with the expected form if it does not parse."""
     if name == "cors_origins":
-        return tuple(origin.strip() for origin in raw.split(",") if origin.strip())
+        return tuple(origin.strip() for origin in raw.split(","))
     if kind in ("str", "str | None"):
         return raw
+    text = raw.strip()
     try:
-        return int(raw) if kind == "int" else float(raw)
+        return int(text) if kind == "int" else float(text)
     except ValueError:
-        raise ValueError(f"{variable} must be a number, got {raw!r}") from None
+        raise ConfigError(f"{_variable(name)} must be {_form(name)}, got {raw!r}") from None

@@ -87,7 +87,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     Usage errors exit through argparse (``SystemExit(2)``)."""
     if argv is None:
         _keep_stdout_for_python()
-    args = _parser().parse_args(argv)
+    try:
+        parser = _parser()
+    except ValueError as error:  # a malformed environment variable read while building the options
+        print(f"impactbench: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    args = parser.parse_args(argv)
     try:
         status: int = args.run(args)
         sys.stdout.flush()
