@@ -8,18 +8,20 @@ from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import Response
 from fastapi_offline import FastAPIOffline
 from pydantic.json_schema import models_json_schema
+from starlette.types import Receive, Scope
 
 import impactbench
 
 from .bodies import DOCUMENTED
 from .config import ServiceConfig
-from .edge import FastPath
+from .edge import FastPath, Handler, header
 from .errors import install_handlers
 from .limits import BodyLimit
 from .pool import ReplayPool
-from .routes import batch, engines, scenes, solve
+from .routes import batch, engines, probe, scenes, solve
 from .schemas import Health
 
 __all__ = ["create_app"]
@@ -32,7 +34,7 @@ each model gives its unit as `x-unit`."""
 
 
 def create_app(config: ServiceConfig | None = None) -> FastAPI:
-    """Build the app: solve, batch, diagram, compare, scenarios, engines, healthz; docs at /docs and /redoc."""
+    """Build the app: solve, batch, diagram, compare, probe, scenarios, engines, healthz; docs at /docs and /redoc."""
     from impactbench.engines import engine_names
 
     config = ServiceConfig.from_env() if config is None else config
@@ -58,7 +60,7 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
     app.state.config = config
     app.state.pool = pool
     app.state.engine_listing = {}  # engine names -> the listing a worker gave
-    for router in (solve.router, batch.router, engines.router, scenes.router):
+    for router in (solve.router, batch.router, engines.router, probe.router, scenes.router):
         app.include_router(router)
 
     @app.get("/healthz", tags=["health"], response_model=Health)
@@ -78,7 +80,19 @@ def create_app(config: ServiceConfig | None = None) -> FastAPI:
 def _add_edge(app: FastAPI, config: ServiceConfig) -> None:
     """Put the body limit and the fast path outside all of FastAPI's own middleware."""
     build = app.build_middleware_stack
-    fast_routes = {} if config.cors_origins else {("POST", "/solve"): solve.solve_body}  # CORS needs FastAPI's path
+
+    async def solve_at_edge(scope: Scope, receive: Receive, body: bytes) -> Response:
+        return await solve.solve_answer(app, receive, body)
+
+    async def compare_at_edge(scope: Scope, receive: Receive, body: bytes) -> Response:
+        return await engines.compare_answer(app, receive, body, header(scope, b"authorization"))
+
+    fast_routes: dict[tuple[str, str], Handler] = {
+        ("POST", "/solve"): solve_at_edge,
+        ("POST", "/compare"): compare_at_edge,
+    }
+    if config.cors_origins:
+        fast_routes = {}  # CORS needs FastAPI's path
 
     def build_with_edge() -> Any:
         inner = FastPath(build(), fast_routes)

@@ -1,16 +1,18 @@
 """The fast path: hot routes answered at the ASGI edge, ahead of FastAPI's routing.
 
 ``POST /solve`` costs the library a few microseconds, FastAPI's request
-machinery (routing, dependency solving, exception middleware) some hundreds.
-The edge hands such a request straight to the same function the FastAPI
-route calls (``solve_body``), so both give the same answers, errors
-included (``tests/service/test_edge.py`` compares them); every other request,
-and any request that is not plain JSON, goes on to FastAPI.
+machinery (routing, dependency solving, exception middleware) some hundreds;
+``POST /compare`` waits on a worker, and that machinery is the part of its
+dispatch that runs in the server's one event loop. The edge hands such a
+request straight to the same function the FastAPI route calls
+(``solve_answer``, ``compare_answer``), so both give the same answers, errors
+included (``tests/service/test_access.py`` compares them); every other
+request, and any request that is not plain JSON, goes on to FastAPI.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Awaitable, Callable, Mapping
 
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
@@ -18,9 +20,10 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from .errors import ApiError, error_response, validation_response
 
-__all__ = ["FastPath"]
+__all__ = ["FastPath", "Handler", "header"]
 
-Handler = Callable[[bytes], Response]
+Handler = Callable[[Scope, Receive, bytes], Awaitable[Response]]
+"""A route's whole work once its body is read: ``(scope, receive, body) -> Response``."""
 
 
 class FastPath:
@@ -43,13 +46,14 @@ class FastPath:
             body += message.get("body", b"")
             if not message.get("more_body", False):
                 break
-        await answer(handler, body)(scope, receive, send)
+        response = await answer(handler, scope, receive, body)
+        await response(scope, receive, send)
 
 
-def answer(handler: Handler, body: bytes) -> Response:
+async def answer(handler: Handler, scope: Scope, receive: Receive, body: bytes) -> Response:
     """The handler's response, or its failure in the error shape."""
     try:
-        return handler(body)
+        return await handler(scope, receive, body)
     except RequestValidationError as error:
         return validation_response(error.errors())
     except ApiError as error:
@@ -58,8 +62,14 @@ def answer(handler: Handler, body: bytes) -> Response:
         return error_response(500, f"internal error: {type(error).__name__}: {error}")
 
 
-def _plain_json(scope: Scope) -> bool:
+def header(scope: Scope, name: bytes) -> str | None:
+    """The first value of header ``name`` (lower case), decoded as Starlette does (latin-1)."""
     for key, value in scope["headers"]:
-        if key == b"content-type":
-            return value.split(b";")[0].strip().lower() == b"application/json"
-    return False
+        if key == name:
+            return str(value.decode("latin-1"))
+    return None
+
+
+def _plain_json(scope: Scope) -> bool:
+    kind = header(scope, b"content-type")
+    return kind is not None and kind.split(";")[0].strip().lower() == "application/json"

@@ -1,8 +1,10 @@
 """A pool of replay worker processes, driven from the server's event loop.
 
-Each worker is a ``spawn``-ed process with a pipe; the event loop waits on
-the pipe (``loop.add_reader``), so no thread is tied up and ``/healthz``
-answers at once while replays run. A job past its budget gets its worker
+Each worker is a ``spawn``-ed process with a pipe; the event loop listens
+on the pipe for the worker's whole life (one ``loop.add_reader``), so no
+thread is tied up, ``/healthz`` answers at once while replays run, and a
+dispatch costs one pickled send and one wake-up each way (no per-job reader
+registration, no helper task: ``benchmarks/bench_service.py`` measures it). A job past its budget gets its worker
 killed (SIGKILL) and replaced; a worker that dies mid-job is reported with
 its exit signal and the tail of its output; both leave the pool whole.
 """
@@ -10,12 +12,12 @@ its exit signal and the tail of its output; both leave the pool whole.
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import multiprocessing
 import os
 import signal
 import tempfile
-from multiprocessing.connection import Connection
 from typing import Any
 
 from .worker import serve
@@ -51,15 +53,48 @@ class PoolClosed(PoolError):
 
 
 class _Worker:
-    """One process, its pipe and its log file."""
+    """One process, its pipe (read by an event-loop callback for its whole life) and its log file."""
 
-    def __init__(self, context: Any, log_dir: str) -> None:
+    def __init__(self, context: Any, log_dir: str, loop: asyncio.AbstractEventLoop) -> None:
         fd, self.log_path = tempfile.mkstemp(prefix="worker-", suffix=".log", dir=log_dir)
         os.close(fd)
         self.conn, child = context.Pipe()
         self.process = context.Process(target=serve, args=(child, self.log_path), daemon=True)
         self.process.start()
         child.close()
+        self.dead = False
+        """The pipe closed: the process is gone (or going)."""
+        self._loop = loop
+        self._inbox: collections.deque[Any] = collections.deque()
+        self._waiter: asyncio.Future[Any] | None = None
+        loop.add_reader(self.conn.fileno(), self._on_readable)
+
+    def _on_readable(self) -> None:
+        try:
+            self._inbox.append(self.conn.recv())
+        except (EOFError, OSError):
+            self._stop_listening()
+        waiter, self._waiter = self._waiter, None
+        if waiter is not None and not waiter.done():
+            if self._inbox:
+                waiter.set_result(self._inbox.popleft())
+            else:
+                waiter.set_exception(EOFError("the worker's pipe closed"))
+
+    def _stop_listening(self) -> None:
+        if not self.dead:
+            self.dead = True
+            with contextlib.suppress(ValueError, OSError):
+                self._loop.remove_reader(self.conn.fileno())
+
+    async def message(self) -> Any:
+        """The worker's next message; EOFError once its pipe has closed."""
+        if self._inbox:
+            return self._inbox.popleft()
+        if self.dead:
+            raise EOFError("the worker's pipe closed")
+        self._waiter = self._loop.create_future()
+        return await self._waiter
 
     def kill(self) -> None:
         """SIGKILL (idempotent; safe in a signal handler)."""
@@ -71,6 +106,7 @@ class _Worker:
     def reap(self) -> None:
         """Kill, wait for the process and remove its pipe and log."""
         self.kill()
+        self._stop_listening()
         self.process.join(timeout=5)
         self.conn.close()
         with contextlib.suppress(OSError):
@@ -126,7 +162,7 @@ class ReplayPool:
                 self._spawn()
 
     def _spawn(self) -> None:
-        worker = _Worker(self._context, self._log_dir)
+        worker = _Worker(self._context, self._log_dir, asyncio.get_running_loop())
         self._workers.add(worker)
         task = asyncio.get_running_loop().create_task(self._admit(worker))
         self._admitting.add(task)  # keep a reference until it is done
@@ -135,7 +171,8 @@ class ReplayPool:
     async def _admit(self, worker: _Worker) -> None:
         """Put a new worker in the idle queue once it says it is ready."""
         try:
-            await asyncio.wait_for(_receive(worker.conn), _START_TIMEOUT_S)
+            async with asyncio.timeout(_START_TIMEOUT_S):
+                await worker.message()
         except (EOFError, OSError, TimeoutError):
             self._workers.discard(worker)
             worker.reap()
@@ -154,26 +191,40 @@ class ReplayPool:
             raise PoolClosed("the server is shutting down")
         self.start()
         assert self._idle is not None
-        if self._idle.empty() and self._waiting >= self.max_waiting:
-            raise PoolBusy(f"{self._waiting} compares are already waiting for a worker")
-        self._waiting += 1
-        try:
-            worker = await asyncio.wait_for(self._idle.get(), self.wait_s)
-        except TimeoutError:
-            raise PoolUnavailable(f"no replay worker became free within {self.wait_s:g} s") from None
-        finally:
-            self._waiting -= 1
+        worker = await self._idle_worker()
         return await self._run_on(worker, job)
+
+    async def _idle_worker(self) -> _Worker:
+        """An idle, live worker: at once if one is free, else after waiting (bounded in number and time)."""
+        assert self._idle is not None
+        while True:
+            if not self._idle.empty():
+                worker = self._idle.get_nowait()
+            elif self._waiting >= self.max_waiting:
+                raise PoolBusy(f"{self._waiting} compares are already waiting for a worker")
+            else:
+                self._waiting += 1
+                try:
+                    async with asyncio.timeout(self.wait_s):
+                        worker = await self._idle.get()
+                except TimeoutError:
+                    raise PoolUnavailable(f"no replay worker became free within {self.wait_s:g} s") from None
+                finally:
+                    self._waiting -= 1
+            if not worker.dead:
+                return worker
+            self._replace(worker)  # it died while idle: its job would go nowhere
 
     async def _run_on(self, worker: _Worker, job: Any) -> tuple[str, Any]:
         worker.clear_log()
         try:
             worker.conn.send(job)
-            answer: tuple[str, Any] = await asyncio.wait_for(_receive(worker.conn), self.budget_s)
+            async with asyncio.timeout(self.budget_s):
+                answer: tuple[str, Any] = await worker.message()
         except TimeoutError:
             self._replace(worker)
             raise BudgetExceeded(
-                f"the compare ran past its budget of {self.budget_s:g} s (IMPACTBENCH_COMPARE_BUDGET_S); "
+                f"the job ran past its budget of {self.budget_s:g} s (IMPACTBENCH_COMPARE_BUDGET_S); "
                 "its worker process was killed"
             ) from None
         except (EOFError, OSError):
@@ -209,21 +260,3 @@ class ReplayPool:
         self._workers.clear()
         with contextlib.suppress(OSError):
             os.rmdir(self._log_dir)
-
-
-async def _receive(conn: Connection) -> Any:
-    """``conn.recv()`` once the pipe is readable, without blocking the event loop."""
-    loop = asyncio.get_running_loop()
-    readable: asyncio.Future[None] = loop.create_future()
-    fd = conn.fileno()
-
-    def wake() -> None:
-        if not readable.done():
-            readable.set_result(None)
-
-    loop.add_reader(fd, wake)
-    try:
-        await readable
-    finally:
-        loop.remove_reader(fd)
-    return conn.recv()

@@ -385,3 +385,141 @@ class Health(BaseModel):
     status: Literal["ok"] = doc("always ok when the server answers", "none", "ok")
     version: str = doc("impactbench version", "none", "0.1.0")
     workers: int = doc("replay worker processes ready now", "1", 2)
+
+
+# --- 3-D scenes: /solve, /compare and /probe ------------------------------------------
+
+SPHERE_SPIN: dict[str, Any] = {
+    "name": "sphere-spin",
+    "dimension": 3,
+    "bodies": [
+        {"shape": {"type": "sphere", "radius": 0.1}, "mass": 1.0, "position": [0.0, 0.0, 0.1],
+         "orientation": [1.0, 0.0, 0.0, 0.0], "velocity": [1.0, 0.5, -2.0], "omega": [3.0, -1.0, 5.0]},
+        {"shape": {"type": "ground"}},
+    ],
+    "e": 0.5,
+    "mu": 0.3,
+    "mu_static": None,
+}  # fmt: skip
+"""The 3-D contract scene: the example of every 3-D request."""
+
+Law3D = Literal["poisson", "newton", "stronge"]
+
+
+class SolveSceneRequest(BaseModel):
+    """``POST /solve`` of a 3-D scene (``"dimension": 3``): the exact spatial impact."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [{"scene": SPHERE_SPIN}]})
+    scene: dict[str, Any] = doc(
+        'a 3-D scene ("dimension": 3, z up, the ground z <= 0; the scene JSON of the 3-D impacts)', "none", SPHERE_SPIN
+    )
+    law: Law3D = doc("restitution law: poisson, newton or stronge", "none", "poisson", default="poisson")
+
+
+class State3DOut(BaseModel):
+    """A body's velocity and spin, world frame (z up)."""
+
+    velocity: list[float | None] = doc("velocity of the cg [vx, vy, vz]", "m/s", [0.6, 0.3, 1.0])
+    omega: list[float | None] = doc("angular velocity [wx, wy, wz], right-handed", "rad/s", [1.0, -2.0, 5.0])
+
+
+class Truth3DOut(BaseModel):
+    """The spatial solver's answer (``impactbench.spatial.solve_scene``)."""
+
+    model_config = ConfigDict(extra="allow")
+    regime: Literal["sliding", "sticking", "reversal"] = doc("how slip evolves", "none", "sticking")
+    impulse: list[float] = doc("total impulse on body 1 [Px, Py, Pz], world", "N s", [-0.3, -0.2, 3.0])
+    contact: list[float] = doc("contact point [x, y, z], world", "m", [0.0, 0.0, 0.0])
+    law: Law3D = doc("restitution law used", "none", "poisson")
+    energy_loss: float = doc("kinetic energy lost", "J", 1.5)
+    tier: int = doc("1 closed form, 2 planar reduction, 3 integration in the normal impulse", "1", 1)
+
+
+class Solve3DResponse(BaseModel):
+    """The object of ``impactbench solve SCENE3D``."""
+
+    scene: str = doc("the scene's name", "none", "sphere-spin")
+    truth: Truth3DOut = doc("the exact impact", "none", {})
+    bodies: list[State3DOut] = doc("each body after the impact, world frame, scene order", "none", [])
+
+
+class Solution3D(Truth3DOut):
+    """The exact answer of a 3-D compare, with the bodies after the impact."""
+
+    bodies: list[State3DOut] = doc("each body after the impact, world frame, scene order", "none", [])
+
+
+class Engine3DEntry(BaseModel):
+    """One engine's 3-D replay, or why there is none (``error``: ``planar engine`` for pymunk and Box2D)."""
+
+    model_config = ConfigDict(extra="allow")
+    bodies: list[State3DOut] | None = doc("each body after the replay, world frame", "none", [], default=None)
+    impulse: list[float | None] | None = doc(
+        "accumulated contact impulse on body 1, world", "N s", [0, 0, 3], default=None
+    )
+    steps: int | None = doc("steps until separation", "1", 12, default=None)
+    wall_s: float | None = doc("wall time of the stepping loop", "s", 0.001, default=None)
+    max_penetration: float | None = doc("deepest overlap", "m", 1e-4, default=None)
+    settings: dict[str, Any] | None = doc("settings used", "none", {"dt": 1e-3}, default=None)
+    notes: list[str] | None = doc("distortions the adapter saw", "none", [], default=None)
+    errors: dict[str, float | None] | None = doc(
+        "velocity: largest cg-velocity or spin-as-speed error over C0", "1", {"velocity": 0.01}, default=None
+    )
+    error: str | None = doc("why the engine gave no answer", "none", None, default=None)
+    category: str | None = doc("failure category (unsupported, nan, diverged, ...)", "none", None, default=None)
+
+
+class Compare3DResponse(BaseModel):
+    """The object of ``impactbench compare SCENE3D --json``."""
+
+    scene: dict[str, Any] = doc("the 3-D scene replayed", "none", SPHERE_SPIN)
+    truth: Solution3D = doc("the spatial solver's answer (law poisson)", "none", {})
+    engines: dict[str, Engine3DEntry] = doc("per engine (name or name:preset): its replay and error", "none", {})
+
+
+DEFAULT_ANGLES_DEG = [0.0, 15.0, 30.0, 45.0]
+_PROBE_EXAMPLE: dict[str, Any] = {
+    "scene": SPHERE_SPIN,
+    "angles": DEFAULT_ANGLES_DEG,
+    "engines": ["mujoco", "mujoco:default-elliptic"],
+}
+
+
+class ProbeRequest(BaseModel):
+    """``POST /probe``: the rotation probe of a 3-D scene (``impactbench probe --json``)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [_PROBE_EXAMPLE]})
+    scene: dict[str, Any] = doc('a 3-D scene ("dimension": 3)', "none", SPHERE_SPIN)
+    angles: list[Number] = doc(
+        "angles about the contact normal, degrees (at least two; at most IMPACTBENCH_MAX_PROBE_ANGLES)",
+        "deg", DEFAULT_ANGLES_DEG, default_factory=lambda: list(DEFAULT_ANGLES_DEG), min_length=2,
+    )  # fmt: skip
+    engines: list[StrictStr] | None = doc(
+        "engines, each name or name:preset (at most IMPACTBENCH_MAX_PROBE_ENGINES); null: every registered one",
+        "none", ["mujoco", "pybullet:accurate-cone-friction"], default=None, min_length=1,
+    )  # fmt: skip
+    preset: StrictStr = doc("settings preset of engines named without one", "none", "default", default="default")
+
+
+class ProbeEngineOut(BaseModel):
+    """One engine's probe: its spread, or why there is none."""
+
+    spread: float | None = doc(
+        "largest deviation over the angles of the answer turned back, velocity error over C0", "1", 0.17, default=None
+    )
+    per_angle: list[float | None] | None = doc("deviation at each angle from the first angle's answer", "1",
+                                               [0.0, 0.08, 0.14, 0.17], default=None)  # fmt: skip
+    error: str | None = doc(
+        "why the engine gave no answer (planar engine, unsupported, ...)", "none", None, default=None
+    )
+    category: str | None = doc("failure category", "none", None, default=None)
+
+
+class ProbeResponse(BaseModel):
+    """The object of ``impactbench probe SCENE3D --json``."""
+
+    scene: str = doc("the scene's name", "none", "sphere-spin")
+    angles: list[float] = doc("angles about the contact normal", "deg", DEFAULT_ANGLES_DEG)
+    truth_spread: float = doc("the exact solver's own spread (the rounding floor of the probe)", "1", 1e-16)
+    truth_per_angle: list[float] = doc("the exact solver's deviation at each angle", "1", [0.0, 1e-16, 0.0, 1e-16])
+    engines: dict[str, ProbeEngineOut] = doc("per engine (name or name:preset): its spread", "none", {})

@@ -1,27 +1,26 @@
-"""``POST /compare`` (replays in the worker pool) and ``GET /engines``."""
+"""``POST /compare`` (replays in the worker pool, planar or 3-D) and ``GET /engines``."""
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-import math
-from collections.abc import Coroutine, Iterator, Mapping
-from typing import Any, TypeVar
+from typing import Any
 
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Depends, FastAPI, Request
 from fastapi.responses import Response
+from starlette.types import Receive
 
-from ..access import get_config, require_token
+from ..access import bearer_credentials, check_token, require_token
 from ..bodies import body_doc, parse
 from ..config import ServiceConfig
 from ..errors import ApiError, json_response
-from ..pool import BudgetExceeded, PoolBusy, PoolClosed, PoolError, PoolUnavailable, ReplayPool, WorkerCrashed
-from ..schemas import CompareRequest, CompareResponse, EngineInfo, SettingsIn
-from ..worker import INVALID_INPUT, CompareJob, EngineListing
+from ..pool import PoolError, ReplayPool
+from ..schemas import Compare3DResponse, CompareRequest, CompareResponse, EngineInfo, SettingsIn
+from ..worker import INVALID_INPUT, Compare3DJob, CompareJob, EngineListing
 from . import COMPARE_ERRORS, WORKER_ERRORS
+from .jobs import pool_error, run_job
+
+__all__ = ["compare_answer", "engine_labels", "router", "scene3d_of"]
 
 router = APIRouter(tags=["engines"])
-_T = TypeVar("_T")
 
 _CAPPED_PARAMS = ("iteration", "substep")
 """``params`` knobs whose name holds one of these are capped like ``iterations``."""
@@ -29,93 +28,82 @@ _CAPPED_PARAMS = ("iteration", "substep")
 
 @router.post(
     "/compare",
-    response_model=CompareResponse,
+    response_model=CompareResponse | Compare3DResponse,
     responses=COMPARE_ERRORS,
     dependencies=[Depends(require_token)],
     openapi_extra=body_doc(CompareRequest),
 )
 async def compare(http: Request) -> Response:
-    """Replay a scene in each engine (in a worker process, within the time budget);
-    the object of ``impactbench compare --json``."""
-    job = _job(parse(CompareRequest, await http.body()), get_config(http))
-    pool: ReplayPool = http.app.state.pool
-    try:
-        status, payload = await _unless_client_leaves(http, pool.run(job))
-    except PoolError as error:
-        raise _pool_error(error) from None
-    if status != "ok":
-        raise ApiError.invalid(None, payload if status == "invalid" else f"the compare failed: {payload}")
-    _require_finite(payload)
-    return json_response(payload)
+    """Replay a scene in each engine (in a worker process, within the time budget); the object of
+    ``impactbench compare --json``. A 3-D scene (``"dimension": 3``) answers as ``compare SCENE3D``."""
+    return await compare_answer(http.app, http.receive, await http.body(), http.headers.get("authorization"))
 
 
-async def _unless_client_leaves(http: Request, work: Coroutine[Any, Any, _T]) -> _T:
-    """Await ``work``; if the client disconnects first, cancel it (the pool kills the worker)."""
-    job = asyncio.ensure_future(work)
-    gone = asyncio.ensure_future(_disconnected(http))
-    try:
-        await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
-    finally:
-        gone.cancel()
-    if not job.done():
-        job.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await job
-        raise ApiError(503, "the client disconnected; the replay was cancelled")
-    return job.result()
+async def compare_answer(app: FastAPI, receive: Receive, body: bytes, authorization: str | None) -> Response:
+    """The whole of ``POST /compare`` once the body is read (shared with the edge's fast path):
+    the bearer token of ``authorization`` (the header), the request, the job in a worker."""
+    config: ServiceConfig = app.state.config
+    check_token(config, bearer_credentials(authorization))
+    job = _job(parse(CompareRequest, body), config)
+    return await run_job(app.state.pool, receive, job, "compare")
 
 
-async def _disconnected(http: Request) -> None:
-    while (await http.receive())["type"] != "http.disconnect":
-        pass
+def _job(request: CompareRequest, config: ServiceConfig) -> CompareJob | Compare3DJob:
+    """The validated job: one scene, known engines, settings within the service's bounds.
 
-
-def _pool_error(error: PoolError) -> ApiError:
-    statuses: list[tuple[type[PoolError], int, dict[str, str]]] = [
-        (BudgetExceeded, 504, {}),
-        (WorkerCrashed, 502, {}),
-        (PoolBusy, 429, {"Retry-After": "1"}),
-        (PoolUnavailable, 503, {"Retry-After": "5"}),
-        (PoolClosed, 503, {"Connection": "close"}),
-    ]
-    for kind, status, headers in statuses:
-        if isinstance(error, kind):
-            return ApiError(status, str(error), headers=headers)
-    return ApiError(503, str(error))
-
-
-def _job(request: CompareRequest, config: ServiceConfig) -> CompareJob:
-    """The validated job: one scene, known engines, settings within the service's bounds."""
-    from impactbench.engines import engine_names
-
-    scene = _scene(request)
-    known = engine_names()
-    engines = tuple(dict.fromkeys(request.engines or known))
-    for i, name in enumerate(engines):
-        if name not in known:
-            raise ApiError.invalid(f"engines[{i}]", f"unknown engine {name!r}; known: {', '.join(known)}")
+    The scene's analytic solution is left to the worker (it is part of the compare)."""
+    if (request.scene is None) == (request.scenario is None):
+        raise ApiError.invalid(None, "give exactly one of scene or scenario")
+    spatial = scene3d_of(request.scene)
+    if spatial is not None:
+        if request.settings is not None:
+            message = "not taken for a 3-D scene: name an engine's preset as name:preset in engines"
+            raise ApiError.invalid("settings", message)
+        return Compare3DJob(scene=spatial, engines=engine_labels(request.engines, "engines"), preset=request.preset)
+    scene, target = _scene(request)
+    engines = engine_labels(request.engines, "engines", presets=False)
     settings = None
     if request.settings is not None:
         settings = {name: _bounded(name, chosen, engines, config) for name, chosen in request.settings.items()}
-    return CompareJob(scene=scene, engines=engines, preset=request.preset, settings=settings)
+    return CompareJob(scene=scene, engines=engines, preset=request.preset, settings=settings, target=target)
 
 
-def _scene(request: CompareRequest) -> Any:
+def engine_labels(requested: list[str] | None, field: str, *, presets: bool = True) -> tuple[str, ...]:
+    """Known engines (each ``name``, or ``name:preset`` when ``presets``), repeats dropped; every
+    registered engine when None."""
+    from impactbench.engines import engine_names
+
+    known = engine_names()
+    labels = tuple(dict.fromkeys(requested or known))
+    for i, label in enumerate(labels):
+        name = label.partition(":")[0] if presets else label
+        if name not in known:
+            raise ApiError.invalid(f"{field}[{i}]", f"unknown engine {label!r}; known: {', '.join(known)}")
+    return labels
+
+
+def scene3d_of(data: dict[str, Any] | None, field: str = "scene") -> Any:
+    """The Scene3D of a scene object that declares ``"dimension": 3`` (422 naming ``field`` if invalid), else None."""
+    from impactbench.scene3d import is_scene3d, scene_from_dict
+
+    if data is None or not is_scene3d(data):
+        return None
+    try:
+        return scene_from_dict(data)
+    except (*INVALID_INPUT, KeyError, RecursionError) as error:
+        raise ApiError.invalid(field, str(error) or type(error).__name__) from None
+
+
+def _scene(request: CompareRequest) -> tuple[Any, str]:
     from impactbench.registry import scenario
-    from impactbench.scene import analytic, scene_from_dict
+    from impactbench.scene import scene_from_dict
 
-    if (request.scene is None) == (request.scenario is None):
-        raise ApiError.invalid(None, "give exactly one of scene or scenario")
     field = "scene" if request.scene is not None else "scenario"
     try:
         scene = scene_from_dict(request.scene) if request.scene is not None else scenario(request.scenario or "")
-        truth = analytic(scene)  # refuse a scene the solver cannot answer before it takes a worker
     except (*INVALID_INPUT, KeyError, RecursionError) as error:
         raise ApiError.invalid(field, str(error) or type(error).__name__) from None
-    bad = [name for name, value in _floats(truth.outcome.to_dict()) if not math.isfinite(value)]
-    if bad:
-        raise ApiError.invalid(field, f"the analytic solution is not finite in {', '.join(bad[:5])}")
-    return scene
+    return scene, field
 
 
 def _bounded(name: str, chosen: SettingsIn, engines: tuple[str, ...], config: ServiceConfig) -> dict[str, Any]:
@@ -143,30 +131,6 @@ def _too_big(value: Any, limit: int) -> bool:
     return not value <= limit
 
 
-def _floats(data: Any, path: str = "") -> Iterator[tuple[str, float]]:
-    """Every float in a JSON-like value, with its path."""
-    if isinstance(data, float):
-        yield path, data
-    elif isinstance(data, Mapping):
-        for key, value in data.items():
-            yield from _floats(value, f"{path}.{key}" if path else str(key))
-    elif isinstance(data, (list, tuple)):
-        for i, value in enumerate(data):
-            yield from _floats(value, f"{path}[{i}]")
-
-
-def _require_finite(payload: Mapping[str, Any]) -> None:
-    """The analytic parts must be finite (engine numbers may be null: an engine's own failure)."""
-    bad = [name for name, value in _named_floats(payload) if not math.isfinite(value)]
-    if bad:
-        raise ApiError.invalid(None, f"the analytic solution is not finite in {', '.join(bad[:5])}")
-
-
-def _named_floats(payload: Mapping[str, Any]) -> Iterator[tuple[str, float]]:
-    for part in ("truth", "model"):
-        yield from _floats(payload.get(part), part)
-
-
 @router.get("/engines", response_model=list[EngineInfo], responses=WORKER_ERRORS)
 async def engines(http: Request) -> Response:
     """Each registered engine: name, version and presets, or why it cannot load (asked of a worker
@@ -180,7 +144,7 @@ async def engines(http: Request) -> Response:
         try:
             status, payload = await pool.run(EngineListing())
         except PoolError as error:
-            raise _pool_error(error) from None
+            raise pool_error(error) from None
         if status != "ok":
             raise ApiError(503, f"the engines could not be listed: {payload}")
         cache[names] = payload

@@ -6,18 +6,23 @@ import math
 from typing import Annotated
 
 import numpy as np
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, FastAPI, Query, Request
 from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
+from starlette.types import Receive
 
 from impactbench.impact import Impact
 from impactbench.routh import Outcome, approach_velocities
 
 from ..bodies import body_doc, parse
 from ..errors import ApiError, json_response
-from ..schemas import BodyIn, DiagramFormat, SolveRequest
+from ..schemas import BodyIn, DiagramFormat, Solve3DResponse, SolveRequest, SolveSceneRequest
 from ..schemas import Outcome as OutcomeModel
-from . import INVALID
+from ..worker import Solve3DJob
+from . import INVALID, WORKER_ERRORS
+from .engines import scene3d_of
+from .jobs import run_job
 
 router = APIRouter(tags=["solve"])
 
@@ -92,15 +97,36 @@ def _not_approaching(request: SolveRequest, impact: Impact) -> str:
     )
 
 
-def solve_body(body: bytes) -> Response:
-    """The whole of ``POST /solve`` after the body is read (shared with the edge's fast path)."""
-    return json_response(solve_request(parse(SolveRequest, body)).to_dict())
+async def solve_answer(app: FastAPI, receive: Receive, body: bytes) -> Response:
+    """The whole of ``POST /solve`` after the body is read (shared with the edge's fast path):
+    a planar impact solved here, or a 3-D scene (``{"scene": ...}``) solved in a worker."""
+    try:
+        request = parse(SolveRequest, body)
+    except RequestValidationError as error:
+        if not any(item["type"] == "extra_forbidden" and tuple(item["loc"]) == ("scene",) for item in error.errors()):
+            raise
+        return await _solve_scene(app, receive, parse(SolveSceneRequest, body))
+    return json_response(solve_request(request).to_dict())
 
 
-@router.post("/solve", response_model=OutcomeModel, responses=INVALID, openapi_extra=body_doc(SolveRequest))
+async def _solve_scene(app: FastAPI, receive: Receive, request: SolveSceneRequest) -> Response:
+    scene = scene3d_of(request.scene)
+    if scene is None:
+        message = 'must be a 3-D scene ("dimension": 3); a planar impact is given as body1, body2, e, mu'
+        raise ApiError.invalid("scene", message)
+    return await run_job(app.state.pool, receive, Solve3DJob(scene=scene, law=request.law), "solve")
+
+
+@router.post(
+    "/solve",
+    response_model=OutcomeModel | Solve3DResponse,
+    responses={**INVALID, **WORKER_ERRORS},
+    openapi_extra=body_doc(SolveRequest, SolveSceneRequest),
+)
 async def solve(http: Request) -> Response:
-    """Solve one impact by Routh's method: every field of the Python ``Outcome``."""
-    return solve_body(await http.body())
+    """Solve one impact by Routh's method (every field of the Python ``Outcome``), or a 3-D scene
+    by the spatial solver (the object of ``impactbench solve SCENE3D``, computed in a worker)."""
+    return await solve_answer(http.app, http.receive, await http.body())
 
 
 @router.post(

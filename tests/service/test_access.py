@@ -76,7 +76,7 @@ def test_the_fast_path_answers_as_the_fastapi_route(client: TestClient, guarded:
 def test_the_edge_serves_solve_itself_unless_cors_is_on(client: TestClient, guarded: TestClient) -> None:
     from impactbench.service.edge import FastPath
 
-    for app_client, routes in ((client, {("POST", "/solve")}), (guarded, set())):
+    for app_client, routes in ((client, {("POST", "/solve"), ("POST", "/compare")}), (guarded, set())):
         app_client.get("/healthz")  # builds the middleware stack
         stack = app_client.app.middleware_stack  # type: ignore[attr-defined]
         assert isinstance(stack.app, FastPath) and set(stack.app.routes) == routes
