@@ -9,7 +9,14 @@ done in-process (no HTTP), in the same run:
 - ``/solve/batch`` column-wise JSON, NPZ and list form: rows/s end to end
   (client encoding, request, server, response, client decoding); in-process
   ``solve_batch`` on the same rows;
-- ``/compare``: 8 requests in a row against the same 8 at once, and their ratio.
+- ``/compare``: 8 requests in a row against the same 8 at once, and their ratio, for two
+  compares: a light one (``rod-drop-40deg`` in pymunk, PyBullet and MuJoCo, default
+  presets: a few milliseconds, so the dispatch to the workers weighs in it) and a
+  representative one (``rod-drop-40deg`` in every registered engine under the
+  ``accurate`` presets, what ``{"scenario": ..., "preset": "accurate"}`` asks: tens
+  of milliseconds); beside each, the same compare in-process and the CPU time of
+  the server's event-loop thread per compare (its dispatch cost: HTTP, parsing,
+  pickling, pipes, wake-ups), read from ``/proc``.
 
 Times are medians of repeats. ``--write`` stores the figures in
 ``benchmarks/service_results.json`` and renders the table in README.md
@@ -45,6 +52,9 @@ START, END = "<!-- service-bench:start -->", "<!-- service-bench:end -->"
 ROD = {"mass": 2.0, "k": 0.3, "x": 0.1, "y": 0.5, "u": 1.0, "v": -2.0, "omega": 0.0}
 SOLVE = {"body1": ROD, "body2": {"fixed": True}, "e": 0.5, "mu": 0.3}
 COMPARE = {"scenario": "rod-drop-40deg", "engines": ["pymunk", "pybullet", "mujoco"]}
+"""The light compare: a few milliseconds of replays, so dispatch weighs in it."""
+COMPARE_REPRESENTATIVE = {"scenario": "rod-drop-40deg", "preset": "accurate"}
+"""The representative compare: every registered engine (the request's default) under its accurate preset."""
 
 
 class Client:
@@ -233,8 +243,13 @@ def bench_batch(port: int, rows: int, repeat: int) -> dict[str, float]:
     return figures
 
 
-def bench_compare(port: int, n: int, repeat: int) -> dict[str, float]:
-    body = orjson.dumps(COMPARE)
+def bench_compare(port: int, server_pid: int, request: dict[str, Any], n: int, repeat: int) -> dict[str, Any]:
+    """8 compares in a row and at once (each on its own connection), the same compare in-process,
+    and the CPU seconds of the server's event-loop thread per compare."""
+    from impactbench.compare import compare
+    from impactbench.registry import scenario
+
+    body = orjson.dumps(request)
 
     def one() -> None:
         client = Client(port)
@@ -254,9 +269,29 @@ def bench_compare(port: int, n: int, repeat: int) -> dict[str, float]:
             thread.join()
 
     at_once()  # warm every worker
+    cpu_before = _cpu_seconds(server_pid)
     row = _median(in_a_row, repeat)
+    server_cpu = (_cpu_seconds(server_pid) - cpu_before) / (n * repeat)
     together = _median(at_once, repeat)
-    return {"n": n, "in_a_row_s": row, "at_once_s": together, "ratio": together / row}
+    scene, engines = scenario(request["scenario"]), request.get("engines")
+    preset = request.get("preset", "default")
+    compare(scene, engines=engines, preset=preset)
+    in_process = _median(lambda: compare(scene, engines=engines, preset=preset), repeat)
+    return {
+        "request": request,
+        "n": n,
+        "in_a_row_s": row,
+        "at_once_s": together,
+        "ratio": together / row,
+        "in_process_compare_s": in_process,
+        "server_cpu_per_compare_s": server_cpu,
+    }
+
+
+def _cpu_seconds(pid: int) -> float:
+    """CPU time of the main thread of process ``pid`` (the server's event loop), s, from Linux's
+    ``/proc/PID/schedstat`` (nanoseconds, unlike the clock ticks of ``/proc/PID/stat``)."""
+    return int(Path(f"/proc/{pid}/schedstat").read_text().split()[0]) * 1e-9
 
 
 def _median(fn: Any, repeat: int) -> float:
@@ -285,6 +320,10 @@ def render_table(results: dict[str, Any]) -> str:
         (f"`/compare` x {c['n']}, at once vs in a row", f"{c['at_once_s']:.2f} s vs {c['in_a_row_s']:.2f} s",
          f"ratio {c['ratio']:.2f}", f"{results['workers']} worker processes"),
     ]  # fmt: skip
+    if "compare_representative" in results:
+        rows[-1] = _compare_row("light compare (3 engines, default presets)", c, results["workers"])
+        rows.append(_compare_row("representative compare (every engine, accurate presets)",
+                                 results["compare_representative"], results["workers"]))  # fmt: skip
     lines = ["| what | figure | detail | beside it |", "|---|---|---|---|"]
     lines += [f"| {' | '.join(row)} |" for row in rows]
     lines.append(
@@ -293,6 +332,16 @@ def render_table(results: dict[str, Any]) -> str:
         "processes on the machine slow both columns alike: compare each figure with the one beside it)."
     )
     return "\n".join(lines)
+
+
+def _compare_row(what: str, c: dict[str, Any], workers: int) -> tuple[str, str, str, str]:
+    return (
+        f"`/compare` x {c['n']}, {what}: at once vs in a row",
+        f"{c['at_once_s'] * 1e3:.0f} ms vs {c['in_a_row_s'] * 1e3:.0f} ms",
+        f"ratio {c['ratio']:.2f}; {workers} worker processes",
+        f"in-process compare {c['in_process_compare_s'] * 1e3:.1f} ms; "
+        f"server CPU {c['server_cpu_per_compare_s'] * 1e3:.2f} ms per compare",
+    )
 
 
 def write_readme(results: dict[str, Any]) -> None:
@@ -308,25 +357,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats")
     parser.add_argument("--write", action="store_true", help="store the JSON and render the README table")
+    parser.add_argument("--compare-only", action="store_true", help="only the two /compare figures (no --write)")
     args = parser.parse_args()
+    if args.write and args.compare_only:
+        parser.error("--write needs every figure: drop --compare-only")
     repeat = 3 if args.quick else 5
     workers = os.cpu_count() or 1
     server, port = start_server({"IMPACTBENCH_WORKERS": str(workers)})
+    results: dict[str, Any] = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "workers": workers,
+        "load_before": round(os.getloadavg()[0], 2),
+    }
     try:
-        results = {
-            "date": time.strftime("%Y-%m-%d"),
-            "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
-            "workers": workers,
-            "load_before": round(os.getloadavg()[0], 2),
-            "solve": bench_solve(port, 2000 if args.quick else 5000, repeat),
-            "batch": bench_batch(port, 100_000, repeat),
-            "compare": bench_compare(port, 8, 3 * repeat),  # a compare takes milliseconds: many repeats
-        }
+        if not args.compare_only:
+            results["solve"] = bench_solve(port, 2000 if args.quick else 5000, repeat)
+            results["batch"] = bench_batch(port, 100_000, repeat)
+        results["compare"] = bench_compare(port, server.pid, COMPARE, 8, 3 * repeat)  # milliseconds: many repeats
+        results["compare_representative"] = bench_compare(port, server.pid, COMPARE_REPRESENTATIVE, 8, repeat)
     finally:
         server.terminate()
         server.wait(timeout=10)
     results["load_after"] = round(os.getloadavg()[0], 2)
     print(json.dumps(results, indent=2))
+    if args.compare_only:
+        return
     print(render_table(results))
     if args.write:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
