@@ -9,6 +9,7 @@ Python stack of a fatal signal there too): the engine's last words.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import faulthandler
 import math
@@ -181,18 +182,24 @@ def _die_with_parent() -> None:
 
 
 def _preload() -> None:
-    """Import the engines now, so that the first replay is not charged for it."""
+    """Import the engines and the solvers (planar and 3-D) now, so that the first job is not
+    charged for it against its budget (the 3-D side alone imports SciPy). Whatever fails to
+    load here reports itself in the job that needs it."""
+    with contextlib.suppress(ImportError):
+        from impactbench import compare, probe, spatial  # noqa: F401
     try:
-        from impactbench import compare  # noqa: F401
         from impactbench.engines import engine_names, get_engine
-
-        for name in engine_names():
-            try:
-                get_engine(name)
-            except Exception:  # an engine that cannot load reports it in its compare entry
-                pass
     except ImportError:
-        pass
+        return
+    try:
+        from impactbench.engine3d import spatial_engine
+    except ImportError:
+        spatial_engine = None
+    for name in engine_names():
+        with contextlib.suppress(Exception):
+            get_engine(name)
+            if spatial_engine is not None:
+                spatial_engine(name)
 
 
 def serve(conn: Connection, log_path: str) -> None:

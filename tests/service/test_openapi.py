@@ -49,7 +49,7 @@ def test_every_operation_is_fuzzed_without_a_server_error_and_matches_its_schema
     documented (status, content type, headers) and match its response model."""
     operations = _operations(live)
     paths = {operation.path for operation in operations}
-    assert {"/solve", "/solve/batch", "/diagram", "/compare", "/scenarios", "/engines", "/healthz"} <= paths
+    assert {"/solve", "/solve/batch", "/diagram", "/compare", "/probe", "/scenarios", "/engines", "/healthz"} <= paths
     for operation in operations:
         modes = (
             list(schemathesis.GenerationMode)

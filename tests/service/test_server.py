@@ -181,3 +181,50 @@ def test_a_client_that_leaves_cancels_its_replay(live: Live) -> None:
     while set(live.children()) >= before and time.monotonic() - t0 < BUDGET_S:
         time.sleep(0.05)
     assert time.monotonic() - t0 < 0.7 * BUDGET_S  # replaced on the disconnect, not by the budget
+
+
+def _post_in_thread(live: Live, path: str, body: Any) -> tuple[threading.Thread, dict[str, Any]]:
+    out: dict[str, Any] = {}
+
+    def run() -> None:
+        t0 = time.monotonic()
+        out["status"], out["body"], _ = live.request("POST", path, body)
+        out["seconds"] = time.monotonic() - t0
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    return thread, out
+
+
+def _wait_for_workers(live: Live, count: int = 2) -> None:
+    deadline = time.monotonic() + 30
+    while live.request("GET", "/healthz")[1]["workers"] < count and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+
+@pytest.mark.parametrize("path", ["/probe", "/compare"])
+def test_a_3d_replay_past_the_budget_is_killed_with_504(live: Live, path: str) -> None:
+    """/probe and a 3-D /compare run in the same pool, under the same budget, as a planar compare."""
+    from impactbench.service.schemas import SPHERE_SPIN
+
+    _wait_for_workers(live)
+    thread, out = _post_in_thread(live, path, {"scene": SPHERE_SPIN, "engines": ["sleeper"]})
+    time.sleep(0.3)
+    slowest = max(_healthz_seconds(live) for _ in range(5))
+    thread.join(timeout=30)
+    assert out["status"] == 504, out
+    assert f"budget of {BUDGET_S:g} s" in out["body"]["detail"]
+    assert BUDGET_S <= out["seconds"] < BUDGET_S + 3
+    assert slowest < 0.5
+
+
+def test_a_probe_whose_engine_crashes_gives_502_with_its_last_words(live: Live) -> None:
+    from impactbench.service.schemas import SPHERE_SPIN
+
+    _wait_for_workers(live)
+    status, body, _ = live.request("POST", "/probe", {"scene": SPHERE_SPIN, "engines": ["aborter"]})
+    assert status == 502 and "SIGABRT" in body["detail"] and LAST_WORDS in body["detail"]
+    status, body, _ = live.request("POST", "/probe", {"scene": SPHERE_SPIN, "engines": ["aborter"]})
+    assert status == 502  # the replaced worker crashes again the same way: the pool stays whole
+    status, body, _ = live.request("POST", "/solve", {"scene": SPHERE_SPIN})
+    assert status == 200 and body["truth"]["regime"] == "sticking"
