@@ -80,3 +80,30 @@ def test_the_edge_serves_solve_itself_unless_cors_is_on(client: TestClient, guar
         app_client.get("/healthz")  # builds the middleware stack
         stack = app_client.app.middleware_stack  # type: ignore[attr-defined]
         assert isinstance(stack.app, FastPath) and set(stack.app.routes) == routes
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"scenario": "rod-drop-40deg", "engines": ["pymunk"]},
+        {"scenario": "rod-drop-40deg", "engines": ["ode"]},
+        {"scenario": "rod-drop-40deg", "engines": ["pymunk"], "settings": {"pymunk": {"dt": 1e-9}}},
+        {"scenario": "no-such-scene"},
+        {"scene": {"name": "x", "bodies": [], "e": 0.5, "mu": 0.3}},
+        {"scenario": "rod-drop-40deg", "engines": "pymunk"},
+        [1, 2],
+    ],
+)
+def test_the_fast_compare_answers_as_the_fastapi_route(client: TestClient, guarded: TestClient, body: object) -> None:
+    bearer = {"Authorization": f"Bearer {TOKEN}"}
+    fast, routed = (
+        client.post("/compare", json=body, headers=bearer),
+        guarded.post("/compare", json=body, headers=bearer),
+    )
+    assert fast.status_code == routed.status_code
+    got, want = fast.json(), routed.json()
+    if fast.status_code == 200:  # the replay's own wall times differ from run to run
+        for answer in (got, want):
+            answer["engines"]["pymunk"].pop("wall_s")
+            answer["engines"]["pymunk"].pop("build_s", None)
+    assert got == want
