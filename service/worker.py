@@ -15,7 +15,7 @@ import faulthandler
 import math
 import os
 import signal
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
@@ -191,15 +191,14 @@ def _preload() -> None:
         from impactbench.engines import engine_names, get_engine
     except ImportError:
         return
-    try:
-        from impactbench.engine3d import spatial_engine
-    except ImportError:
-        spatial_engine = None
+    load3d: Callable[[str], object] | None = None
+    with contextlib.suppress(ImportError):
+        from impactbench.engine3d import spatial_engine as load3d
     for name in engine_names():
         with contextlib.suppress(Exception):
             get_engine(name)
-            if spatial_engine is not None:
-                spatial_engine(name)
+            if load3d is not None:
+                load3d(name)
 
 
 def serve(conn: Connection, log_path: str) -> None:
