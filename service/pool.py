@@ -201,7 +201,7 @@ class ReplayPool:
             if not self._idle.empty():
                 worker = self._idle.get_nowait()
             elif self._waiting >= self.max_waiting:
-                raise PoolBusy(f"{self._waiting} compares are already waiting for a worker")
+                raise PoolBusy(f"{self._waiting} jobs are already waiting for a worker")
             else:
                 self._waiting += 1
                 try:
