@@ -90,84 +90,81 @@ _SMALL_ROWS = 4096
 """Up to this many rows a broadcast scalar input is copied out, beyond it viewed with stride 0."""
 
 
-def _row_into(
-    i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-    reason, regime, diagram, gain, out, details,
-):  # type: ignore[no-untyped-def]  # fmt: skip
-    """Solve row ``i`` by :func:`impactbench.algebra.solve_row` and store it.
-
-    Inputs are (n,) float64 (stride 0 when broadcast). ``out`` is (11, n) in
-    the order of ``_OUTPUTS``; ``details`` is (9, n) in the order of
-    ``_DETAILS``, or (9, 0) when they are not wanted.
-    """
-    r = _row(
-        m1[i], k1[i], x1[i], y1[i], u1[i], v1[i], w1[i],
-        m2[i], k2[i], x2[i], y2[i], u2[i], v2[i], w2[i],
-        e[i], mu[i], mus[i], law,
-    )  # fmt: skip
-    reason[i] = r[0]
-    regime[i] = r[1]
-    diagram[i] = r[2]
-    gain[i] = r[3]
-    out[0, i] = r[5]
-    out[1, i] = r[6]
-    out[2, i] = r[7]
-    out[3, i] = r[8]
-    out[4, i] = r[9]
-    out[5, i] = r[10]
-    out[6, i] = r[11]
-    out[7, i] = r[12]
-    out[8, i] = r[13]
-    out[9, i] = r[14]
-    out[10, i] = r[15]
-    if details.shape[1] > i:
-        details[0, i] = r[16]
-        details[1, i] = r[17]
-        details[2, i] = r[18]
-        details[3, i] = r[19]
-        details[4, i] = r[20]
-        details[5, i] = r[21]
-        details[6, i] = r[22]
-        details[7, i] = r[23]
-        details[8, i] = r[24]
-
-
 def _loops(stamp: int) -> tuple[Any, Any]:
-    """The serial and the parallel row loop, as closures over ``stamp``.
+    """The serial and the parallel kernel, as closures over ``stamp``.
 
-    numba's on-disk cache checks the source file of the function it caches
-    (this one), not that of the functions inlined into it; a closure's
-    variables are part of its cache key, so ``stamp``, a hash of the source
-    of :mod:`impactbench.algebra`, makes an edit there recompile the kernels.
+    The serial kernel solves rows ``lo`` to ``hi - 1``; the parallel one hands
+    chunks of rows to the serial one on numba's threads. Arrays cross a call
+    once per chunk, not once per row (each crossing costs two atomic
+    reference-count updates per array). numba's on-disk cache checks the
+    source file of the function it caches (this one), not that of the
+    functions compiled into it; a closure's variables are part of its cache
+    key, so ``stamp``, a hash of the source of :mod:`impactbench.algebra`,
+    makes an edit there recompile the kernels.
     """
 
-    def serial(
-        m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
+    def rows(
+        lo, hi, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
         reason, regime, diagram, gain, out, details,
     ):  # type: ignore[no-untyped-def]  # fmt: skip
-        """All rows, one thread."""
+        """Rows lo..hi-1 by :func:`impactbench.algebra.solve_row`, each output written once.
+
+        Inputs are (n,) float64 (stride 0 when broadcast). ``out`` is (11, n)
+        in the order of ``_OUTPUTS``; ``details`` is (9, n) in the order of
+        ``_DETAILS``, or (9, 0) when they are not wanted.
+        """
         if stamp < 0:  # never: the stamp only keys the cache
             return
-        for i in range(reason.shape[0]):
-            _into(
-                i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-                reason, regime, diagram, gain, out, details,
+        with_details = details.shape[1] > 0
+        for i in range(lo, hi):
+            r = _row(
+                m1[i], k1[i], x1[i], y1[i], u1[i], v1[i], w1[i],
+                m2[i], k2[i], x2[i], y2[i], u2[i], v2[i], w2[i],
+                e[i], mu[i], mus[i], law,
             )  # fmt: skip
+            reason[i] = r[0]
+            regime[i] = r[1]
+            diagram[i] = r[2]
+            gain[i] = r[3]
+            out[0, i] = r[5]
+            out[1, i] = r[6]
+            out[2, i] = r[7]
+            out[3, i] = r[8]
+            out[4, i] = r[9]
+            out[5, i] = r[10]
+            out[6, i] = r[11]
+            out[7, i] = r[12]
+            out[8, i] = r[13]
+            out[9, i] = r[14]
+            out[10, i] = r[15]
+            if with_details:
+                details[0, i] = r[16]
+                details[1, i] = r[17]
+                details[2, i] = r[18]
+                details[3, i] = r[19]
+                details[4, i] = r[20]
+                details[5, i] = r[21]
+                details[6, i] = r[22]
+                details[7, i] = r[23]
+                details[8, i] = r[24]
 
     def parallel(
         m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
         reason, regime, diagram, gain, out, details,
     ):  # type: ignore[no-untyped-def]  # fmt: skip
-        """All rows, split over numba's threads."""
+        """All rows, in chunks of ``PARALLEL_CHUNK_ROWS`` split over numba's threads."""
         if stamp < 0:  # never: the stamp only keys the cache
             return
-        for i in prange(reason.shape[0]):
-            _into(
-                i, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-                reason, regime, diagram, gain, out, details,
+        n = reason.shape[0]
+        chunks = (n + PARALLEL_CHUNK_ROWS - 1) // PARALLEL_CHUNK_ROWS
+        for c in prange(chunks):
+            lo = c * PARALLEL_CHUNK_ROWS
+            _serial(
+                lo, min(n, lo + PARALLEL_CHUNK_ROWS), m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2,
+                e, mu, mus, law, reason, regime, diagram, gain, out, details,
             )  # fmt: skip
 
-    return serial, parallel
+    return rows, parallel
 
 
 def _algebra_stamp() -> int:
@@ -178,7 +175,7 @@ def _algebra_stamp() -> int:
 # Globals the kernels resolve when numba compiles them (set by _kernel()).
 prange = range
 _row: Any = algebra.solve_row
-_into: Any = _row_into
+_serial: Any = None
 
 PARALLEL_MIN_ROWS = 20_000
 """Calls with at least this many rows run on numba's threads (``numba.set_num_threads`` caps them).
@@ -187,14 +184,15 @@ Measured on 2 cores: 1.9x over one thread at 1e4 rows when the second core
 is free; below ~1e3 rows thread start-up eats the gain.
 """
 PARALLEL_CHUNK_ROWS = 8192
-"""Rows per work item of the parallel kernel (``numba.parallel_chunksize``)."""
+"""Rows per work item of the parallel kernel, handed out as threads free up."""
 
 
-def _signature() -> Any:
+def _signature(ranged: bool) -> Any:
     from numba import types
 
     vec = types.Array(types.float64, 1, "A", readonly=True)
     return types.void(
+        *([types.int64] * (2 if ranged else 0)),
         *([vec] * 17),
         types.int64,
         types.Array(types.int8, 1, "C"),
@@ -211,29 +209,25 @@ _COMPILE_LOCK = threading.Lock()
 
 @functools.cache
 def _kernel(parallel: bool) -> Any:
-    """The serial or parallel row loop, compiled (or loaded from numba's on-disk cache) once.
+    """The serial kernel (rows lo..hi-1) or the parallel one (all rows), compiled or loaded once.
 
     numba is imported here, not at module import, so that ``import impactbench``
     stays light; the parallel kernel is only built for calls that need it.
     """
-    global prange, _row, _into
+    global prange, _row, _serial
     import numba
 
-    def jit(fn: Any, sig: Any = None, *, parallel: bool = False, inline: Any = "never") -> Any:
-        options: Any = {"cache": True, "fastmath": False, "error_model": "numpy"}
-        if sig is None:
-            return numba.njit(inline=inline, **options)(fn)
-        return numba.njit(sig, parallel=parallel, **options)(fn)
-
+    options: Any = {"cache": True, "fastmath": False, "error_model": "numpy"}
     with _COMPILE_LOCK:
-        if _into is _row_into:
+        if _serial is None:
             prange = numba.prange
-            _row = _compiled_algebra(jit).solve_row
-            _into = jit(_row_into, inline="always")
-        serial, parallel_loop = _loops(_algebra_stamp())
-        if parallel:
-            return jit(parallel_loop, _signature(), parallel=True)
-        return jit(serial, _signature())
+            _row = _compiled_algebra(lambda fn, inline: numba.njit(inline=inline, **options)(fn)).solve_row
+            rows, _ = _loops(_algebra_stamp())
+            _serial = numba.njit(_signature(True), **options)(rows)
+        if not parallel:
+            return _serial
+        _, parallel_loop = _loops(_algebra_stamp())
+        return numba.njit(_signature(False), parallel=True, **options)(parallel_loop)
 
 
 def _compiled_algebra(jit: Any) -> Any:
@@ -248,8 +242,9 @@ def _compiled_algebra(jit: Any) -> Any:
         if isinstance(fn, types.FunctionType) and fn.__module__ == algebra.__name__:
             clone = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
             clone.__qualname__ = fn.__qualname__
-            # Everything is inlined into solve_row, which is compiled once and called by
-            # both row loops: inlining it into each loop too makes compiling 5x slower.
+            # Everything is inlined into solve_row, which is compiled once and called
+            # row by row by the serial kernel: inlining it there too makes compiling
+            # about 3x slower and the kernel no faster.
             namespace[name] = jit(clone, inline="never" if name == "solve_row" else "always")
     return types.SimpleNamespace(**namespace)
 
@@ -346,12 +341,12 @@ def solve_batch(
     if n >= PARALLEL_MIN_ROWS:
         import numba
 
-        # Chunks handed out as threads free up, not one fixed half per thread:
-        # a thread slowed down by another process then costs little.
-        with numba.parallel_chunksize(PARALLEL_CHUNK_ROWS):
+        # Chunks handed out one at a time as threads free up, not one fixed
+        # half per thread: a thread slowed down by another process then costs little.
+        with numba.parallel_chunksize(1):
             _kernel(True)(*args)
     else:
-        _kernel(False)(*args)
+        _kernel(False)(0, n, *args)
     result: dict[str, npt.NDArray[Any]] = {name: out[j].reshape(shape) for j, name in enumerate(_OUTPUTS)}
     if details:
         result.update({name: extra[j].reshape(shape) for j, name in enumerate(_DETAILS)})
