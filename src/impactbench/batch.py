@@ -93,29 +93,30 @@ _SMALL_ROWS = 4096
 def _loops(stamp: int) -> tuple[Any, Any]:
     """The serial and the parallel kernel, as closures over ``stamp``.
 
-    The serial kernel solves rows ``lo`` to ``hi - 1``; the parallel one hands
-    chunks of rows to the serial one on numba's threads. Arrays cross a call
+    ``rows(lo, hi, inputs, law, codes, out, details)`` solves rows ``lo`` to
+    ``hi - 1``: ``inputs`` is the tuple of the 17 (n,) float64 inputs in the
+    order of ``_INPUTS`` (stride 0 when broadcast), ``codes`` the (n,)
+    arrays ``reason``, ``regime``, ``diagram``, ``energy_gain_warning`` and
+    ``valid``, ``out`` the 11 (n,) float64 outputs in the order of
+    ``_OUTPUTS``, ``details`` the 9 of ``_DETAILS``, each (n,) or, when they
+    are not wanted, (0,). ``parallel(inputs, law, codes, out, details)``
+    hands chunks of rows to ``rows`` on numba's threads. Arrays cross a call
     once per chunk, not once per row (each crossing costs two atomic
-    reference-count updates per array). numba's on-disk cache checks the
-    source file of the function it caches (this one), not that of the
-    functions compiled into it; a closure's variables are part of its cache
-    key, so ``stamp``, a hash of the source of :mod:`impactbench.algebra`,
-    makes an edit there recompile the kernels.
+    reference-count updates per array).
+
+    numba's on-disk cache checks the source file of the function it caches
+    (this one), not that of the functions compiled into it; a closure's
+    variables are part of its cache key, so ``stamp``, a hash of the source
+    of :mod:`impactbench.algebra`, makes an edit there recompile the kernels.
     """
 
-    def rows(
-        lo, hi, m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-        reason, regime, diagram, gain, out, details,
-    ):  # type: ignore[no-untyped-def]  # fmt: skip
-        """Rows lo..hi-1 by :func:`impactbench.algebra.solve_row`, each output written once.
-
-        Inputs are (n,) float64 (stride 0 when broadcast). ``out`` is (11, n)
-        in the order of ``_OUTPUTS``; ``details`` is (9, n) in the order of
-        ``_DETAILS``, or (9, 0) when they are not wanted.
-        """
+    def rows(lo, hi, inputs, law, codes, out, details):  # type: ignore[no-untyped-def]
+        """Rows lo..hi-1 by :func:`impactbench.algebra.solve_row`, each output written once."""
         if stamp < 0:  # never: the stamp only keys the cache
             return
-        with_details = details.shape[1] > 0
+        m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus = inputs
+        reason, regime, diagram, gain, valid = codes
+        with_details = details[0].shape[0] > 0
         for i in range(lo, hi):
             r = _row(
                 m1[i], k1[i], x1[i], y1[i], u1[i], v1[i], w1[i],
@@ -126,43 +127,38 @@ def _loops(stamp: int) -> tuple[Any, Any]:
             regime[i] = r[1]
             diagram[i] = r[2]
             gain[i] = r[3]
-            out[0, i] = r[5]
-            out[1, i] = r[6]
-            out[2, i] = r[7]
-            out[3, i] = r[8]
-            out[4, i] = r[9]
-            out[5, i] = r[10]
-            out[6, i] = r[11]
-            out[7, i] = r[12]
-            out[8, i] = r[13]
-            out[9, i] = r[14]
-            out[10, i] = r[15]
+            valid[i] = r[0] == 0
+            out[0][i] = r[5]
+            out[1][i] = r[6]
+            out[2][i] = r[7]
+            out[3][i] = r[8]
+            out[4][i] = r[9]
+            out[5][i] = r[10]
+            out[6][i] = r[11]
+            out[7][i] = r[12]
+            out[8][i] = r[13]
+            out[9][i] = r[14]
+            out[10][i] = r[15]
             if with_details:
-                details[0, i] = r[16]
-                details[1, i] = r[17]
-                details[2, i] = r[18]
-                details[3, i] = r[19]
-                details[4, i] = r[20]
-                details[5, i] = r[21]
-                details[6, i] = r[22]
-                details[7, i] = r[23]
-                details[8, i] = r[24]
+                details[0][i] = r[16]
+                details[1][i] = r[17]
+                details[2][i] = r[18]
+                details[3][i] = r[19]
+                details[4][i] = r[20]
+                details[5][i] = r[21]
+                details[6][i] = r[22]
+                details[7][i] = r[23]
+                details[8][i] = r[24]
 
-    def parallel(
-        m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2, e, mu, mus, law,
-        reason, regime, diagram, gain, out, details,
-    ):  # type: ignore[no-untyped-def]  # fmt: skip
+    def parallel(inputs, law, codes, out, details):  # type: ignore[no-untyped-def]
         """All rows, in chunks of ``PARALLEL_CHUNK_ROWS`` split over numba's threads."""
         if stamp < 0:  # never: the stamp only keys the cache
             return
-        n = reason.shape[0]
+        n = codes[0].shape[0]
         chunks = (n + PARALLEL_CHUNK_ROWS - 1) // PARALLEL_CHUNK_ROWS
         for c in prange(chunks):
             lo = c * PARALLEL_CHUNK_ROWS
-            _serial(
-                lo, min(n, lo + PARALLEL_CHUNK_ROWS), m1, k1, x1, y1, u1, v1, w1, m2, k2, x2, y2, u2, v2, w2,
-                e, mu, mus, law, reason, regime, diagram, gain, out, details,
-            )  # fmt: skip
+            _serial(lo, min(n, lo + PARALLEL_CHUNK_ROWS), inputs, law, codes, out, details)
 
     return rows, parallel
 
@@ -188,19 +184,20 @@ PARALLEL_CHUNK_ROWS = 8192
 
 
 def _signature(ranged: bool) -> Any:
+    """The kernels' numba signature: ``(lo, hi,)? inputs, law, codes, out, details``."""
     from numba import types
 
-    vec = types.Array(types.float64, 1, "A", readonly=True)
+    def vec(dtype: Any, readonly: bool = False) -> Any:
+        return types.Array(dtype, 1, "A" if readonly else "C", readonly=readonly)
+
+    codes = types.Tuple([vec(types.int8), vec(types.int8), vec(types.uint8), vec(types.boolean), vec(types.boolean)])
     return types.void(
-        *([types.int64] * (2 if ranged else 0)),
-        *([vec] * 17),
+        *([types.uint64] * (2 if ranged else 0)),  # unsigned: no wraparound of negative indices
+        types.UniTuple(vec(types.float64, readonly=True), len(_INPUTS)),
         types.int64,
-        types.Array(types.int8, 1, "C"),
-        types.Array(types.int8, 1, "C"),
-        types.Array(types.uint8, 1, "C"),
-        types.Array(types.boolean, 1, "C"),
-        types.Array(types.float64, 2, "C"),
-        types.Array(types.float64, 2, "C"),
+        codes,
+        types.UniTuple(vec(types.float64), len(_OUTPUTS)),
+        types.UniTuple(vec(types.float64), len(_DETAILS)),
     )
 
 
@@ -335,9 +332,12 @@ def solve_batch(
     regime = np.empty(n, dtype=np.int8)
     diagram = np.empty(n, dtype=np.uint8)
     gain = np.empty(n, dtype=np.bool_)
-    out = np.empty((len(_OUTPUTS), n), dtype=np.float64)
-    extra = np.empty((len(_DETAILS), n if details else 0), dtype=np.float64)
-    args = (*flat, _LAW_CODES[law], reason, regime, diagram, gain, out, extra)
+    valid = np.empty(n, dtype=np.bool_)
+    # One array per output, not one (11, n) block: glibc hands freed blocks of up to
+    # 32 MB back without fresh, page-faulting memory, and a (11, n) block is bigger.
+    out = tuple(np.empty(n) for _ in _OUTPUTS)
+    extra = tuple(np.empty(n if details else 0) for _ in _DETAILS)
+    args = (tuple(flat), _LAW_CODES[law], (reason, regime, diagram, gain, valid), out, extra)
     if n >= PARALLEL_MIN_ROWS:
         import numba
 
@@ -347,12 +347,12 @@ def solve_batch(
             _kernel(True)(*args)
     else:
         _kernel(False)(0, n, *args)
-    result: dict[str, npt.NDArray[Any]] = {name: out[j].reshape(shape) for j, name in enumerate(_OUTPUTS)}
+    result: dict[str, npt.NDArray[Any]] = {name: a.reshape(shape) for name, a in zip(_OUTPUTS, out, strict=True)}
     if details:
-        result.update({name: extra[j].reshape(shape) for j, name in enumerate(_DETAILS)})
+        result.update({name: a.reshape(shape) for name, a in zip(_DETAILS, extra, strict=True)})
     result["regime"] = regime.reshape(shape)
     result["diagram"] = diagram.reshape(shape)
     result["energy_gain_warning"] = gain.reshape(shape)
-    result["valid"] = (reason == 0).reshape(shape)
+    result["valid"] = valid.reshape(shape)
     result["reason"] = reason.reshape(shape)
     return result
