@@ -58,3 +58,24 @@ def test_compare_cli_takes_settings(capsys: pytest.CaptureFixture[str]) -> None:
     entry = json.loads(capsys.readouterr().out)["engines"]["pymunk"]
     assert entry["settings"]["dt"] == 5e-4 and entry["settings"]["iterations"] == 20
     assert entry["settings"]["preset"] == "custom"
+
+
+@pytest.mark.parametrize("speed", [1e-30, 1e30])
+def test_the_table_reads_well_at_any_speed(speed: float) -> None:
+    """Velocities of 1e-30 and 1e30 m/s print in six significant digits, not as fixed-point strings."""
+    from dataclasses import replace
+
+    from impactbench.compare import format_table
+
+    base = scenario("rod-drop-60deg")
+    bodies = tuple(
+        replace(b, velocity=(b.velocity[0] * speed, b.velocity[1] * speed), omega=b.omega * speed) for b in base.bodies
+    )
+    result = compare(replace(base, bodies=bodies), engines=[])
+    table = format_table(result)
+    routh = next(line for line in table.splitlines() if line.startswith("Routh"))
+    numbers = [float(n) for n in routh[len("Routh") :].replace("(", " ").replace(")", " ").replace(",", " ").split()]
+    expected = [q for b in result.truth.bodies for q in (b.u, b.v, b.omega)]
+    assert numbers == pytest.approx(expected, rel=1e-5)  # six significant digits
+    assert max(len(n) for n in routh.replace("(", " ").replace(")", " ").replace(",", " ").split()[1:]) <= 13
+    assert any(abs(n) > 0.1 * speed for n in numbers)  # the scaled velocities are shown, not rounded to 0

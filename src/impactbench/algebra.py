@@ -356,17 +356,15 @@ _TWO_1000, _TWO_M1000 = 2.0**1000, 2.0**-1000
 
 
 def lever(k: float, x: float, y: float) -> float:
-    """The largest of k > 0, |x| and |y|: a body's length scale, m (comparisons only, for speed)."""
-    L = k
-    if x > L:
-        L = x
-    elif -x > L:
-        L = -x
-    if y > L:
-        L = y
-    elif -y > L:
-        L = -y
-    return L
+    """The largest of k > 0, |x| and |y|: a body's length scale, m.
+
+    Written as selects, which numba compiles without branches (the signs of
+    x and y vary from row to row, so branches would often be mispredicted).
+    """
+    ax = x if x >= 0.0 else -x
+    ay = y if y >= 0.0 else -y
+    L = ax if ax > k else k
+    return ay if ay > L else L
 
 
 def _scaled_velocity(v: float, eV: int) -> float:

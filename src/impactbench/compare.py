@@ -241,6 +241,6 @@ def format_table(result: Comparison) -> str:
     rows: list[tuple[str, Sequence[BodyState]]] = [("Routh", result.truth.bodies), ("newton-lcp", result.model.bodies)]
     rows += [(name, e.replay.bodies) for name, e in result.engines.items() if e.replay is not None]
     for name, bodies in rows:
-        cells = "  ".join(f"({b.u:+.6f}, {b.v:+.6f}, {b.omega:+.6f})" for b in bodies)
+        cells = "  ".join(f"({b.u:+.6g}, {b.v:+.6g}, {b.omega:+.6g})" for b in bodies)
         lines.append(f"{name:<12}{cells}")
     return "\n".join(lines) + "\n"
