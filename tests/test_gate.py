@@ -249,3 +249,27 @@ def test_gate_command_exit_status_and_files(store: Path, tmp_path: Path, capsys:
     (tmp_path / "bad.toml").write_text("[time]\nthreshold = -1\n")
     assert main(["gate", f"{store}:1", worse, "--tolerances", str(tmp_path / "bad.toml")]) == 2
     assert "no run 99" in capsys.readouterr().err
+
+
+def test_gate_json_is_the_verdict(store: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``gate --json`` prints the verdict the text gives, as strict JSON, with the same exit status."""
+    import json
+
+    def refuse(token: str) -> None:
+        raise ValueError(f"not strict JSON: {token}")
+
+    assert main(["gate", f"{store}:1", f"{store}:1", "--no-time", "--json"]) == 0
+    clean = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert clean["passed"] and clean["exit_status"] == 0 and clean["regressions"] == []
+    assert clean["matched"] > 0 and clean["checked"]
+    default = get_engine("mujoco").presets()["default"]
+    worse = _run(store, settings={"mujoco": [replace(default, dt=5 * default.dt)]})
+    capsys.readouterr()
+    assert main(["gate", f"{store}:1", worse, "--no-time"]) == 1
+    text = capsys.readouterr().out
+    assert main(["gate", f"{store}:1", worse, "--no-time", "--json"]) == 1
+    verdict = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert not verdict["passed"] and verdict["exit_status"] == 1
+    assert len(verdict["regressions"]) == text.count("REGRESSION ")
+    first = verdict["regressions"][0]
+    assert first["engine"] == "mujoco" and f"{first['baseline']} -> {first['current']}" in text

@@ -121,6 +121,17 @@ def page(store_path: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
     return (out / "index.html").read_text()
 
 
+def test_report_json_names_the_page(
+    store_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    assert main(["report", str(store_path), "--out", str(tmp_path), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == {"page": str(tmp_path / "index.html")}
+    assert (tmp_path / "index.html").read_text().startswith("<!DOCTYPE html")
+
+
 def test_page_is_self_contained_with_every_section(store_path: Path, page: str) -> None:
     with Store.open(store_path) as store:
         run = store.runs()[-1]

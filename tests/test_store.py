@@ -190,3 +190,29 @@ def test_statuses_are_the_engines_categories():
     from impactbench.engines import FAILURE_CATEGORIES
 
     assert STATUSES == ("ok", *FAILURE_CATEGORIES)
+
+
+def test_export_json_flag_is_strict_json(tmp_path, capsys):
+    """``export --json`` prints what ``--format json`` does, as strict JSON; ``--json --format csv`` is refused."""
+    import json
+
+    from impactbench.cli import main
+
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        store.add_replays([_replay(run_id, scene_hash(scene)), _replay(run_id, scene_hash(scene), status="timeout")])
+    assert main(["export", str(tmp_path), "--json"]) == 0
+    text = capsys.readouterr().out
+    assert main(["export", str(tmp_path), "--format", "json"]) == 0
+    assert capsys.readouterr().out == text
+
+    def refuse(token: str) -> None:
+        raise ValueError(f"not strict JSON: {token}")
+
+    document = json.loads(text, parse_constant=refuse)
+    assert [r["status"] for r in document["replays"]] == ["ok", "timeout"]
+    assert main(["export", str(tmp_path), "--json", "--format", "csv"]) == 2
+    assert main(["export", str(tmp_path)]) == 2
+    assert "--format" in capsys.readouterr().err

@@ -182,8 +182,12 @@ def _export(args: argparse.Namespace) -> int:
     from .export import export
     from .store import Store
 
+    if args.json and args.format == "csv":
+        raise ValueError("export: --json and --format csv ask for different formats; give one")
+    if not args.json and args.format is None:
+        raise ValueError("export: give --format csv or --format json (or --json)")
     with Store.open(args.store, create=False) as store:
-        text = export(store, args.format)
+        text = export(store, "json" if args.json else args.format)
     if args.out:
         Path(args.out).write_text(text)
     else:
@@ -259,8 +263,11 @@ def _add_analysis(sub: Any) -> None:
 
     export = sub.add_parser("export", help="the store as CSV or JSON")
     export.add_argument("store", metavar="STORE", help="a results store (DIR or DIR/results.sqlite)")
-    export.add_argument("--format", choices=("csv", "json"), required=True, help="one row per replay, with its run")
+    export.add_argument(
+        "--format", choices=("csv", "json"), help="one row per replay, with its run (required unless --json)"
+    )
     export.add_argument("--out", metavar="FILE", help="write here instead of standard output")
+    add_json_flag(export, "the same as --format json")
     export.set_defaults(run=_export)
 
 

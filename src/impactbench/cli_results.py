@@ -12,6 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .commands import add_json_flag, print_json
+
 __all__ = ["add_commands"]
 
 
@@ -20,7 +22,10 @@ def _report(args: argparse.Namespace) -> int:
 
     measured = _measured_score() if args.measured else None
     page = write_report(args.store, args.out, run_id=args.run_id, metric=args.metric, measured=measured)
-    print(f"wrote {page}")
+    if args.json:
+        print_json({"page": str(page)})
+    else:
+        print(f"wrote {page}")
     return 0
 
 
@@ -37,7 +42,10 @@ def _gate(args: argparse.Namespace) -> int:
     tolerances = load_tolerances(args.tolerances)
     baseline, current = open_run(args.baseline), open_run(args.current)
     result = gate(baseline, current, tolerances, time=not args.no_time)
-    sys.stdout.write(text_report(result))
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        sys.stdout.write(text_report(result))
     if args.junit:
         Path(args.junit).write_text(junit_xml(result), encoding="utf-8")
     if args.markdown:
@@ -57,6 +65,7 @@ def add_commands(sub: Any) -> None:
     report.add_argument(
         "--measured", action="store_true", help="add the laws and engines against measured drops (about 15 s)"
     )
+    add_json_flag(report, 'print {"page": path of index.html} instead of a line of text')
     report.set_defaults(run=_report)
 
     gate = sub.add_parser("gate", help="fail on regressions of CURRENT against BASELINE (exit 1)")
@@ -66,4 +75,5 @@ def add_commands(sub: Any) -> None:
     gate.add_argument("--markdown", metavar="FILE", help="write a Markdown summary")
     gate.add_argument("--no-time", action="store_true", help="check errors and failures only, not speed")
     gate.add_argument("--tolerances", metavar="FILE", help="TOML tolerances (docs/ci.md); default: built in")
+    add_json_flag(gate, "print the verdict as one JSON object (regressions, notes, checks) instead of text")
     gate.set_defaults(run=_gate)

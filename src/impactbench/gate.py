@@ -239,6 +239,26 @@ class GateResult:
     def exit_status(self) -> int:
         return 1 if self.regressions else 0
 
+    def to_dict(self) -> dict[str, Any]:
+        """The verdict as JSON-ready data (``gate --json``): every finding and every check."""
+
+        def finding(f: Finding) -> dict[str, str]:
+            return {
+                "engine": f.engine, "regime": f.regime, "metric": f.metric, "scene": f.scene,
+                "baseline": f.baseline, "current": f.current, "detail": f.detail,
+            }  # fmt: skip
+
+        return {
+            "baseline": self.baseline,
+            "current": self.current,
+            "matched": self.matched,
+            "passed": not self.regressions,
+            "exit_status": self.exit_status,
+            "regressions": [finding(f) for f in self.regressions],
+            "notes": [finding(f) for f in self.notes],
+            "checked": [{"engine": e, "regime": r, "metric": m} for e, r, m in self.checked],
+        }
+
 
 def match_key(record: ReplayRecord) -> tuple[str, str, str]:
     """Scene hash, engine and the preset name (or the settings, for custom and sweep settings)."""
