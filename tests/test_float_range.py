@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,8 @@ from hypothesis import strategies as st
 
 import impactbench as ib
 from impactbench.batch import REASONS, solve_batch
+
+from impactbench.routh import impulse_path
 
 from .test_routh import impacts
 
@@ -63,7 +66,7 @@ def _fields(out: ib.Outcome) -> dict[str, tuple[float, str]]:
         "c": (out.c, "A"),
     }
     for n, body in (("1", out.body1), ("2", out.body2)):
-        fields.update({"u" + n: (body.u, "V"), "v" + n: (body.v, "V"), "w" + n: (body.omega, "W")})
+        fields.update({"u" + n: (body.u, "V"), "v" + n: (body.v, "V"), "w" + n: (body.omega, "W" + n)})
     for i, (F, N) in enumerate(out.path.tolist()):
         fields.update({f"path{i}F": (F, "J"), f"path{i}N": (N, "J")})
     return fields
@@ -73,11 +76,16 @@ def _scales(out: ib.Outcome) -> dict[str, float]:
     """The natural size of each dimension in an outcome, to measure rounding against."""
     J = max(abs(out.I_N), abs(out.I_F))
     V = max(abs(out.S0), out.C0, *(abs(getattr(b, f)) for b in (out.body1, out.body2) for f in ("u", "v")))
-    levers = [max(b.k, abs(b.x), abs(b.y)) for b in (out.body1, out.body2) if not b.is_fixed]
-    k_min = min(b.k for b in (out.body1, out.body2) if not b.is_fixed)
-    W = max(abs(out.body1.omega), abs(out.body2.omega), V * max(levers) / k_min**2)
+    W1, W2 = _spin_scales(out, V)
     E = 0.5 * (out.S0**2 / out.a + out.C0**2 / out.b)
-    return {"J": J, "V": V, "W": W, "E": max(E, abs(out.work_compression)), "A": max(out.a, out.b)}
+    return {"J": J, "V": V, "W1": W1, "W2": W2, "E": max(E, abs(out.work_compression)), "A": max(out.a, out.b)}
+
+
+def _spin_scales(out: ib.Outcome, V: float) -> tuple[float, float]:
+    """omega's own scale for each body: its size, or V over the body's largest length."""
+    return tuple(  # type: ignore[return-value]
+        max(abs(b.omega), 0.0 if b.is_fixed else V / max(b.k, abs(b.x), abs(b.y))) for b in (out.body1, out.body2)
+    )
 
 
 def _assert_strict_json(out: ib.Outcome) -> None:
@@ -134,7 +142,7 @@ def check_scaled(case: tuple, law: str, eM: int, eL: int, eV: int) -> bool:
     """
     b1, b2, e, mu, mu_s = case
     base = ib.solve(b1, b2, e=e, mu=mu, mu_static=mu_s, law=law)  # type: ignore[arg-type]
-    dims = {"J": eM + eV, "V": eV, "W": eV - eL, "E": eM + 2 * eV, "A": -eM}
+    dims = {"J": eM + eV, "V": eV, "W1": eV - eL, "W2": eV - eL, "E": eM + 2 * eV, "A": -eM}
     expected: dict[str, float] = {}
     beyond = []
     for name, (value, dim) in _fields(base).items():
@@ -197,6 +205,7 @@ def extreme_bodies(draw: st.DrawFn) -> ib.Body:
     st.sampled_from(ib.LAWS),
 )
 @example(ib.Body(mass=1.0, k=1e-200, x=0.5, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
+@example(ib.Body(mass=1.0, k=1e-70, x=0.1, y=0.5, u=0.3, v=-1.0), ib.Body.fixed(), 0.5, 0.9, "poisson")  # sticks
 @example(ib.Body(mass=1.0, k=1e-157, x=0.5, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
 @example(ib.Body(mass=1e-300, k=0.3, x=0.1, y=0.5, v=-1.0), ib.Body.fixed(), 0.5, 0.3, "poisson")
 @example(ib.Body(mass=1.0, k=0.3, x=0.1, y=0.5, u=1e300, v=-1e300), ib.Body.fixed(), 0.5, 0.3, "stronge")
@@ -219,6 +228,8 @@ def test_every_valid_input_is_finite_or_names_the_range(
         assert math.isnan(float(row["I_N"])) and math.isnan(float(row["energy_loss"]))
         return
     _assert_strict_json(out)
+    if law != "stronge":  # Stronge's law takes a square root: no exact rational answer
+        assert_spins_exact(out, body1, body2, e, mu, law)
     assert row["valid"]
     got = {name: float(row[name]) for name in ("I_N", "I_F", "u1", "v1", "w1", "energy_loss")}
     assert got == {
@@ -229,6 +240,58 @@ def test_every_valid_input_is_finite_or_names_the_range(
         "w1": out.body1.omega,
         "energy_loss": out.energy_loss,
     }
+
+
+OMEGA_BOUND = 1e-12
+"""omega after the impact, within this fraction of its own scale (its size, or V over the
+body's largest length) of the exact rational answer."""
+
+
+def exact_spins(body1: ib.Body, body2: ib.Body, e: float, mu: float, law: str) -> tuple[Fraction, Fraction]:
+    """omega of both bodies after the impact, in exact rational arithmetic (eqs. 3, 6, 9-15)."""
+
+    def geometry(b: ib.Body) -> tuple[Fraction, Fraction, Fraction, Fraction]:
+        return (Fraction(0), Fraction(1), Fraction(0), Fraction(0)) if b.is_fixed else (
+            1 / Fraction(b.mass), Fraction(b.k), Fraction(b.x), Fraction(b.y))  # fmt: skip
+
+    (im1, k1, x1, y1), (im2, k2, x2, y2) = geometry(body1), geometry(body2)
+    p1, p2, base = im1 / k1**2, im2 / k2**2, im1 + im2
+    a, b = base + p1 * y1**2 + p2 * y2**2, base + p1 * x1**2 + p2 * x2**2
+    c = p1 * x1 * y1 - p2 * x2 * y2
+    w1, w2 = Fraction(body1.omega), Fraction(body2.omega)
+    S0 = Fraction(body1.u) + w1 * y1 - Fraction(body2.u) + w2 * y2
+    C0 = Fraction(body2.v) - w2 * x2 - Fraction(body1.v) + w1 * x1
+    mu_q = Fraction(mu)
+    vertices, *_ = impulse_path(S0, C0, a, b, c, a * b - c * c, Fraction(e), mu_q, mu_q, law)
+    F, N = vertices[-1]
+    return w1 + (-F * y1 - N * x1) * p1, w2 + (N * x2 - F * y2) * p2
+
+
+def assert_spins_exact(out: ib.Outcome, body1: ib.Body, body2: ib.Body, e: float, mu: float, law: str) -> None:
+    """Both omegas of ``out`` within :data:`OMEGA_BOUND` of the exact answer, on omega's own scale."""
+    V = max(abs(out.S0), out.C0, *(abs(getattr(b, f)) for b in (out.body1, out.body2) for f in ("u", "v")))
+    scales = _spin_scales(out, V)
+    for body, scale, exact in zip((out.body1, out.body2), scales, exact_spins(body1, body2, e, mu, law), strict=True):
+        if body.is_fixed:
+            continue
+        error = abs(Fraction(body.omega) - exact)
+        assert error <= OMEGA_BOUND * max(abs(exact), Fraction(scale)), (body.omega, float(exact), scale)
+
+
+@pytest.mark.parametrize("law", ["poisson", "newton", "newton-lcp"])
+@pytest.mark.parametrize("k", [1e-3, 1e-8, 1e-40, 1e-70])
+@pytest.mark.parametrize("second", ["ground", "body"])
+def test_omega_of_a_sticking_body_with_a_small_k_is_exact(k: float, second: str, law: str) -> None:
+    """A body that sticks with k far below its lever arms: the torque -I_F*y - I_N*x is a
+    small difference of large terms (omega was 30 % off at k = 1e-8, 1e63 rad/s at 1e-40);
+    formed phase by phase without the cancelling terms, omega is exact to rounding."""
+    body1 = ib.Body(mass=1.0, k=k, x=0.1, y=0.5, u=0.3, v=-1.0)
+    body2 = ib.Body.fixed() if second == "ground" else ib.Body(mass=2.0, k=0.4, x=-0.2, y=0.3)
+    out = ib.solve(body1, body2, e=0.5, mu=0.9, law=law)  # type: ignore[arg-type]
+    assert out.regime == "sticking"
+    assert_spins_exact(out, body1, body2, 0.5, 0.9, law)
+    w1, _ = exact_spins(body1, body2, 0.5, 0.9, law)
+    assert out.body1.omega == pytest.approx(float(w1), rel=1e-14)
 
 
 def test_the_issue_examples_give_answers_or_name_the_range() -> None:

@@ -85,77 +85,91 @@ def path(S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: Any, mu
     phase 1 reaches the no-sliding line (eq. 14).
 
     Returns ``(status, regime, diagram, corner, F1, I1, F_c, I_c, I_F, I_N,
-    S_end, C_end, energy_loss, work_compression, work_restitution)``:
-    ``corner`` says whether (F1, I1) is a vertex of the path; ``(F_c, I_c)``
-    is where compression ends (eq. 15); status is :data:`OK` or a failure.
+    S_end, C_end, energy_loss, work_compression, work_restitution, slope1,
+    slope2, jump)``: ``corner`` says whether (F1, I1) is a vertex of the path;
+    ``(F_c, I_c)`` is where compression ends (eq. 15); status is :data:`OK`
+    or a failure. ``slope1``, ``slope2`` are dI_F/dI_N of the two phases (the
+    last phase sticks when the regime is sticking) and ``jump`` a friction
+    impulse taken at I_N = 0 (only the one-step impulse of newton-lcp has one):
+    :func:`torques` needs them.
     """
     if law == NEWTON_LCP:
         return _newton_lcp(S0, C0, a, b, c, det, e, mu, mus)
     zero = S0 - S0
     sig2, dS2, dC2, kind2 = after_stop(a, b, c, det, mu, mus)
-    has1 = False
-    I1 = F1 = zero
-    C1 = C0
-    if S0 != 0:
-        s = 1 if S0 > 0 else -1
-        sig1 = s * mu
-        dS1, dC1, kind1 = -(a * sig1 + c), -(b + c * sig1), SLIDING
-        stop_rate = a * mu + s * c  # -dS/dI_N along the sense of sliding
-        if stop_rate > 0:
-            has1 = True
-            I1 = abs(S0) / stop_rate
-            F1, C1 = sig1 * I1, C0 + dC1 * I1
-    else:  # no phase 1: the contact sticks at once or slides from the first instant
-        s = 0
-        sig1, dS1, dC1 = sig2, dS2, dC2
-        kind1 = STICKING if kind2 == STICKING else SLIDING
-
-    # Maximum compression, C = 0 (eq. 15): in phase 1 if C falls there and
-    # reaches zero first, else in phase 2, where C always falls.
-    in1 = dC1 < 0 and (not has1 or C0 / (-dC1) <= I1)
-    if in1:
-        I_c = C0 / (-dC1)
-        F_c, work_c = sig1 * I_c, C0 * I_c / 2
-    elif has1 and dC2 < 0:
-        I_c = I1 + C1 / (-dC2)
-        F_c = F1 + sig2 * (I_c - I1)
-        work_c = (C0 + C1) * I1 / 2 + C1 * (I_c - I1) / 2
-    else:  # a mass matrix that is not positive definite to rounding
+    s, sig1, dS1, dC1, kind1, has1, I1 = _first_phase(S0, a, b, c, mu, sig2, dS2, dC2, kind2)
+    F1, C1 = (sig1 * I1, C0 + dC1 * I1) if has1 else (zero, C0)
+    found, in1, I_c, F_c, work_c = _compression(C0, has1, I1, F1, C1, sig1, dC1, sig2, dC2)
+    if not found:  # a mass matrix that is not positive definite to rounding
         return _failed(COMPRESSION_NEVER_ENDS, zero)
     I_end = _end_of_impact(law, e, C0, I_c, work_c, in1, has1, I1, C1, dC1, dC2)
+    corner, F_end, S_end, C_end, loss, normal_work = _end_values(
+        S0, C0, I_end, has1, I1, F1, C1, sig1, dS1, dC1, sig2, dS2, dC2
+    )
+    regime = kind2 if corner else kind1
+    diagram = diagram_code(regime, s, sig2)
+    return (
+        OK, regime, diagram, corner, F1, I1, F_c, I_c, F_end, I_end, S_end, C_end,
+        loss, work_c, work_c - normal_work, sig1, sig2, zero,
+    )  # fmt: skip
 
-    # End values and the energy lost: the integral of S dI_F + C dI_N, exact
-    # by trapezoids because S and C are linear along each straight piece.
-    corner = has1 and I1 < I_end
-    if corner:
+
+def _first_phase(
+    S0: Any, a: Any, b: Any, c: Any, mu: Any, sig2: Any, dS2: Any, dC2: Any, kind2: int
+) -> tuple[int, Any, Any, Any, int, bool, Any]:
+    """Phase 1 from I_N = 0: ``(s, slope, dS/dI_N, dC/dI_N, kind, stops, I1)``.
+
+    ``s`` is the sense of sliding (0 for S0 = 0, when there is no phase 1 of
+    its own: the contact sticks at once or slides from the first instant, as
+    :func:`after_stop` says); ``stops`` whether sliding reaches S = 0, at
+    I_N = ``I1`` (0 when it does not).
+    """
+    zero = S0 - S0
+    if S0 == 0:
+        return 0, sig2, dS2, dC2, (STICKING if kind2 == STICKING else SLIDING), False, zero
+    s = 1 if S0 > 0 else -1
+    sig1 = s * mu
+    stop_rate = a * mu + s * c  # -dS/dI_N along the sense of sliding
+    stops = stop_rate > 0
+    I1 = abs(S0) / stop_rate if stops else zero
+    return s, sig1, -(a * sig1 + c), -(b + c * sig1), SLIDING, stops, I1
+
+
+def _compression(
+    C0: Any, has1: bool, I1: Any, F1: Any, C1: Any, sig1: Any, dC1: Any, sig2: Any, dC2: Any
+) -> tuple[bool, bool, Any, Any, Any]:
+    """Maximum compression, C = 0 (eq. 15): ``(found, in phase 1, I_c, F_c, work of compression)``.
+
+    In phase 1 if C falls there and reaches zero first, else in phase 2,
+    where C always falls; not found when neither holds.
+    """
+    if dC1 < 0 and (not has1 or C0 / (-dC1) <= I1):
+        I_c = C0 / (-dC1)
+        return True, True, I_c, sig1 * I_c, C0 * I_c / 2
+    if has1 and dC2 < 0:
+        I_c = I1 + C1 / (-dC2)
+        return True, False, I_c, F1 + sig2 * (I_c - I1), (C0 + C1) * I1 / 2 + C1 * (I_c - I1) / 2
+    zero = C0 - C0
+    return False, False, zero, zero, zero
+
+
+def _end_values(
+    S0: Any, C0: Any, I_end: Any, has1: bool, I1: Any, F1: Any, C1: Any,
+    sig1: Any, dS1: Any, dC1: Any, sig2: Any, dS2: Any, dC2: Any,
+) -> tuple[bool, Any, Any, Any, Any, Any]:  # fmt: skip
+    """The path's end at I_N = ``I_end``: ``(corner, I_F, S_end, C_end, energy_loss, normal work)``.
+
+    The energy lost is the integral of S dI_F + C dI_N, exact by trapezoids
+    because S and C are linear along each straight piece.
+    """
+    if has1 and I1 < I_end:
         d = I_end - I1
         F_end, S_end, C_end = F1 + sig2 * d, dS2 * d, C1 + dC2 * d
         normal_work = (C0 + C1) * I1 / 2 + (C1 + C_end) * d / 2
-        loss = S0 * F1 / 2 + S_end * sig2 * d / 2 + normal_work
-        regime = kind2
-    else:
-        F_end, S_end, C_end = sig1 * I_end, S0 + dS1 * I_end, C0 + dC1 * I_end
-        normal_work = (C0 + C_end) * I_end / 2
-        loss = (S0 + S_end) * F_end / 2 + normal_work
-        regime = kind1
-    diagram = diagram_code(regime, s, sig2)
-    return (
-        OK,
-        regime,
-        diagram,
-        corner,
-        F1,
-        I1,
-        F_c,
-        I_c,
-        F_end,
-        I_end,
-        S_end,
-        C_end,
-        loss,
-        work_c,
-        work_c - normal_work,
-    )
+        return True, F_end, S_end, C_end, S0 * F1 / 2 + S_end * sig2 * d / 2 + normal_work, normal_work
+    F_end, S_end, C_end = sig1 * I_end, S0 + dS1 * I_end, C0 + dC1 * I_end
+    normal_work = (C0 + C_end) * I_end / 2
+    return False, F_end, S_end, C_end, (S0 + S_end) * F_end / 2 + normal_work, normal_work
 
 
 def _end_of_impact(
@@ -183,7 +197,8 @@ def _end_of_impact(
 
 def _failed(status: int, zero: Any) -> tuple[Any, ...]:
     """A failed path: the status and zeros, typed like a solved one."""
-    return (status, -1, 255, False, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero)
+    z = zero
+    return (status, -1, 255, False, z, z, z, z, z, z, z, z, z, z, z, z, z, z)
 
 
 def _lcp_slide(S0: Any, target_N: Any, a: Any, b: Any, c: Any, sigma: Any) -> tuple[Any, Any]:
@@ -205,7 +220,7 @@ def _newton_lcp(S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: 
     N = (a * target_N - c * S0) / det
     s = 1 if S0 > 0 else (-1 if S0 < 0 else 0)
     if N >= 0 and abs(F) <= mus * N:
-        regime, S_end = STICKING, zero
+        regime, S_end, slope, jump = STICKING, zero, zero, S0 / a  # F = S0/a - (c/a)*N
         diagram = diagram_code(STICKING, s, F)
     else:
         first = s if s != 0 else (1 if c < 0 else -1)
@@ -216,7 +231,8 @@ def _newton_lcp(S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: 
             N, S_end = _lcp_slide(S0, target_N, a, b, c, sign * mu)
             if not (N > 0 and sign * S_end >= 0):  # the cone problem has a solution here
                 return _failed(NO_SLIDING_IMPULSE, zero)
-        F = sign * mu * N
+        slope, jump = sign * mu, zero
+        F = slope * N
         regime = REVERSAL if s != 0 and sign * S0 < 0 else SLIDING
         diagram = 3 if regime == REVERSAL else 0
     C_end = -e * C0
@@ -225,7 +241,10 @@ def _newton_lcp(S0: Any, C0: Any, a: Any, b: Any, c: Any, det: Any, e: Any, mu: 
     I_c = N / (1 + e)
     work_c = C0 * I_c / 2
     work_r = e * C0 * (N - I_c) / 2
-    return (OK, regime, diagram, False, zero, zero, F / (1 + e), I_c, F, N, S_end, C_end, loss, work_c, work_r)
+    return (
+        OK, regime, diagram, False, zero, zero, F / (1 + e), I_c, F, N, S_end, C_end,
+        loss, work_c, work_r, slope, zero, jump,
+    )  # fmt: skip
 
 
 def constants(
@@ -398,12 +417,55 @@ def _solve_unit(
     gain = False
     if loss < 0:  # the energy scale (two divisions) only matters when energy was gained
         gain = -loss > ENERGY_GAIN_TOLERANCE * (0.5 * (S0 * S0 / a + C0 * C0 / b))
-    return p + (
+    T1, T2 = torques(p, a, im1 + im2, im1 / (k1 * k1), im2 / (k2 * k2), x1, y1, x2, y2)
+    return p[:15] + (
         a, b, c,
-        -I_F * im1, I_N * im1, (-I_F * y1 - I_N * x1) * im1 / (k1 * k1),
-        I_F * im2, -I_N * im2, (I_N * x2 - I_F * y2) * im2 / (k2 * k2),
+        -I_F * im1, I_N * im1, T1 * im1 / (k1 * k1),
+        I_F * im2, -I_N * im2, T2 * im2 / (k2 * k2),
         gain, det,
     )  # fmt: skip
+
+
+def torques(
+    p: tuple[Any, ...], a: Any, base: Any, p1: Any, p2: Any, x1: Any, y1: Any, x2: Any, y2: Any
+) -> tuple[Any, Any]:
+    """The angular impulses about the cgs of bodies 1 and 2, N*m*s, phase by phase along the path ``p``.
+
+    ``T1 = -(I_F*y1 + I_N*x1)`` and ``T2 = I_N*x2 - I_F*y2`` (eqs. 3, 6 times
+    ``M k**2``), summed over the phases of :func:`path` (and its friction
+    ``jump``) with :func:`levers`; ``base`` is ``1/M1 + 1/M2`` and ``p`` the
+    ``1/(M k**2)`` of eq. (13).
+    """
+    regime, corner, I1, I_N, slope1, slope2, jump = p[1], p[3], p[5], p[9], p[15], p[16], p[17]
+    sticks = regime == STICKING
+    N1 = I1 if corner else I_N
+    q1, q2 = levers(sticks and not corner, slope1, a, base, p1, p2, x1, y1, x2, y2)
+    T1, T2 = -(jump * y1 + N1 * q1), N1 * q2 - jump * y2
+    if corner:
+        r1, r2 = levers(sticks, slope2, a, base, p1, p2, x1, y1, x2, y2)
+        d = I_N - I1
+        T1, T2 = T1 - d * r1, T2 + d * r2
+    return T1, T2
+
+
+def levers(
+    sticks: bool, slope: Any, a: Any, base: Any, p1: Any, p2: Any, x1: Any, y1: Any, x2: Any, y2: Any
+) -> tuple[Any, Any]:
+    """Torques per unit normal impulse along a phase: ``(q1, q2)`` with dT1 = -q1 dI_N, dT2 = q2 dI_N, m.
+
+    Sliding (dI_F = slope dI_N): ``q1 = slope*y1 + x1``, ``q2 = x2 - slope*y2``.
+    Sticking (slope = -c/a, eq. 14): ``q1 = (a*x1 - c*y1)/a``, ``q2 = (a*x2 + c*y2)/a``,
+    in which the ``p1`` terms of the first and the ``p2`` terms of the second
+    cancel exactly; they are written without them, as ``(base*x1 + p2*y2*cross)/a``
+    and ``(base*x2 + p1*y1*cross)/a`` with ``cross = x1*y2 + x2*y1``. Formed as
+    ``-I_F*y1 - I_N*x1``, the torque of a body with a small k would be the
+    difference of two nearly equal numbers (at k = 1e-8 of the lever arm,
+    omega was off by 30 %).
+    """
+    if sticks:
+        cross = x1 * y2 + x2 * y1
+        return (base * x1 + p2 * y2 * cross) / a, (base * x2 + p1 * y1 * cross) / a
+    return slope * y1 + x1, x2 - slope * y2
 
 
 def _unscale(r: tuple[Any, ...], eM: int, eL: int, eV: int) -> tuple[Any, ...]:

@@ -173,7 +173,7 @@ def impulse_path(
     """
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
-    (status, regime, diagram, corner, F1, I1, F_c, I_c, F, N, S_end, C_end, loss, work_c, work_r) = algebra.path(
+    (status, regime, diagram, corner, F1, I1, F_c, I_c, F, N, S_end, C_end, loss, work_c, work_r, *_) = algebra.path(
         S0, C0, a, b, c, det, e, mu, mu_static, LAWS.index(law)
     )
     if status != algebra.OK:
