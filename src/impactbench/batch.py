@@ -86,6 +86,11 @@ _DETAILS = (
     "compression_I_F", "compression_I_N", "work_compression", "work_restitution",
 )  # fmt: skip
 
+_CODES = (
+    ("reason", np.int8), ("regime", np.int8), ("diagram", np.uint8), ("energy_gain_warning", np.bool_), ("valid", np.bool_),
+)  # fmt: skip
+"""The integer and boolean outputs, in the kernels' order."""
+
 _SMALL_ROWS = 4096
 """Up to this many rows a broadcast scalar input is copied out, beyond it viewed with stride 0."""
 
@@ -327,17 +332,21 @@ def solve_batch(
         "e": e, "mu": mu, "mu_static": mu if mu_static is None else mu_static,
     }  # fmt: skip
     shape, flat = _rows(values)
+    columns = _solve_rows(flat, _LAW_CODES[law], details)
+    return {name: column.reshape(shape) for name, column in columns.items()}
+
+
+def _solve_rows(flat: list[npt.NDArray[np.float64]], law: int, details: bool) -> dict[str, npt.NDArray[Any]]:
+    """Run the kernel on (n,) inputs; every output once, each in an (n,) array of its own.
+
+    One array per output, not one (11, n) block: glibc hands freed blocks of up
+    to 32 MB back without fresh, page-faulting memory, and an (11, n) block is bigger.
+    """
     n = len(flat[0])
-    reason = np.empty(n, dtype=np.int8)
-    regime = np.empty(n, dtype=np.int8)
-    diagram = np.empty(n, dtype=np.uint8)
-    gain = np.empty(n, dtype=np.bool_)
-    valid = np.empty(n, dtype=np.bool_)
-    # One array per output, not one (11, n) block: glibc hands freed blocks of up to
-    # 32 MB back without fresh, page-faulting memory, and a (11, n) block is bigger.
-    out = tuple(np.empty(n) for _ in _OUTPUTS)
-    extra = tuple(np.empty(n if details else 0) for _ in _DETAILS)
-    args = (tuple(flat), _LAW_CODES[law], (reason, regime, diagram, gain, valid), out, extra)
+    codes = {name: np.empty(n, dtype=dtype) for name, dtype in _CODES}
+    out = {name: np.empty(n) for name in _OUTPUTS}
+    extra = {name: np.empty(n if details else 0) for name in _DETAILS}
+    args = (tuple(flat), law, tuple(codes.values()), tuple(out.values()), tuple(extra.values()))
     if n >= PARALLEL_MIN_ROWS:
         import numba
 
@@ -347,12 +356,5 @@ def solve_batch(
             _kernel(True)(*args)
     else:
         _kernel(False)(0, n, *args)
-    result: dict[str, npt.NDArray[Any]] = {name: a.reshape(shape) for name, a in zip(_OUTPUTS, out, strict=True)}
-    if details:
-        result.update({name: a.reshape(shape) for name, a in zip(_DETAILS, extra, strict=True)})
-    result["regime"] = regime.reshape(shape)
-    result["diagram"] = diagram.reshape(shape)
-    result["energy_gain_warning"] = gain.reshape(shape)
-    result["valid"] = valid.reshape(shape)
-    result["reason"] = reason.reshape(shape)
-    return result
+    ordered = ("regime", "diagram", "energy_gain_warning", "valid", "reason")  # the order of the docs
+    return {**out, **(extra if details else {}), **{name: codes[name] for name in ordered}}

@@ -250,10 +250,15 @@ def solve(
         b2.mass, b2.k, b2.x, b2.y, b2.u, b2.v, b2.omega,
         float(e), float(mu), mu_s, _LAW_CODES[law],
     )  # fmt: skip
-    (status, regime, diagram, gain, corner, I_N, I_F, u1, v1, w1, u2, v2, w2,
+    if r[0] != algebra.OK:
+        raise _failure(r[0], r, body1, body2, float(mu))
+    return _outcome(r, body1, body2, law, float(e), float(mu), mu_s)
+
+
+def _outcome(r: tuple[Any, ...], body1: Body, body2: Body, law: str, e: float, mu: float, mu_s: float) -> Outcome:
+    """The :class:`Outcome` of a solved :func:`impactbench.algebra.solve_contact` tuple ``r``."""
+    (_, regime, diagram, gain, corner, I_N, I_F, u1, v1, w1, u2, v2, w2,
      S_end, C_end, loss, S0, C0, a, b, c, F_c, I_c, work_c, work_r, F1, I1) = r  # fmt: skip
-    if status != algebra.OK:
-        raise _failure(status, r, body1, body2, float(mu))
     vertices = [(0.0, 0.0), (F1, I1), (I_F, I_N)] if corner else [(0.0, 0.0), (I_F, I_N)]
     path = np.array(vertices, dtype=np.float64)
     path.flags.writeable = False
@@ -268,8 +273,8 @@ def solve(
         loss,
         gain,
         law,
-        float(e),
-        float(mu),
+        e,
+        mu,
         mu_s,
         S0,
         C0,
