@@ -25,7 +25,6 @@ from hypothesis import strategies as st
 
 import impactbench as ib
 from impactbench.batch import REASONS, solve_batch
-
 from impactbench.routh import impulse_path
 
 from .test_routh import impacts

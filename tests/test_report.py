@@ -121,9 +121,7 @@ def page(store_path: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
     return (out / "index.html").read_text()
 
 
-def test_report_json_names_the_page(
-    store_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_report_json_names_the_page(store_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     import json
 
     assert main(["report", str(store_path), "--out", str(tmp_path), "--json"]) == 0
