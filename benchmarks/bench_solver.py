@@ -69,6 +69,17 @@ def median_seconds(fn: Callable[[], Any], repeat: int) -> float:
     return statistics.median(times)
 
 
+def interleaved_seconds(fns: dict[str, Callable[[], Any]], repeat: int) -> dict[str, list[float]]:
+    """Wall times of each ``fns`` value, ``repeat`` rounds of one call each, s."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return times
+
+
 # ------------------------------------------------------------------ closed forms
 
 
@@ -307,15 +318,24 @@ def batch_section(n: int, repeat: int) -> list[Result]:
         raise RuntimeError(f"numpy closed form and solve_batch disagree: {err:.3g}")
     mix = np.bincount(warm["regime"], minlength=3) / n
 
-    t_batch = median_seconds(lambda: solve_batch(**kw), repeat)
-    t_numpy = median_seconds(lambda: numpy_poisson(*args), repeat)
+    # Interleaved: each repeat times all three, so load that comes and goes
+    # falls on each alike; the ratios are medians of the per-repeat ratios.
     saved = batch_module.PARALLEL_MIN_ROWS
-    try:
+
+    def serial() -> None:
         batch_module.PARALLEL_MIN_ROWS = 2**62
-        solve_batch(**kw)
-        t_serial = median_seconds(lambda: solve_batch(**kw), repeat)
-    finally:
-        batch_module.PARALLEL_MIN_ROWS = saved
+        try:
+            solve_batch(**kw)
+        finally:
+            batch_module.PARALLEL_MIN_ROWS = saved
+
+    serial()
+    times = interleaved_seconds({"batch": lambda: solve_batch(**kw), "numpy": lambda: numpy_poisson(*args),
+                                 "serial": serial}, repeat)  # fmt: skip
+    t_batch, t_numpy, t_serial = (statistics.median(times[k]) for k in ("batch", "numpy", "serial"))
+    ratio = statistics.median(tn / tb for tn, tb in zip(times["numpy"], times["batch"], strict=True))
+    ratio_serial = statistics.median(tn / ts for tn, ts in zip(times["numpy"], times["serial"], strict=True))
+    speedup = statistics.median(ts / tb for ts, tb in zip(times["serial"], times["batch"], strict=True))
     per_law = {
         law: median_seconds(lambda law=law: solve_batch(**kw, law=law), max(3, repeat // 2)) for law in ib.LAWS[1:]
     }
@@ -335,11 +355,11 @@ def batch_section(n: int, repeat: int) -> list[Result]:
         Result("batch", "reversal", "  fraction reversal", mix[2], ""),
         Result("batch", "batch", f"solve_batch poisson ({threads} threads), throughput", rate, "1/s"),
         Result("batch", "batch_serial", "solve_batch poisson, 1 thread, throughput", n / t_serial, "1/s"),
-        Result("batch", "parallel_speedup", "  parallel speed-up over 1 thread", t_serial / t_batch, "x"),
+        Result("batch", "parallel_speedup", "  parallel speed-up over 1 thread", speedup, "x"),
         Result("batch", "numpy", "plain numpy np.where closed form, throughput", n / t_numpy, "1/s"),
         Result("batch", "agreement", "  agreement numpy vs solve_batch (scaled)", err, ""),
-        Result("batch", "batch_over_numpy", "ratio solve_batch / numpy (target >= 4x)", t_numpy / t_batch, "x"),
-        Result("batch", "serial_over_numpy", "  same, 1 thread", t_numpy / t_serial, "x"),
+        Result("batch", "batch_over_numpy", "ratio solve_batch / numpy (target >= 4x)", ratio, "x"),
+        Result("batch", "serial_over_numpy", "  same, 1 thread", ratio_serial, "x"),
     ]
     for law, t in per_law.items():
         rows.append(Result("batch", f"batch_{law}", f"solve_batch {law}, throughput", n / t, "1/s"))

@@ -433,39 +433,42 @@ def torques(
 
     ``T1 = -(I_F*y1 + I_N*x1)`` and ``T2 = I_N*x2 - I_F*y2`` (eqs. 3, 6 times
     ``M k**2``), summed over the phases of :func:`path` (and its friction
-    ``jump``) with :func:`levers`; ``base`` is ``1/M1 + 1/M2`` and ``p`` the
+    ``jump``) with :func:`stick_levers`; ``base`` is ``1/M1 + 1/M2`` and ``p`` the
     ``1/(M k**2)`` of eq. (13).
     """
     regime, corner, I1, I_N, slope1, slope2, jump = p[1], p[3], p[5], p[9], p[15], p[16], p[17]
     sticks = regime == STICKING
     N1 = I1 if corner else I_N
-    q1, q2 = levers(sticks and not corner, slope1, a, base, p1, p2, x1, y1, x2, y2)
+    if sticks and not corner:
+        q1, q2 = stick_levers(a, base, p1, p2, x1, y1, x2, y2)
+    else:  # sliding: dI_F = slope dI_N
+        q1, q2 = slope1 * y1 + x1, x2 - slope1 * y2
     T1, T2 = -(jump * y1 + N1 * q1), N1 * q2 - jump * y2
     if corner:
-        r1, r2 = levers(sticks, slope2, a, base, p1, p2, x1, y1, x2, y2)
+        if sticks:
+            r1, r2 = stick_levers(a, base, p1, p2, x1, y1, x2, y2)
+        else:
+            r1, r2 = slope2 * y1 + x1, x2 - slope2 * y2
         d = I_N - I1
         T1, T2 = T1 - d * r1, T2 + d * r2
     return T1, T2
 
 
-def levers(
-    sticks: bool, slope: Any, a: Any, base: Any, p1: Any, p2: Any, x1: Any, y1: Any, x2: Any, y2: Any
-) -> tuple[Any, Any]:
-    """Torques per unit normal impulse along a phase: ``(q1, q2)`` with dT1 = -q1 dI_N, dT2 = q2 dI_N, m.
+def stick_levers(a: Any, base: Any, p1: Any, p2: Any, x1: Any, y1: Any, x2: Any, y2: Any) -> tuple[Any, Any]:
+    """Torques per unit normal impulse along a sticking phase: ``(q1, q2)``, m.
 
-    Sliding (dI_F = slope dI_N): ``q1 = slope*y1 + x1``, ``q2 = x2 - slope*y2``.
-    Sticking (slope = -c/a, eq. 14): ``q1 = (a*x1 - c*y1)/a``, ``q2 = (a*x2 + c*y2)/a``,
-    in which the ``p1`` terms of the first and the ``p2`` terms of the second
-    cancel exactly; they are written without them, as ``(base*x1 + p2*y2*cross)/a``
-    and ``(base*x2 + p1*y1*cross)/a`` with ``cross = x1*y2 + x2*y1``. Formed as
-    ``-I_F*y1 - I_N*x1``, the torque of a body with a small k would be the
-    difference of two nearly equal numbers (at k = 1e-8 of the lever arm,
-    omega was off by 30 %).
+    A phase adds ``-q1 dI_N`` to T1 and ``q2 dI_N`` to T2. Sliding
+    (dI_F = slope dI_N) gives ``q1 = slope*y1 + x1``, ``q2 = x2 - slope*y2``;
+    sticking (slope = -c/a, eq. 14) ``q1 = (a*x1 - c*y1)/a``,
+    ``q2 = (a*x2 + c*y2)/a``, in which the ``p1`` terms of the first and the
+    ``p2`` terms of the second cancel exactly. They are written without them,
+    as ``(base*x1 + p2*y2*cross)/a`` and ``(base*x2 + p1*y1*cross)/a`` with
+    ``cross = x1*y2 + x2*y1``: formed as ``-I_F*y1 - I_N*x1``, the torque of a
+    body with a small k would be the difference of two nearly equal numbers
+    (at k = 1e-8 of the lever arm omega was off by 30 %).
     """
-    if sticks:
-        cross = x1 * y2 + x2 * y1
-        return (base * x1 + p2 * y2 * cross) / a, (base * x2 + p1 * y1 * cross) / a
-    return slope * y1 + x1, x2 - slope * y2
+    cross = x1 * y2 + x2 * y1
+    return (base * x1 + p2 * y2 * cross) / a, (base * x2 + p1 * y1 * cross) / a
 
 
 def _unscale(r: tuple[Any, ...], eM: int, eL: int, eV: int) -> tuple[Any, ...]:
