@@ -6,7 +6,8 @@ each engine's settings (named presets, its sweep ladder, ``--settings``),
 runs every scene x engine x settings as one job (:mod:`impactbench.runner`)
 and appends one row per job to ``DIR/results.sqlite`` (:mod:`impactbench.store`).
 Failures are rows with their category. Ctrl-C keeps every row written so
-far and marks the run ``interrupted``; ``--resume`` continues it.
+far and marks the run ``interrupted``; ``--resume`` continues it. The 3-D
+families and the rotation probe are :mod:`impactbench.bench3d`'s.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from .store import STORE_NAME, ReplayRecord, RunRecord, Store, canonical_json, s
 
 if TYPE_CHECKING:
     from impactbench.engines import Settings
+
+    from .bench3d import Spatial3DSettings
 
     from .runner import Job, JobResult
 
@@ -96,6 +99,19 @@ class Plan:
     versions: Mapping[str, str]
     """Engine -> version ("unavailable: reason" for one that cannot load)."""
     n: int
+    spatial: Spatial3DSettings | None = None
+    """The 3-D families' settings per engine (None when the run has no 3-D family)."""
+    probes: tuple[Any, ...] = ()
+    """The 3-D families' probe scenes (:class:`~impactbench.sampling3d.Sample3D`)."""
+
+    def ladders(self, dimension: int) -> Mapping[str, tuple[Settings, ...]]:
+        """Engine -> settings for the families of ``dimension``."""
+        return self.spatial.settings if dimension == 3 and self.spatial is not None else self.settings
+
+    def version(self, engine: str, dimension: int) -> str:
+        """The engine's version for the families of ``dimension``."""
+        versions = self.spatial.versions if dimension == 3 and self.spatial is not None else self.versions
+        return versions.get(engine, "unknown")
 
     def order(self) -> list[tuple[int, str, Settings | None]]:
         """(sample index, engine, settings) of every job: family by family, then engine, settings and
@@ -104,21 +120,22 @@ class Plan:
         families = list(dict.fromkeys(s.family for s in self.samples))
         out: list[tuple[int, str, Settings | None]] = []
         for family in families:
-            mine = sorted((i for i, s in enumerate(self.samples) if s.family == family), key=self._bodies_key)
-            for engine, ladder in self.settings.items():
+            mine = [i for i, s in enumerate(self.samples) if s.family == family and s.regime != "unsolved"]
+            mine.sort(key=self._bodies_key)
+            for engine, ladder in self.ladders(self.samples[mine[0]].dimension if mine else 2).items():
                 for settings in ladder or (None,):
                     out.extend((i, engine, settings) for i in mine)
         return out
 
     def _bodies_key(self, index: int) -> str:
-        return repr([(b.shape, b.mass, b.k) for b in self.samples[index].scene.bodies])
+        return repr([(b.shape, b.mass, getattr(b, "k", None)) for b in self.samples[index].scene.bodies])
 
     def jobs(self, repeats: int) -> list[Job]:
         """Every sample x engine x settings, in :meth:`order`."""
         from .runner import Job
-        from .scene import scene_to_dict
+        from .store import scene_dict
 
-        scenes = [scene_to_dict(s.scene) for s in self.samples]
+        scenes = [scene_dict(s.scene) for s in self.samples]
         return [
             Job(index, scenes[i], engine, settings.to_dict() if settings is not None else {}, repeats)
             for index, (i, engine, settings) in enumerate(self.order())
@@ -208,6 +225,7 @@ def plan(selection: Selection) -> Plan:
     from .registry import default_registry
 
     settings, versions = engine_settings(selection)
+    spatial = _spatial(selection, tuple(settings))
     n = selection.n
     if n is None:
         n = {"quick": QUICK_N, "default": DEFAULT_N}.get(selection.mode, 0)
@@ -217,7 +235,33 @@ def plan(selection: Selection) -> Plan:
         per_scene = max(sum(max(len(s), 1) for s in settings.values()), 1)
         families = len(selection.families) or len(default_registry().families())
         n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))
-    return Plan(samples(selection, n), MappingProxyType(settings), MappingProxyType(versions), n)
+    chosen = samples(selection, n)
+    probes = _probes(selection) if spatial is not None else ()
+    return Plan(chosen, MappingProxyType(settings), MappingProxyType(versions), n, spatial, probes)
+
+
+def _families(selection: Selection) -> dict[str, Any]:
+    from .registry import default_registry
+
+    families = default_registry().families()
+    return {name: families[name] for name in selection.families or families if name in families}
+
+
+def _spatial(selection: Selection, engines: Sequence[str]) -> Spatial3DSettings | None:
+    """The 3-D settings when the run has a 3-D family."""
+    from .bench3d import spatial_settings
+
+    if not any(f.dimension == 3 for f in _families(selection).values()):
+        return None
+    return spatial_settings(engines, selection.presets, selection.sweep, selection.settings)
+
+
+def _probes(selection: Selection) -> tuple[Any, ...]:
+    """The chosen 3-D families' probe scenes, filtered by tags."""
+    from .sampling import probe_samples
+
+    picked = [p for f in _families(selection).values() for p in probe_samples(f)]
+    return tuple(p for p in picked if set(selection.tags) <= _tags(p))
 
 
 class Executor(Protocol):
@@ -250,6 +294,8 @@ def _record(run_id: int, sample: Sample, hash_: str, job: Job, result: JobResult
         repeats=result.repeats,
         steps=result.steps,
         recorded_utc=utc_now(),
+        dimension=sample.dimension,
+        tier=sample.tier,
     )
 
 
@@ -358,7 +404,7 @@ def execute(
     the_plan = plan(selection)
     everything = the_plan.jobs(selection.repeats)
     store.add_scenes(s.scene for s in the_plan.samples)
-    run_id = _begin(store, selection, the_plan, command, {**(options or {}), "n": the_plan.n}, resume)
+    run_id = _begin(store, selection, the_plan, command, {**(options or {}), **_run_notes(the_plan)}, resume)
     sample_of = _job_samples(the_plan)
     hashes = [scene_hash(s.scene) for s in the_plan.samples]
     jobs = everything
@@ -370,6 +416,11 @@ def execute(
     sink = _Sink(store, run_id, everything, the_plan.samples, hashes, the_plan.versions, progress, sample_of)
     try:
         executor.run(jobs, sink)
+        if the_plan.spatial is not None and the_plan.probes:
+            from .bench3d import run_probes
+
+            sink.flush()
+            run_probes(store, run_id, the_plan.probes, the_plan.spatial, executor, resume=resume)
     except KeyboardInterrupt:
         sink.flush()
         store.finish_run(run_id, "interrupted")
@@ -381,13 +432,23 @@ def execute(
     return run_id
 
 
+def _run_notes(the_plan: Plan) -> dict[str, Any]:
+    """What the run's options record besides the selection: n, and for 3-D families the engines
+    without 3-D replays and the samples the spatial solver could not solve (not replayed)."""
+    notes: dict[str, Any] = {"n": the_plan.n}
+    if the_plan.spatial is not None:
+        notes["planar_only"] = dict(the_plan.spatial.planar_only)
+        notes["unsolved"] = [s.scene.name for s in the_plan.samples if s.regime == "unsolved"]
+    return notes
+
+
 def _job_samples(the_plan: Plan) -> dict[int, int]:
     """Job index -> sample index, in :meth:`Plan.jobs` order."""
     return {index: i for index, (i, _, _) in enumerate(the_plan.order())}
 
 
 def _key(job: Job, hash_: str, the_plan: Plan) -> tuple[str, str, str, str]:
-    version = the_plan.versions.get(job.engine, "unknown")
+    version = the_plan.version(job.engine, 3 if job.scene.get("dimension") == 3 else 2)
     return (hash_, job.engine, version, canonical_json(dict(job.settings)))
 
 
@@ -406,7 +467,8 @@ def coverage(records: Iterable[Any]) -> dict[str, dict[str, int]]:
     for r in records:
         for family in (r.family, "all"):
             table[family][r.regime] += 1
-            table[family][f"4{r.diagram}"] += 1
+            if r.diagram:  # a 3-D sample solved by integration has no Fig. 4 type
+                table[family][f"4{r.diagram}"] += 1
             table[family]["samples"] += 1
     order = sorted(f for f in table if f != "all") + ["all"] * ("all" in table)
     return {family: dict(table[family]) for family in order}
@@ -464,6 +526,39 @@ def _write_report(store_path: Path, out: Path, records: Sequence[ReplayRecord]) 
     return write_report(store_path, out)
 
 
+def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) -> str:
+    """The 3-D part of the printed summary (empty when the run has no 3-D rows)."""
+    from .bench3d import coverage3d, format_coverage3d, format_probes, format_summary3d
+
+    spatial = [r for r in records if r.dimension == 3]
+    probes = store.probes(run_id)
+    if not spatial and not probes:
+        return ""
+    run = store.run(run_id)
+    scenes = {(r.family, r.sample, r.scene_hash): r for r in spatial}
+    unsolved = [_Unsolved(str(name).split("/")[0]) for name in run.options.get("unsolved", ())]
+    skipped = ", ".join(f"{e} ({why})" for e, why in dict(run.options.get("planar_only", {})).items())
+    return (
+        "\n3-D samples per regime and solver tier (spatial solver, Poisson)\n"
+        + format_coverage3d(coverage3d([*scenes.values(), *unsolved]))
+        + ("\n" + f"not replayed on 3-D families: {skipped}\n" if skipped else "")
+        + "\n3-D velocity error over C0 vs the spatial solver\n"
+        + format_summary3d(spatial)
+        + "\nrotation probe: spread of the answers turned back (velocity error over C0)\n"
+        + format_probes(probes)
+        + "\n"
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class _Unsolved:
+    """A 3-D sample the spatial solver could not solve, for the coverage count."""
+
+    family: str
+    regime: str = "unsolved"
+    tier: int = 3
+
+
 def _children_cpu_s() -> float:
     """CPU seconds (user + system) of this process's finished children: the local workers."""
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -505,17 +600,22 @@ def run(
         except KeyboardInterrupt:
             print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
             return 130
-        records = store.replays(run_id)
+        every = store.replays(run_id)
+        spatial_text = _spatial_text(store, run_id, every)
+    records = [r for r in every if r.dimension == 2]
     wall, cpu = time.perf_counter() - start, _children_cpu_s() - children
-    samples_of = {(r.family, r.sample, r.scene_hash): r for r in records}
+    samples_of = {(r.family, r.sample, r.scene_hash): r for r in every}
     print(
-        f"run {run_id}: {len(records)} replays of {len(samples_of)} scenes in {wall:.1f} s "
+        f"run {run_id}: {len(every)} replays of {len(samples_of)} scenes in {wall:.1f} s "
         f"(local workers' CPU time {cpu:.1f} s) -> {out / STORE_NAME}"
     )
-    print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
-    print(format_coverage(coverage(samples_of.values())))
-    print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
-    print(format_summary(records))
+    if records:
+        print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
+        print(format_coverage(coverage(r for r in samples_of.values() if r.dimension == 2)))
+        print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
+        print(format_summary(records))
+    print(spatial_text, end="")
+    records = list(every)
     print("failures")
     print(format_failures(records))
     print(f"dashboard: {_write_report(out / STORE_NAME, out, records)}")

@@ -4,7 +4,8 @@ Each file is one family and holds ``[[scene]]`` tables in the scene shape of
 :func:`impactbench.scene.scene_from_dict`, with ``tags`` (regime ``sliding``,
 ``sticking`` or ``reversal``, ``hard`` for the difficult cases, and the shape
 family, e.g. ``rod``), and optionally a ``[family]`` table: the family's
-sampled parameter space (:mod:`impactbench.sampling`). Scenario names are
+sampled parameter space (:mod:`impactbench.sampling`); a 3-D family
+(``dimension = 3``) has its sampled space and probe scenes only. Scenario names are
 unique across all files; a duplicate is an error raised when the registry is
 loaded. A family's name is its file's name without ``.toml``.
 """
@@ -123,9 +124,9 @@ def _family_scenes(text: str, label: str) -> tuple[list[Scene], Family | None]:
             spec = family_from_dict(label.removesuffix(".toml"), data["family"])
         except (ValueError, TypeError) as error:
             raise ValueError(f"{label}: {error}") from error
-    tables = data.get("scene")
-    if not isinstance(tables, list) or not tables:
-        raise ValueError(f"{label}: a family needs at least one [[scene]] table")
+    tables = data.get("scene", [] if spec is not None and spec.dimension == 3 else None)
+    if not isinstance(tables, list) or (not tables and (spec is None or spec.dimension != 3)):
+        raise ValueError(f"{label}: a family needs at least one [[scene]] table (a 3-D family may have none)")
     scenes = []
     for i, table in enumerate(tables):
         name = table.get("name") if isinstance(table, Mapping) else None

@@ -121,7 +121,12 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     """Replay ``job.scene`` ``job.repeats`` times; score the first, time them all.
 
     ``tick`` is called once the engine is loaded and after each repeat (a worker's sign of life).
+    A 3-D scene (``"dimension": 3``) is :func:`impactbench.bench3d.run_job3d`'s.
     """
+    if job.scene.get("dimension") == 3:
+        from .bench3d import run_job3d
+
+        return run_job3d(job, tick)
     from impactbench.engines import EngineError
 
     from .metrics import errors, replay_metrics

@@ -28,6 +28,11 @@ Builders (the geometry is code, the ranges are data):
   cg); parameters as ``ground`` per body with suffixes 1 and 2, plus
   ``mass_ratio`` (m1 / m2, m2 = 1 kg) and ``tilt`` (rad: the whole scene
   turned, so the normal is not vertical).
+
+A family with ``dimension = 3`` samples 3-D scenes with the builders of
+:mod:`impactbench.sampling3d` (classified by the spatial solver); its
+``[[family.probe]]`` tables (a ``name``, the builder's ``parameters`` as
+constants, ``options``) are the scenes of the rotation probe.
 """
 
 from __future__ import annotations
@@ -44,7 +49,17 @@ import numpy as np
 from .routh import impact_constants
 from .scene import Box, Disk, Ground, Rod, Scene, SceneBody, analytic, contact, validate_scene
 
-__all__ = ["BUILDERS", "Family", "Parameter", "Region", "Sample", "classify", "family_from_dict", "sample_family"]
+__all__ = [
+    "BUILDERS",
+    "Family",
+    "Parameter",
+    "Region",
+    "Sample",
+    "classify",
+    "family_from_dict",
+    "probe_samples",
+    "sample_family",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +118,10 @@ class Family:
     """The regimes the family is meant to exercise."""
     regions: tuple[Region, ...]
     tags: tuple[str, ...] = ()
+    dimension: int = 2
+    """2: planar scenes (:data:`BUILDERS`); 3: 3-D scenes (:data:`impactbench.sampling3d.BUILDERS3D`)."""
+    probes: tuple[Region, ...] = ()
+    """Named scenes of the rotation probe: each a region of constant parameters (3-D families)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +140,15 @@ class Sample:
     """The seed's Fig. 4 type of that solution."""
     model_regime: str
     """Regime of the newton-lcp one-step impulse (the engines' model, one friction coefficient)."""
+
+    @property
+    def dimension(self) -> int:
+        return 2
+
+    @property
+    def tier(self) -> int | None:
+        """The 3-D solver's tier; None for a planar sample."""
+        return None
 
 
 def classify(family: str, index: int, region: str, params: Mapping[str, float], scene: Scene) -> Sample:
@@ -147,30 +175,52 @@ def _parameter(name: str, spec: Any, where: str) -> Parameter:
     raise ValueError(f"{where}.{name}: a number, [low, high], {{low, high, scale}} or {{values}}, got {spec!r}")
 
 
+def _builders(dimension: int) -> Mapping[str, Any]:
+    if dimension == 3:
+        from .sampling3d import BUILDERS3D
+
+        return BUILDERS3D
+    return BUILDERS
+
+
+def _region(table: Mapping[str, Any], where: str, builder: Any, builders: Mapping[str, Any], i: int) -> Region:
+    extra = set(table) - {"name", "share", "parameters", "options", "builder"}
+    if extra:
+        raise ValueError(f"{where}: unknown key {sorted(extra)[0]!r}")
+    region_builder = table.get("builder", builder)
+    if region_builder not in builders:
+        raise ValueError(f"{where}.builder must be one of {', '.join(builders)}; got {region_builder!r}")
+    params = tuple(_parameter(k, v, f"{where}.parameters") for k, v in table.get("parameters", {}).items())
+    share = float(table.get("share", 1.0))
+    if not share > 0:
+        raise ValueError(f"{where}.share must be positive, got {share}")
+    options = MappingProxyType({str(k): str(v) for k, v in table.get("options", {}).items()})
+    return Region(str(table.get("name", f"region{i}")), share, params, str(region_builder), options)
+
+
 def family_from_dict(name: str, data: Mapping[str, Any]) -> Family:
     """A :class:`Family` from its ``[family]`` table; ValueError naming the field."""
-    unknown = set(data) - {"builder", "regimes", "region", "tags", "description"}
+    unknown = set(data) - {"builder", "regimes", "region", "tags", "description", "dimension", "probe"}
     if unknown:
         raise ValueError(f"family: unknown key {sorted(unknown)[0]!r}")
-    builder = data.get("builder")
-    regions = []
-    for i, table in enumerate(data.get("region", ())):
-        where = f"family.region[{i}]"
-        extra = set(table) - {"name", "share", "parameters", "options", "builder"}
-        if extra:
-            raise ValueError(f"{where}: unknown key {sorted(extra)[0]!r}")
-        region_builder = table.get("builder", builder)
-        if region_builder not in BUILDERS:
-            raise ValueError(f"{where}.builder must be one of {', '.join(BUILDERS)}; got {region_builder!r}")
-        params = tuple(_parameter(k, v, f"{where}.parameters") for k, v in table.get("parameters", {}).items())
-        share = float(table.get("share", 1.0))
-        if not share > 0:
-            raise ValueError(f"{where}.share must be positive, got {share}")
-        options = MappingProxyType({str(k): str(v) for k, v in table.get("options", {}).items()})
-        regions.append(Region(str(table.get("name", f"region{i}")), share, params, str(region_builder), options))
+    dimension = data.get("dimension", 2)
+    if dimension not in (2, 3) or isinstance(dimension, bool):
+        raise ValueError(f"family.dimension must be 2 or 3, got {dimension!r}")
+    if "probe" in data and dimension != 3:
+        raise ValueError("family.probe: probe scenes belong to a family with dimension = 3")
+    builder, builders = data.get("builder"), _builders(dimension)
+    regions = [
+        _region(table, f"family.region[{i}]", builder, builders, i) for i, table in enumerate(data.get("region", ()))
+    ]
     if not regions:
         raise ValueError("family: needs at least one [[family.region]]")
-    return Family(name, tuple(data.get("regimes", ())), tuple(regions), tuple(data.get("tags", ())))
+    probes = tuple(
+        _region(table, f"family.probe[{i}]", builder, builders, i) for i, table in enumerate(data.get("probe", ()))
+    )
+    for i, probe in enumerate(probes):
+        if "name" not in data["probe"][i] or not all(p.constant and not p.values for p in probe.parameters):
+            raise ValueError(f"family.probe[{i}]: needs a name and constant parameters")
+    return Family(name, tuple(data.get("regimes", ())), tuple(regions), tuple(data.get("tags", ())), dimension, probes)
 
 
 def _counts(regions: Sequence[Region], n: int) -> list[int]:
@@ -199,22 +249,44 @@ def _design(family: str, region: Region, seed: int, n: int) -> list[dict[str, fl
     return rows
 
 
-def sample_family(family: Family, *, seed: int, n: int) -> tuple[Sample, ...]:
-    """The family's ``n`` samples for ``seed``, in design order."""
+def _build(family: Family, region: Region, name: str, index: int, values: Mapping[str, float]) -> Any:
+    """The classified sample of one parameter set (a :class:`Sample`, or a 3-D one)."""
+    tags = (*family.tags, region.name)
+    scene = _builders(family.dimension)[region.builder](name, tags, values, region.options)
+    if family.dimension == 3:
+        from .sampling3d import classify3d
+
+        return classify3d(family.name, index, region.name, values, scene)
+    return classify(family.name, index, region.name, values, scene)
+
+
+def sample_family(family: Family, *, seed: int, n: int) -> tuple[Any, ...]:
+    """The family's ``n`` samples for ``seed``, in design order (:class:`Sample` values, or
+    :class:`~impactbench.sampling3d.Sample3D` for a 3-D family)."""
     if n < 0:
         raise ValueError(f"n must be >= 0, got {n}")
-    samples: list[Sample] = []
+    samples: list[Any] = []
     for region, count in zip(family.regions, _counts(family.regions, n)):
         for values in _design(family.name, region, seed, count):
             index = len(samples)
             name = f"{family.name}/{seed}/{index}"
-            tags = (*family.tags, region.name)
             try:
-                scene = BUILDERS[region.builder](name, tags, values, region.options)
-                samples.append(classify(family.name, index, region.name, values, scene))
+                samples.append(_build(family, region, name, index, values))
             except ValueError as error:
                 raise ValueError(f"{name} (region {region.name}, {values}): {error}") from error
     return tuple(samples)
+
+
+def probe_samples(family: Family) -> tuple[Any, ...]:
+    """The family's named probe scenes as classified samples (index -1)."""
+    out = []
+    for probe in family.probes:
+        values = {p.name: p.low for p in probe.parameters}
+        try:
+            out.append(_build(family, probe, f"{family.name}/{probe.name}", -1, values))
+        except ValueError as error:
+            raise ValueError(f"{family.name} probe {probe.name}: {error}") from error
+    return tuple(out)
 
 
 # ---------------------------------------------------------------------------

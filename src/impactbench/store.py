@@ -1,6 +1,6 @@
 """The results store: one SQLite file (``DIR/results.sqlite``) holding every run.
 
-Three tables (documented column by column in ``docs/store.md``):
+Four tables (documented column by column in ``docs/store.md``):
 
 - ``runs``: one row per ``bench`` run and its context (UTC times, project
   commit, machine, versions, calibration figure, command line);
@@ -8,13 +8,19 @@ Three tables (documented column by column in ``docs/store.md``):
   sample it came from, the Routh regime and diagram, the status (``ok`` or
   a failure category), every metric of :data:`impactbench.metrics.METRICS`
   and the time per impact;
-- ``scenes``: scene hash -> scene JSON, so any stored replay can be played again.
+- ``scenes``: scene hash -> scene JSON (planar or 3-D), so any stored replay
+  can be played again;
+- ``probes``: one row per 3-D scene x engine x preset of a run's rotation
+  probe, with the spread of the engine's answers turned back.
 
-The schema version is ``PRAGMA user_version``, checked on open: a store of
-another version is refused with a message saying which, never misread. A
-metric added to the registry since the store was written is added as a
-column on open (NULL in the older rows): the one migration that needs no
-new version. A store only grows: a run appends rows, never rewrites others.
+The schema version is ``PRAGMA user_version``, checked on open. An older
+store is migrated, one version step at a time (:data:`MIGRATIONS`): in place
+when opened to write, in a copy held in memory when opened ``readonly`` (the
+file is left as it is). A newer store, or a file that is not a store, is
+refused with a message saying which, never misread. A metric added to the
+registry since the store was written is added as a column on open (NULL in
+the older rows): the one change that needs no new version. A store only
+grows: a run appends rows, never rewrites others.
 """
 
 from __future__ import annotations
@@ -32,10 +38,14 @@ from typing import Any
 
 from .engine_api import FAILURE_CATEGORIES as ENGINE_FAILURES
 from .metrics import metric_columns
+from . import scene3d as s3
 from .scene import Scene, scene_from_dict, scene_to_dict
+from .scene3d import Scene3D
 
 __all__ = [
     "FAILURE_CATEGORIES",
+    "MIGRATIONS",
+    "ProbeRecord",
     "RUN_STATES",
     "SCHEMA_VERSION",
     "STATUSES",
@@ -49,8 +59,9 @@ __all__ = [
     "utc_now",
 ]
 
-SCHEMA_VERSION = 1
-"""The layout this module reads and writes (``PRAGMA user_version``)."""
+SCHEMA_VERSION = 2
+"""The layout this module reads and writes (``PRAGMA user_version``): 1 planar replays;
+2 adds 3-D replays (``replays.dimension``, ``replays.tier``) and the ``probes`` table."""
 STORE_NAME = "results.sqlite"
 """The store's file name inside a results directory."""
 FAILURE_CATEGORIES: tuple[str, ...] = ENGINE_FAILURES
@@ -75,9 +86,14 @@ def canonical_json(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def scene_hash(scene: Scene) -> str:
+def scene_dict(scene: Scene | Scene3D) -> dict[str, Any]:
+    """The scene's JSON-ready form, planar or 3-D (``"dimension": 3``)."""
+    return s3.scene_to_dict(scene) if isinstance(scene, Scene3D) else scene_to_dict(scene)
+
+
+def scene_hash(scene: Scene | Scene3D) -> str:
     """16 hex digits of SHA-256 over the scene's canonical JSON."""
-    return hashlib.sha256(canonical_json(scene_to_dict(scene)).encode()).hexdigest()[:16]
+    return hashlib.sha256(canonical_json(scene_dict(scene)).encode()).hexdigest()[:16]
 
 
 def _frozen(mapping: Mapping[str, Any]) -> Mapping[str, Any]:
@@ -158,10 +174,16 @@ class ReplayRecord:
     repeats: int = 0
     steps: int | None = None
     recorded_utc: str = ""
+    dimension: int = 2
+    """2 for a planar scene, 3 for a 3-D one (``scenes`` holds either shape)."""
+    tier: int | None = None
+    """The 3-D solver's tier (1 closed form, 2 planar reduction, 3 integration); None for planar rows."""
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"ReplayRecord.status must be one of {', '.join(STATUSES)}; got {self.status!r}")
+        if self.dimension not in (2, 3):
+            raise ValueError(f"ReplayRecord.dimension must be 2 or 3; got {self.dimension!r}")
         object.__setattr__(self, "params", _frozen(self.params))
         object.__setattr__(self, "metrics", _frozen(self.metrics))
 
@@ -175,6 +197,55 @@ class ReplayRecord:
         row = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("params", "metrics")}
         row["params"] = dict(self.params)
         row.update(self.metrics)
+        return row
+
+
+@dataclass(frozen=True, slots=True)
+class ProbeRecord:
+    """The rotation probe of one 3-D scene by one engine under one preset, as stored."""
+
+    run_id: int
+    family: str
+    scene_hash: str
+    """``scenes.hash`` of the probe's scene at angle 0."""
+    scene_name: str
+    regime: str
+    """The spatial solver's regime of the scene."""
+    engine: str
+    engine_version: str
+    preset: str
+    settings: str
+    """Canonical settings JSON."""
+    status: str
+    """``ok`` or the failure category of the first replay that failed."""
+    reason: str = ""
+    angles: tuple[float, ...] = ()
+    """The turns about the contact normal, degrees."""
+    per_angle: tuple[float, ...] = ()
+    """Per angle, the answer turned back against the first angle's: velocity error over C0 (empty when failed)."""
+    spread: float | None = None
+    """The largest of ``per_angle`` (None when failed)."""
+    truth_spread: float | None = None
+    """The exact solver's own spread over the same angles (the rounding floor)."""
+    time_per_impact_s: float | None = None
+    """Median stepping-loop wall time over the angles, s."""
+    recorded_utc: str = ""
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"ProbeRecord.status must be one of {', '.join(STATUSES)}; got {self.status!r}")
+        object.__setattr__(self, "angles", tuple(float(a) for a in self.angles))
+        object.__setattr__(self, "per_angle", tuple(float(a) for a in self.per_angle))
+
+    @property
+    def key(self) -> tuple[str, str, str, str]:
+        """Scene hash, engine, engine version, settings (as :attr:`ReplayRecord.key`)."""
+        return (self.scene_hash, self.engine, self.engine_version, self.settings)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form: the store row."""
+        row = {f.name: getattr(self, f.name) for f in fields(self)}
+        row["angles"], row["per_angle"] = list(self.angles), list(self.per_angle)
         return row
 
 
@@ -226,7 +297,39 @@ CREATE TABLE replays (
 CREATE INDEX replays_by_run ON replays (run_id, engine, regime);
 CREATE INDEX replays_by_key ON replays (scene_hash, engine, engine_version, settings);
 """
+"""The layout of version 1; a new store is this plus every migration."""
+MIGRATIONS: Mapping[int, str] = MappingProxyType(
+    {
+        2: f"""
+ALTER TABLE replays ADD COLUMN dimension INTEGER NOT NULL DEFAULT 2 CHECK (dimension IN (2, 3));
+ALTER TABLE replays ADD COLUMN tier INTEGER;
+CREATE TABLE probes (
+    id INTEGER PRIMARY KEY,
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    family TEXT NOT NULL,
+    scene_hash TEXT NOT NULL REFERENCES scenes(hash),
+    scene_name TEXT NOT NULL,
+    regime TEXT NOT NULL,
+    engine TEXT NOT NULL,
+    engine_version TEXT NOT NULL,
+    preset TEXT NOT NULL,
+    settings TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ({_STATUS_LIST})),
+    reason TEXT NOT NULL,
+    angles TEXT NOT NULL,
+    per_angle TEXT NOT NULL,
+    spread REAL,
+    truth_spread REAL,
+    time_per_impact_s REAL,
+    recorded_utc TEXT NOT NULL
+);
+CREATE INDEX probes_by_run ON probes (run_id, engine, preset);
+""",
+    }
+)
+"""Version -> the SQL that takes a store from the version before to it."""
 _FIXED_COLUMNS = tuple(f.name for f in fields(ReplayRecord) if f.name not in ("metrics", "params")) + ("params",)
+_PROBE_COLUMNS = tuple(f.name for f in fields(ProbeRecord))
 
 
 def _number(value: float | None) -> float | None:
@@ -247,32 +350,36 @@ class Store:
     # -- opening -------------------------------------------------------------
 
     @classmethod
-    def open(cls, path: str | Path, *, create: bool = True) -> Store:
+    def open(cls, path: str | Path, *, create: bool = True, readonly: bool = False) -> Store:
         """Open the store at ``path`` (a file, or a directory holding :data:`STORE_NAME`).
 
-        A missing file is created when ``create``, else FileNotFoundError.
-        StoreVersionError for a file of another schema version or not a store.
+        A missing file is created when ``create`` (and not ``readonly``), else
+        FileNotFoundError. An older store is migrated to :data:`SCHEMA_VERSION`:
+        in place, or, when ``readonly``, in a copy in memory (the file is not
+        written). StoreVersionError for a newer store or a file that is not one.
         """
         path = Path(path)
         if path.is_dir():
             path = path / STORE_NAME
-        if not path.exists() and not create:
+        if not path.exists() and (readonly or not create):
             raise FileNotFoundError(f"no results store at {path}")
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            db = sqlite3.connect(path, timeout=30.0)
+            db = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro" if readonly else path, timeout=30.0, uri=readonly)
             version = db.execute("PRAGMA user_version").fetchone()[0]
             tables = {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         except sqlite3.DatabaseError as error:
             raise StoreVersionError(f"{path}: not an impactbench results store ({error})") from None
-        if version == 0 and not tables:
-            with db:
-                db.executescript(_SCHEMA)
-                db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-        elif version != SCHEMA_VERSION or not {"runs", "replays", "scenes"} <= tables:
+        if version == 0 and not tables and not readonly:
+            db.executescript(f"BEGIN; {_SCHEMA} PRAGMA user_version = 1; COMMIT;")
+            version, tables = 1, {"runs", "replays", "scenes"}
+        if not 1 <= version <= SCHEMA_VERSION or not {"runs", "replays", "scenes"} <= tables:
             db.close()
             raise StoreVersionError(_version_message(path, version, tables))
+        if readonly and (version < SCHEMA_VERSION or not _has_metric_columns(db)):
+            db = _in_memory(db)
+        _migrate(db, version)
         db.execute("PRAGMA foreign_keys = ON")
         store = cls(db, path)
         store._add_metric_columns()
@@ -335,7 +442,7 @@ class Store:
 
     def add_scenes(self, scenes: Iterable[Scene]) -> None:
         """Record scenes by hash (a scene already stored is kept as it is)."""
-        rows = [(scene_hash(s), canonical_json(scene_to_dict(s))) for s in scenes]
+        rows = [(scene_hash(s), canonical_json(scene_dict(s))) for s in scenes]
         with self._db:
             self._db.executemany("INSERT OR IGNORE INTO scenes (hash, scene) VALUES (?, ?)", rows)
 
@@ -399,17 +506,64 @@ class Store:
         )
         return {tuple(row) for row in cursor}  # type: ignore[misc]
 
-    def scene(self, hash_: str) -> Scene:
-        """The stored scene with hash ``hash_`` (KeyError if none)."""
+    def scene(self, hash_: str) -> Scene | Scene3D:
+        """The stored scene with hash ``hash_``, planar or 3-D (KeyError if none)."""
         row = self._db.execute("SELECT scene FROM scenes WHERE hash = ?", (hash_,)).fetchone()
         if row is None:
             raise KeyError(f"no scene with hash {hash_!r} in {self.path}")
-        return scene_from_dict(json.loads(row[0]))
+        data = json.loads(row[0])
+        return s3.scene_from_dict(data) if s3.is_scene3d(data) else scene_from_dict(data)
+
+    def add_probes(self, records: Sequence[ProbeRecord]) -> None:
+        """Append rotation-probe rows in one transaction (their scenes must be stored)."""
+        if not records:
+            return
+        columns = ", ".join(f'"{c}"' for c in _PROBE_COLUMNS)
+        sql = f"INSERT INTO probes ({columns}) VALUES ({', '.join('?' * len(_PROBE_COLUMNS))})"
+        with self._db:
+            self._db.executemany(sql, [_probe_row(r) for r in records])
+
+    def probes(self, run_id: int | None = None) -> tuple[ProbeRecord, ...]:
+        """The rotation-probe rows of run ``run_id`` (every run's when None), in insertion order."""
+        where, args = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
+        cursor = self._db.execute(f"SELECT * FROM probes {where} ORDER BY id", args)
+        names = [d[0] for d in cursor.description]
+        return tuple(_probe_record(dict(zip(names, row))) for row in cursor)
+
+    def probe_keys(self, run_id: int) -> set[tuple[str, str, str, str]]:
+        """The :attr:`ProbeRecord.key` of every probe row of run ``run_id``."""
+        cursor = self._db.execute(
+            "SELECT scene_hash, engine, engine_version, settings FROM probes WHERE run_id = ?", (run_id,)
+        )
+        return {tuple(row) for row in cursor}  # type: ignore[misc]
 
     def count(self, run_id: int | None = None) -> int:
         """Number of replays (of run ``run_id``, or in all)."""
         where, args = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
         return int(self._db.execute(f"SELECT COUNT(*) FROM replays {where}", args).fetchone()[0])
+
+
+def _has_metric_columns(db: sqlite3.Connection) -> bool:
+    have = {row[1] for row in db.execute("PRAGMA table_info(replays)")}
+    return set(metric_columns()) <= have
+
+
+def _in_memory(db: sqlite3.Connection) -> sqlite3.Connection:
+    """A copy of the database in memory (the file's connection is closed)."""
+    memory = sqlite3.connect(":memory:")
+    db.backup(memory)
+    db.close()
+    return memory
+
+
+def _migrate(db: sqlite3.Connection, version: int) -> None:
+    """Apply :data:`MIGRATIONS` after ``version``, each step in one transaction with its version number."""
+    for target in range(version + 1, SCHEMA_VERSION + 1):
+        try:
+            db.executescript(f"BEGIN; {MIGRATIONS[target]} PRAGMA user_version = {target}; COMMIT;")
+        except sqlite3.Error:
+            db.rollback()
+            raise
 
 
 def _version_message(path: Path, version: int, tables: set[str]) -> str:
@@ -420,10 +574,7 @@ def _version_message(path: Path, version: int, tables: set[str]) -> str:
         )
     if version == 0:
         return f"{path}: not an impactbench results store (no schema version; tables: {', '.join(sorted(tables))})"
-    return (
-        f"{path}: results store of schema version {version}, which this impactbench ({SCHEMA_VERSION}) "
-        "cannot migrate; write a new store"
-    )
+    return f"{path}: schema version {version} but the tables of a store are missing ({', '.join(sorted(tables))})"
 
 
 def _run_record(row: dict[str, Any]) -> RunRecord:
@@ -449,3 +600,22 @@ def _replay_record(row: dict[str, Any]) -> ReplayRecord:
     metrics = {name: row.pop(name) for name in list(row) if name not in _FIXED_COLUMNS}
     row["params"] = json.loads(row["params"])
     return ReplayRecord(**row, metrics=metrics)
+
+
+def _probe_row(record: ProbeRecord) -> tuple[Any, ...]:
+    values = []
+    for name in _PROBE_COLUMNS:
+        value = getattr(record, name)
+        if name in ("angles", "per_angle"):
+            value = canonical_json([_number(v) for v in value])
+        elif name in ("spread", "truth_spread", "time_per_impact_s"):
+            value = _number(value)
+        values.append(value)
+    return tuple(values)
+
+
+def _probe_record(row: dict[str, Any]) -> ProbeRecord:
+    row.pop("id")
+    row["angles"] = tuple(json.loads(row["angles"]))
+    row["per_angle"] = tuple(math.nan if v is None else v for v in json.loads(row["per_angle"]))
+    return ProbeRecord(**row)
