@@ -94,7 +94,7 @@ def test_ctrl_c_leaves_a_consistent_store(tmp_path: Path) -> None:
     ("flags", "message"),
     [
         (["--engines", "pymunk,havok"], "unknown engine 'havok'; known: "),
-        (["--families", "rod-ground,cannon"], "unknown family 'cannon'; known: box-ground"),
+        (["--families", "rod-ground,cannon"], "unknown family 'cannon'; known: box-3d, box-ground"),
         (["--tags", "stiky"], "unknown tag 'stiky'; known: "),
         (["--presets", "fastest"], "unknown preset 'fastest'; known: accurate"),
         (["--settings", '{"pymunk": {"dt": -1}}'], "dt must be positive"),

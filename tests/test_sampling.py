@@ -12,19 +12,22 @@ from impactbench.routh import impact_constants
 from impactbench.sampling import Parameter, family_from_dict, sample_family
 from impactbench.scene import analytic, contact
 
-FAMILIES = default_registry().families()
+EVERY = default_registry().families()
+FAMILIES = {name: f for name, f in EVERY.items() if f.dimension == 2}
+"""The planar families (the 3-D ones: tests/test_sampling3d.py)."""
 
 
 def test_the_five_families_are_declared_as_data() -> None:
     assert set(FAMILIES) == {"rod-ground", "disk-ground", "box-ground", "disk-disk", "hard"}
+    assert set(EVERY) - set(FAMILIES) == {"sphere-3d", "capsule-3d", "box-3d"}
     for family in FAMILIES.values():
         assert family.regimes and family.regions
         assert default_registry().fixtures(family.name), f"{family.name} lost its named scenes"
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", sorted(EVERY))
 def test_samples_are_a_function_of_family_seed_and_n(name: str) -> None:
-    family = FAMILIES[name]
+    family = EVERY[name]
     first = sample_family(family, seed=7, n=12)
     again = sample_family(family, seed=7, n=12)
     other = sample_family(family, seed=8, n=12)
@@ -41,9 +44,9 @@ def test_a_region_keeps_its_first_points_when_n_grows() -> None:
     assert large[: len(small)] == small
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", sorted(EVERY))
 def test_parameters_stay_in_their_declared_ranges(name: str) -> None:
-    family = FAMILIES[name]
+    family = EVERY[name]
     regions = {r.name: r for r in family.regions}
     for sample in sample_family(family, seed=1, n=40):
         for parameter in regions[sample.region].parameters:

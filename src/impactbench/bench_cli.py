@@ -94,7 +94,7 @@ def _run_summary(out: Path) -> dict[str, Any]:
     from .bench import coverage
     from .store import STORE_NAME, Store
 
-    with Store.open(out / STORE_NAME, create=False) as store:
+    with Store.open(out / STORE_NAME, create=False, readonly=True) as store:
         run_id = store.latest_run_id()
         records = store.replays(run_id) if run_id is not None else []
     scenes = {(r.family, r.sample, r.scene_hash): r for r in records}
@@ -111,7 +111,7 @@ def _run_summary(out: Path) -> dict[str, Any]:
 def _records(store_arg: str, run: str) -> list[Any]:
     from .store import Store
 
-    with Store.open(store_arg, create=False) as store:
+    with Store.open(store_arg, create=False, readonly=True) as store:
         if run == "all":
             return list(store.replays())
         run_id = store.latest_run_id() if run == "latest" else int(run)
@@ -127,17 +127,18 @@ def _pareto(args: argparse.Namespace) -> int:
     records = _records(args.store, args.run_id)
     if args.regime is not None and args.regime not in REGIMES:
         raise ValueError(f"regime must be one of {', '.join(REGIMES)}; got {args.regime!r}")
-    engines = sorted({r.engine for r in records})
+    engines = sorted({r.engine for r in records if r.dimension == args.dimension})
     if args.engine is not None and args.engine not in engines:
         raise ValueError(f"no replays of engine {args.engine!r}; engines: {', '.join(engines)}")
     table = {
         key: pts
-        for key, pts in fronts(records, metric=args.metric).items()
+        for key, pts in fronts(records, metric=args.metric, dimension=args.dimension).items()
         if args.engine in (None, key[0]) and args.regime in (None, key[1])
     }
     if args.json:
         document = {
             "metric": args.metric,
+            "dimension": args.dimension,
             "fronts": [
                 {"engine": e, "regime": r, "points": [p.to_dict() for p in pts]} for (e, r), pts in table.items()
             ],
@@ -152,7 +153,12 @@ def _advise(args: argparse.Namespace) -> int:
     from .pareto import advise
 
     advice = advise(
-        _records(args.store, args.run_id), engine=args.engine, regime=args.regime, error=args.error, metric=args.metric
+        _records(args.store, args.run_id),
+        engine=args.engine,
+        regime=args.regime,
+        error=args.error,
+        metric=args.metric,
+        dimension=args.dimension,
     )
     if args.json:
         print_json(advice.to_dict())
@@ -182,7 +188,7 @@ def _export(args: argparse.Namespace) -> int:
     from .export import export
     from .store import Store
 
-    with Store.open(args.store, create=False) as store:
+    with Store.open(args.store, create=False, readonly=True) as store:
         text = export(store, args.format)
     if args.out:
         Path(args.out).write_text(text)
@@ -238,12 +244,14 @@ def _add_analysis(sub: Any) -> None:
         "help": "error against Routh-Poisson or newton-lcp",
     }
     run = {"dest": "run_id", "default": "latest", "help": "run id, latest (default) or all"}
+    dimension = {"type": int, "choices": (2, 3), "default": 2, "help": "planar (2, default) or 3-D (3) scenes"}
     pareto = sub.add_parser("pareto", help="per engine x regime, the front of time per impact against p90 error")
     pareto.add_argument("store", metavar="STORE", help="a results store (DIR or DIR/results.sqlite)")
     pareto.add_argument("--engine", help="only this engine (default: every engine in the store)")
     pareto.add_argument("--regime", help="only this Routh regime: sliding, sticking or reversal (default: all)")
     pareto.add_argument("--metric", **metric)
     pareto.add_argument("--run", **run)
+    pareto.add_argument("--dimension", **dimension)
     add_json_flag(pareto, "print the fronts as one JSON object")
     pareto.set_defaults(run=_pareto)
 
@@ -254,6 +262,7 @@ def _add_analysis(sub: Any) -> None:
     advise.add_argument("--error", type=float, required=True, help="p90 velocity error over C0 to reach, e.g. 0.01")
     advise.add_argument("--metric", **metric)
     advise.add_argument("--run", **run)
+    advise.add_argument("--dimension", **dimension)
     add_json_flag(advise, 'print {"engine", "regime", "metric", "error_p90", "time_per_impact_s", "settings"}')
     advise.set_defaults(run=_advise)
 

@@ -1,8 +1,9 @@
 """``impactbench export STORE --format csv|json``: the store as one file.
 
 JSON: pytest-benchmark's envelope of the export itself (``machine_info``,
-``commit_info``, ``datetime``, ``version``), the schema version, every run
-and every replay. CSV: one line per replay, each carrying its run's context
+``commit_info``, ``datetime``, ``version``), the schema version, every run,
+every replay (planar and 3-D, told apart by ``dimension``) and every
+rotation-probe row. CSV: one line per replay, each carrying its run's context
 (``run_started_utc``, ``run_commit``, ``run_machine``, ``run_impactbench_version``,
 ``run_engine_versions``, ``run_calibration_s``) beside the store's columns.
 """
@@ -54,6 +55,7 @@ def export(store: Store, fmt: str) -> str:
             "schema_version": SCHEMA_VERSION,
             "runs": [_run_dict(run) for run in runs.values()],
             "replays": rows,
+            "probes": [p.to_dict() for p in store.probes()],
         }
         return json.dumps(document, indent=1) + "\n"
     buffer = io.StringIO()

@@ -48,6 +48,8 @@ __all__ = [
     "measured_scatter",
     "pareto",
     "pareto_front",
+    "probe_angles",
+    "probe_spreads",
 ]
 
 FLOOR = 1e-16
@@ -320,6 +322,60 @@ def failure_bars(counts: Mapping[str, Mapping[str, int]]) -> Figure:
     ax.legend(fontsize=9, loc="lower right")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+# -- the rotation probe -----------------------------------------------------------
+
+
+def probe_spreads(spreads: Mapping[str, Mapping[str, float]], *, floor: float) -> Figure:
+    """The probe's spread per engine:preset (rows) and scene (bars), log scale:
+    ``spreads[label][scene]``; values below ``floor`` (the exact solver's rounding) drawn at it."""
+    labels = list(spreads)
+    scenes = sorted({scene for per in spreads.values() for scene in per})
+    fig = _new(9.0, 0.32 * max(len(labels), 1) * max(len(scenes), 1) ** 0.5 + 1.8)
+    ax = fig.subplots()
+    height = 0.8 / max(len(scenes), 1)
+    hatches = ("", "//", "..", "xx", "\\\\")
+    for k, scene in enumerate(scenes):
+        values = [max(spreads[label].get(scene, math.nan), floor) for label in labels]
+        rows = np.arange(len(labels)) + (k - (len(scenes) - 1) / 2) * height
+        colours = [engine_colour(label.split(":")[0]) for label in labels]
+        ax.barh(rows, values, height=height, color=colours, hatch=hatches[k % len(hatches)], edgecolor="white", label=scene)
+    ax.set_yticks(np.arange(len(labels)), labels, fontsize=9)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlim(left=floor / 2)
+    ax.axvline(floor, color="#888888", lw=0.8, ls=":")
+    ax.set_xlabel("spread: largest deviation of the answers turned back, over C0", fontsize=10)
+    ax.grid(axis="x", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right", title="scene (hatch)", title_fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def probe_angles(curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]], *, floor: float) -> Figure:
+    """Per scene (a panel), each engine:preset's deviation against the turn angle (degrees):
+    ``curves[scene][label] = (angles, deviations)``; log scale, values below ``floor`` drawn at it."""
+    scenes = sorted(curves)
+    fig = _new(11.0, 3.8)
+    fig.set_layout_engine("constrained")
+    axes = fig.subplots(1, max(len(scenes), 1), squeeze=False)[0]
+    styles = itertools.cycle(("-", "--", ":", "-."))
+    style_of: dict[str, str] = {}
+    for ax, scene in zip(axes, scenes):
+        for label, (angles, values) in sorted(curves[scene].items()):
+            style = style_of.setdefault(label, next(styles))
+            ax.plot(angles, np.maximum(np.asarray(values, dtype=np.float64), floor), style, marker="o", ms=3,
+                    color=engine_colour(label.split(":")[0]), label=label)
+        ax.set_yscale("log")
+        ax.set_title(scene, fontsize=10)
+        ax.set_xlabel("turn about the normal, degrees", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("deviation from 0 degrees, over C0", fontsize=9)
+    handles, names = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, names, fontsize=7, loc="outside right center")
     return fig
 
 

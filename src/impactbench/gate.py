@@ -19,7 +19,9 @@ differently, shows up as a regression of the same replay. The gate finds
   baseline replay missing from the current run.
 
 Changed engine versions, fixed failures and replays found in the current
-run only are reported, not failed. Tolerances come from a TOML file (``--tolerances``;
+run only are reported, not failed. 3-D replays are grouped apart from planar
+ones (regimes ``3d-sliding``, ``3d-sticking``, ``3d-reversal``); a baseline
+store of an older schema is read through a migrated copy in memory. Tolerances come from a TOML file (``--tolerances``;
 defaults in :data:`DEFAULT_TOLERANCES`, documented in ``docs/ci.md``).
 Exit status: 0 clean, 1 regression, 2 bad usage.
 """
@@ -182,7 +184,7 @@ def open_run(spec: str) -> RunData:
     head, sep, tail = spec.rpartition(":")
     if sep and tail.isdigit() and head:
         path, run_id = head, int(tail)
-    with Store.open(path, create=False) as store:
+    with Store.open(path, create=False, readonly=True) as store:
         if run_id is None:
             run_id = store.latest_run_id()
             if run_id is None:
@@ -240,6 +242,12 @@ class GateResult:
         return 1 if self.regressions else 0
 
 
+def _regime(record: ReplayRecord) -> str:
+    """The regime a finding is grouped under: ``sliding`` .. for planar rows, ``3d-sliding`` .. for 3-D ones
+    (planar and 3-D replays are never pooled in an aggregate)."""
+    return record.regime if record.dimension == 2 else f"3d-{record.regime}"
+
+
 def match_key(record: ReplayRecord) -> tuple[str, str, str]:
     """Scene hash, engine and the preset name (or the settings, for custom and sweep settings)."""
     named = record.preset not in ("custom", "sweep")
@@ -280,7 +288,7 @@ def gate(
         findings += _metric_findings(ok_pairs, column, tolerances)
     groups: dict[tuple[str, str], list[tuple[ReplayRecord, ReplayRecord]]] = {}
     for b, c in pairs:
-        groups.setdefault((b.engine, b.regime), []).append((b, c))
+        groups.setdefault((b.engine, _regime(b)), []).append((b, c))
     for (engine, regime), group in sorted(groups.items()):
         checked.add((engine, regime, FAILURES))
         checked.update((engine, regime, column) for column in tolerances.columns())
@@ -318,7 +326,7 @@ def _unmatched(base: Mapping[Any, ReplayRecord], cur: Mapping[Any, ReplayRecord]
     ):
         counts: dict[tuple[str, str], int] = {}
         for key in only:
-            group = (source[key].engine, source[key].regime)
+            group = (source[key].engine, _regime(source[key]))
             counts[group] = counts.get(group, 0) + 1
         for (engine, regime), n in sorted(counts.items()):
             before, after = ("present", "missing") if kind == "regression" else ("absent", "new")
@@ -337,7 +345,7 @@ def _status_findings(pairs: Sequence[tuple[ReplayRecord, ReplayRecord]]) -> list
                 Finding(
                     "regression",
                     c.engine,
-                    c.regime,
+                    _regime(c),
                     FAILURES,
                     c.scene_name,
                     "ok",
@@ -347,7 +355,7 @@ def _status_findings(pairs: Sequence[tuple[ReplayRecord, ReplayRecord]]) -> list
             )
         else:
             kind = "fixed" if c.status == "ok" else "failure category changed"
-            findings.append(Finding("note", c.engine, c.regime, FAILURES, c.scene_name, b.status, c.status, kind))
+            findings.append(Finding("note", c.engine, _regime(c), FAILURES, c.scene_name, b.status, c.status, kind))
     return findings
 
 
@@ -363,17 +371,17 @@ def _metric_findings(
             if before is not None:
                 findings.append(
                     Finding(
-                        "note", c.engine, c.regime, column, c.scene_name, _fmt(before), "null", "no longer measured"
+                        "note", c.engine, _regime(c), column, c.scene_name, _fmt(before), "null", "no longer measured"
                     )
                 )
             continue
-        groups.setdefault((c.engine, c.regime), []).append((before, after))
+        groups.setdefault((c.engine, _regime(c)), []).append((before, after))
         if not tol.allows(before, after, higher_is_better=higher):
             findings.append(
                 Finding(
                     "regression",
                     c.engine,
-                    c.regime,
+                    _regime(c),
                     column,
                     c.scene_name,
                     _fmt(before),

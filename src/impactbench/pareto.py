@@ -7,6 +7,11 @@ velocity error over C0 (``physics_velocity`` against Routh-Poisson, or
 infinite error, so settings that fail in more than a tenth of a regime's
 impacts have an infinite p90 and never qualify. The front keeps the points
 that no other point beats on both time and error.
+
+Planar and 3-D replays are never pooled: every function takes ``dimension``
+(2, the default, or 3) and reads only the rows of that dimension (a 3-D
+row's ``physics_velocity`` is against the spatial solver; it has no
+``model_velocity``).
 """
 
 from __future__ import annotations
@@ -74,11 +79,15 @@ def _check(metric: str) -> str:
     return METRIC_COLUMNS[metric]
 
 
-def points(records: Iterable[ReplayRecord], *, metric: str = "physics") -> list[Point]:
-    """Every (engine, regime, settings) point of ``records``."""
+def points(records: Iterable[ReplayRecord], *, metric: str = "physics", dimension: int = 2) -> list[Point]:
+    """Every (engine, regime, settings) point of the ``records`` of ``dimension``."""
     column = _check(metric)
+    if dimension not in (2, 3):
+        raise ValueError(f"dimension must be 2 or 3; got {dimension!r}")
     groups: dict[tuple[str, str, str], list[ReplayRecord]] = defaultdict(list)
     for record in records:
+        if record.dimension != dimension:
+            continue
         groups[(record.engine, record.regime, record.settings)].append(record)
     out = []
     for (engine, regime, settings), rows in groups.items():
@@ -117,10 +126,12 @@ def front(candidates: Sequence[Point]) -> list[Point]:
     return front_points
 
 
-def fronts(records: Iterable[ReplayRecord], *, metric: str = "physics") -> dict[tuple[str, str], list[Point]]:
-    """Per (engine, regime), the front of every settings tried."""
+def fronts(
+    records: Iterable[ReplayRecord], *, metric: str = "physics", dimension: int = 2
+) -> dict[tuple[str, str], list[Point]]:
+    """Per (engine, regime), the front of every settings tried on scenes of ``dimension``."""
     grouped: dict[tuple[str, str], list[Point]] = defaultdict(list)
-    for point in points(records, metric=metric):
+    for point in points(records, metric=metric, dimension=dimension):
         grouped[(point.engine, point.regime)].append(point)
     return {key: front(grouped[key]) for key in sorted(grouped)}
 
@@ -160,9 +171,15 @@ class Advice:
 
 
 def advise(
-    records: Iterable[ReplayRecord], *, engine: str, regime: str, error: float, metric: str = "physics"
+    records: Iterable[ReplayRecord],
+    *,
+    engine: str,
+    regime: str,
+    error: float,
+    metric: str = "physics",
+    dimension: int = 2,
 ) -> Advice:
-    """The cheapest settings of ``engine`` whose p90 error in ``regime`` is <= ``error``.
+    """The cheapest settings of ``engine`` whose p90 error in ``regime`` (scenes of ``dimension``) is <= ``error``.
 
     ValueError for an unknown regime or metric, or an engine without replays.
     """
@@ -170,10 +187,13 @@ def advise(
         raise ValueError(f"regime must be one of {', '.join(REGIMES)}; got {regime!r}")
     if not error > 0:
         raise ValueError(f"--error must be positive, got {error}")
-    every = points(records, metric=metric)
+    every = points(records, metric=metric, dimension=dimension)
     engines = sorted({p.engine for p in every})
     if engine not in engines:
-        raise ValueError(f"no replays of engine {engine!r} in the store; engines: {', '.join(engines) or 'none'}")
+        where = "" if dimension == 2 else " on 3-D scenes"
+        raise ValueError(
+            f"no replays of engine {engine!r}{where} in the store; engines: {', '.join(engines) or 'none'}"
+        )
     mine = [p for p in every if p.engine == engine and p.regime == regime]
     on_front = front(mine)
     qualifying = [p for p in on_front if p.error_p90 <= error]

@@ -13,7 +13,10 @@ store (or a chosen one), with the history of every run before it:
 - the worst cases, replayed again from the stored scene and settings so the
   engine's own impulse path can be drawn over the analytic diagram;
 - the laws and the engines against measured impacts, when given a score;
-- failures by category and engine; history across runs; the per-scene table.
+- failures by category and engine; history across runs; the per-scene table;
+- three dimensions: the 3-D families' coverage, summary, speed against error
+  and heat maps, and the rotation probe (spread per engine and preset, and
+  the deviation per angle).
 
 The error shown is the store column ``physics_velocity`` unless told
 otherwise (velocity error over the approach speed C0, against Routh-Poisson).
@@ -33,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import figures
-from .store import FAILURE_CATEGORIES, ReplayRecord, RunRecord, Store
+from .store import FAILURE_CATEGORIES, ProbeRecord, ReplayRecord, RunRecord, Store
 
 if TYPE_CHECKING:
     from .measured import ModelScore, Score
@@ -205,7 +208,7 @@ def _summary(summaries: Sequence[GroupSummary], metric: str) -> str:
     )
 
 
-def _pareto(records: Sequence[ReplayRecord], metric: str) -> str:
+def _pareto(records: Sequence[ReplayRecord], metric: str, section: str = "pareto") -> str:
     points: dict[str, list[figures.ParetoPoint]] = {}
     groups: dict[tuple[str, str, str], list[ReplayRecord]] = {}
     for record in records:
@@ -233,6 +236,8 @@ def _pareto(records: Sequence[ReplayRecord], metric: str) -> str:
         f"impact, its p90 <code>{_e(metric)}</code>); the line joins the settings no other settings of the same "
         "engine beats in both. Named presets are outlined; small dots are rungs of the engine's settings ladder."
     )
+    if section != "pareto":
+        return f"<h3 id='{section}'>Speed against error</h3>{_figure(fig, caption, alt=section)}"
     return f"<section id='pareto'><h2>Speed against error</h2>{_figure(fig, caption, alt='Pareto')}</section>"
 
 
@@ -443,7 +448,7 @@ def _history(store: Store, runs: Sequence[RunRecord], metric: str) -> str:
     times: dict[str, dict[str, list[figures.HistoryPoint]]] = {}
     for run in runs:
         assert run.id is not None
-        records = [r for r in store.replays(run.id) if r.preset == "default"]
+        records = [r for r in store.replays(run.id) if r.preset == "default" and r.dimension == 2]
         for s in summarise(records, metric):
             if s.regime not in figures.REGIMES:
                 continue
@@ -535,6 +540,107 @@ def _sort_key(value: object) -> str:
     if isinstance(value, int | float) and not isinstance(value, bool):
         return f"{value:.17g}" if math.isfinite(value) else ""
     return html.escape(str(value or ""), quote=True)
+
+
+# -- three dimensions -------------------------------------------------------------
+
+_PROBE_FLOOR = 1e-13
+"""Probe spreads below this are rounding (the exact solver's own spread is below it)."""
+
+
+def _spatial(store: Store, run: RunRecord, records: Sequence[ReplayRecord], metric: str) -> str:
+    """The 3-D families and the rotation probe, or a note that the run has neither."""
+    assert run.id is not None
+    probes = store.probes(run.id)
+    if not records and not probes:
+        return (
+            "<section id='spatial'><h2>Three dimensions</h2><p>This run has no 3-D family: "
+            "<code>impactbench bench --families sphere-3d,capsule-3d,box-3d</code>.</p></section>"
+        )
+    from .bench3d import coverage3d
+
+    scenes = {(r.family, r.sample, r.scene_hash): r for r in records}
+    unsolved = [{"family": str(n).split("/")[0], "regime": "unsolved", "tier": 3} for n in run.options.get("unsolved", ())]
+    table = coverage3d([*scenes.values(), *(_Row(**u) for u in unsolved)])
+    columns = ("samples", "sliding", "sticking", "reversal", "unsolved", "tier 1", "tier 2", "tier 3")
+    coverage = _table(("family", *columns), [(_e(f), *(str(c.get(k, 0)) for k in columns)) for f, c in table.items()])
+    skipped = dict(run.options.get("planar_only", {}))
+    note = (
+        "<p class='note'>3-D scenes (z up, the ground z &le; 0) scored against the spatial solver (Keller's "
+        "method, Poisson's law): <code>physics_velocity</code> is the largest cg-velocity or spin-as-speed "
+        "error of a free body over C0 (docs/store.md). Tier 1 is the closed form, tier 2 the planar reduction, "
+        "tier 3 the integration; <i>unsolved</i> samples (the integrator gave up) are counted, not replayed."
+        + (f" Not replayed on 3-D families (planar engines): {_e(', '.join(sorted(skipped)))}." if skipped else "")
+        + "</p>"
+    )
+    parts = [
+        f"<section id='spatial'><h2>Three dimensions</h2>{note}{coverage}",
+        _summary(summarise(records, metric), metric).replace("id='summary'", "id='spatial-summary'", 1)
+        .replace("<h2>Summary</h2>", "<h3>Summary</h3>", 1) if records else "",
+        _pareto(records, metric, section="spatial-pareto"),
+        _heat_maps(records, metric),
+        _probe_section(probes),
+        "</section>",
+    ]
+    return "".join(parts)
+
+
+@dataclass(frozen=True, slots=True)
+class _Row:
+    family: str
+    regime: str
+    tier: int
+
+
+def _probe_section(probes: Sequence[ProbeRecord]) -> str:
+    if not probes:
+        return "<h3 id='probe'>Rotation probe</h3><p>No probe in this run.</p>"
+    spreads: dict[str, dict[str, float]] = {}
+    curves: dict[str, dict[str, tuple[Sequence[float], Sequence[float]]]] = {}
+    for p in probes:
+        label = f"{p.engine}:{p.preset}"
+        if p.spread is not None:
+            spreads.setdefault(label, {})[p.scene_name] = p.spread
+            curves.setdefault(p.scene_name, {})[label] = (p.angles, p.per_angle)
+    rows = [
+        (
+            f'<span class="sw" style="background:{figures.engine_colour(p.engine)}"></span>{_e(p.engine)}',
+            _e(p.preset),
+            _e(p.scene_name),
+            _e(p.regime),
+            _spread(p.spread) if p.status == "ok" else f"<b>{_e(p.status)}</b>",
+            _num(p.truth_spread),
+            _num(None if p.time_per_impact_s is None else p.time_per_impact_s * 1e3),
+        )
+        for p in sorted(probes, key=lambda p: (p.engine, p.preset, p.scene_name))
+    ]
+    table = _table(("engine", "preset", "scene", "regime", "spread", "exact solver", "ms / impact"), rows, css="probe")
+    figs = ""
+    if spreads:
+        figs = _figure(
+            figures.probe_spreads(spreads, floor=_PROBE_FLOOR),
+            f"The probe's spread per engine and preset, one bar per scene (values below {_PROBE_FLOOR:g} are "
+            "rounding and drawn at the dotted line).",
+            alt="probe spreads",
+        ) + _figure(
+            figures.probe_angles(curves, floor=_PROBE_FLOOR),
+            "Per scene, each engine and preset's deviation from its answer at 0 degrees against the turn angle.",
+            alt="probe per angle",
+        )
+    note = (
+        "<p class='note'>Each scene is turned about its contact normal through "
+        f"{_e(', '.join(f'{a:g}' for a in probes[0].angles))} degrees; the exact answer only turns with it. "
+        "An engine's answers are turned back and compared with its answer at the first angle (velocity error "
+        "over C0); the spread, the largest deviation, measures the anisotropy of its friction cone: a "
+        "pyramidal or boxed cone depends on the direction of slip, an elliptic one does not.</p>"
+    )
+    return f"<h3 id='probe'>Rotation probe</h3>{note}{figs}{table}"
+
+
+def _spread(value: float | None) -> str:
+    if value is None:
+        return "&ndash;"
+    return f"&lt; {_PROBE_FLOOR:g}" if value < _PROBE_FLOOR else f"{value:.3g}"
 
 
 # -- measured impacts -------------------------------------------------------------------
@@ -673,13 +779,14 @@ def write_report(
     store or an unknown run. Returns the page's path.
     """
     out = Path(out)
-    with Store.open(store_path, create=False) as store:
+    with Store.open(store_path, create=False, readonly=True) as store:
         runs = store.runs()
         if not runs:
             raise ValueError(f"{store.path}: the store holds no run")
         run = store.run(run_id) if run_id is not None else runs[-1]
         assert run.id is not None
-        records = store.replays(run.id)
+        every = store.replays(run.id)
+        records = [r for r in every if r.dimension == 2]
         cases = _worst_cases(records, metric, cases_per_group)
         body = [
             _header(run, store, len(runs)),
@@ -693,10 +800,11 @@ def write_report(
             "</section>",
             "<section id='cases'><h2>The worst cases</h2><p class='note'>The worst replay of each engine and "
             "regime.</p>" + "".join(_case_html(store, c, metric) for c in cases) + "</section>",
+            _spatial(store, run, [r for r in every if r.dimension == 3], metric),
             _measured(measured),
-            _failures(records),
+            _failures(every),
             _history(store, runs[: runs.index(run) + 1], metric),
-            _scene_table(records, metric, {c.anchor for c in cases}),
+            _scene_table(every, metric, {c.anchor for c in cases}),
         ]
     out.mkdir(parents=True, exist_ok=True)
     page = (
@@ -716,6 +824,7 @@ def _nav() -> str:
         ("pareto", "Speed vs error"),
         ("where", "Where engines fail"),
         ("cases", "Worst cases"),
+        ("spatial", "Three dimensions"),
         ("measured", "Measured impacts"),
         ("failures", "Failures"),
         ("history", "History"),
