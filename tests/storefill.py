@@ -171,3 +171,22 @@ def fill(
     store.add_replays(records)
     store.finish_run(run_id, "completed")
     return run_id
+
+
+class _InProcess:
+    """Runs benchmark jobs here, one by one (the runner's executors, without processes)."""
+
+    def run(self, jobs: Sequence[object], on_result: Callable[[object], None]) -> None:
+        from impactbench.runner import run_job
+
+        for job in jobs:
+            on_result(run_job(job))  # type: ignore[arg-type]
+
+
+def add_3d(store: Store, *, families: Sequence[str] = ("sphere-3d", "capsule-3d"), n: int = 2) -> int:
+    """Add real MuJoCo replays of ``n`` samples of 3-D ``families`` (presets default, default-elliptic,
+    a short sweep) and their rotation probes to the store's latest run, through the benchmark itself."""
+    from impactbench.bench import Selection, execute
+
+    selection = Selection(engines=("mujoco",), families=tuple(families), presets=("default",), sweep="short", n=n)
+    return execute(store, selection, _InProcess(), command="storefill 3-D", resume=True)

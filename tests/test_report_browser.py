@@ -1,5 +1,6 @@
 """The dashboard in headless Chromium: it renders (the screenshot is not blank), logs nothing
-to the console, and its table filters and sorts.
+to the console, its table filters and sorts, and its section on three dimensions (the 3-D
+families and the rotation probe) is there with its figures decoded.
 
 Needs Debian's ``chromium`` package (``make test`` installs it when run as root with apt-get)
 or ``IMPACTBENCH_CHROMIUM`` naming a Chromium or Chrome binary; skipped, saying so, without one.
@@ -18,7 +19,7 @@ import pytest
 
 from impactbench.store import Store
 
-from .storefill import fill, rod_family
+from .storefill import add_3d, fill, rod_family
 
 
 def _chromium() -> str | None:
@@ -73,12 +74,14 @@ def test_console_check_catches_a_script_error(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def dashboard(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The dashboard of one run of real pymunk and MuJoCo replays of a small rod family."""
+    """The dashboard of one run of real pymunk and MuJoCo replays of a small rod family, with
+    MuJoCo's replays of two 3-D families and their rotation probes."""
     from impactbench.report import write_report
 
     out = tmp_path_factory.mktemp("browser")
     with Store.open(out / "results.sqlite") as store:
         fill(store, rod_family(3, 2), engines=("pymunk", "mujoco"), presets=("default", "accurate"))
+        add_3d(store)
     return write_report(out / "results.sqlite", out)
 
 
@@ -110,3 +113,37 @@ def test_table_filters_and_sorts_in_the_browser(dashboard: Path, tmp_path: Path)
     assert all('<td data-v="mujoco">' in cells for cells in shown)
     errors = [float(re.findall(r"<td data-v=\"([^\"]*)\"", cells)[7] or "inf") for cells in shown]
     assert errors == sorted(errors)
+
+
+_DECODED = """
+<script>
+window.addEventListener('load', function () {
+  var section = document.getElementById('spatial');
+  var images = section.querySelectorAll('img');
+  var decoded = Array.prototype.filter.call(images, function (i) { return i.complete && i.naturalWidth > 100; });
+  var probe = section.querySelector('table.probe');
+  document.body.setAttribute('data-spatial', images.length + ' ' + decoded.length + ' ' +
+    (probe ? probe.tBodies[0].rows.length : -1));
+});
+</script>
+"""
+
+
+def test_the_3d_section_and_its_figures_render_in_the_browser(dashboard: Path, tmp_path: Path) -> None:
+    """Every figure of the section decodes (an SVG that fails to parse has no natural width), the
+    probe table has one row per stored probe, and a filter on a 3-D family keeps only its rows."""
+    with Store.open(dashboard.parent / "results.sqlite", readonly=True) as store:
+        probes = len(store.probes())
+    page = tmp_path / "index.html"
+    page.write_text(dashboard.read_text().replace("</body>", _DECODED + "</body>"))
+    result = _chromium_run(page.as_uri() + "#filter=capsule-3d", tmp_path / "profile", "--dump-dom")
+    assert _console(result.stderr) == []
+    counts = re.search(r'data-spatial="(\d+) (\d+) (-?\d+)"', result.stdout)
+    assert counts, result.stdout[:500]
+    images, decoded, rows = map(int, counts.groups())
+    assert images >= 3 and decoded == images and rows == probes
+    body = result.stdout[result.stdout.index('id="replays"') :]
+    found = re.findall(r"<tr( style=\"display: none;\")?>(.*?)</tr>", body.split("<tbody>")[1].split("</tbody>")[0])
+    shown = [cells for hidden, cells in found if not hidden]
+    assert shown and len(shown) < len(found)
+    assert all('<td data-v="capsule-3d">' in cells for cells in shown)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sqlite3
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +14,7 @@ from impactbench.store import (
     SCHEMA_VERSION,
     STATUSES,
     STORE_NAME,
+    ProbeRecord,
     ReplayRecord,
     RunRecord,
     Store,
@@ -190,3 +192,102 @@ def test_statuses_are_the_engines_categories():
     from impactbench.engines import FAILURE_CATEGORIES
 
     assert STATUSES == ("ok", *FAILURE_CATEGORIES)
+
+
+# -- schema version 2: 3-D rows, probes, and the migration of version-1 stores ----------
+
+BASELINE_V1 = Path(__file__).resolve().parents[1] / "benchmarks" / "baseline" / "results.sqlite"
+"""A real store of schema version 1 (written by `bash benchmarks/baseline/gate.sh --refresh` before 3-D rows)."""
+
+
+def _layout(db: sqlite3.Connection) -> dict[str, list[tuple[object, ...]]]:
+    """Every table's columns (name, type, not null, default; sorted: rows are read by column name,
+    and a metric column added on open comes before or after the migration's) and the index names."""
+    tables = [r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+    layout = {t: sorted(tuple(row[1:5]) for row in db.execute(f"PRAGMA table_info({t})")) for t in tables}
+    layout["indexes"] = [r[:1] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'index' ORDER BY name")]
+    return layout
+
+
+def test_the_baseline_is_a_version_1_store() -> None:
+    db = sqlite3.connect(BASELINE_V1)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == 1
+    assert "probes" not in {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    db.close()
+
+
+def test_a_version_1_store_read_only_is_migrated_in_memory_and_left_as_it_is(tmp_path: Path) -> None:
+    path = tmp_path / "old.sqlite"
+    path.write_bytes(BASELINE_V1.read_bytes())
+    with Store.open(path, readonly=True) as store:
+        rows = store.replays()
+        assert rows and {r.dimension for r in rows} == {2} and {r.tier for r in rows} == {None}
+        assert store.probes() == ()
+    assert path.read_bytes() == BASELINE_V1.read_bytes()
+
+
+def test_a_version_1_store_opened_to_write_is_migrated_in_place_to_the_new_layout(tmp_path: Path) -> None:
+    path = tmp_path / "old.sqlite"
+    path.write_bytes(BASELINE_V1.read_bytes())
+    with Store.open(path, readonly=True) as store:
+        before = store.replays()
+    with Store.open(path) as store:
+        assert store.replays() == before
+        store.begin_run(_run())
+    Store.open(tmp_path / "new.sqlite").close()
+    old, new = sqlite3.connect(path), sqlite3.connect(tmp_path / "new.sqlite")
+    assert old.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 2
+    assert _layout(old) == _layout(new)
+    old.close()
+    new.close()
+
+
+def test_a_failed_migration_leaves_the_store_at_its_version(tmp_path: Path) -> None:
+    path = tmp_path / "old.sqlite"
+    path.write_bytes(BASELINE_V1.read_bytes())
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE probes (x REAL)")  # the migration's CREATE TABLE then fails
+    db.commit()
+    db.close()
+    with pytest.raises(sqlite3.OperationalError, match="probes already exists"):
+        Store.open(path)
+    db = sqlite3.connect(path)
+    assert db.execute("PRAGMA user_version").fetchone()[0] == 1
+    assert "dimension" not in {row[1] for row in db.execute("PRAGMA table_info(replays)")}
+    db.close()
+
+
+def test_read_only_never_creates_a_store(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="no results store"):
+        Store.open(tmp_path / "none.sqlite", readonly=True)
+
+
+def test_probe_rows_round_trip(tmp_path: Path) -> None:
+    scene = scenario("rod-drop-40deg")
+    with Store.open(tmp_path) as store:
+        run_id = store.begin_run(_run())
+        store.add_scenes([scene])
+        probe = ProbeRecord(
+            run_id=run_id,
+            family="sphere-3d",
+            scene_hash=scene_hash(scene),
+            scene_name="sphere-3d/probe-sliding",
+            regime="sliding",
+            engine="mujoco",
+            engine_version="3.3",
+            preset="default",
+            settings=canonical_json({"dt": 0.002}),
+            status="ok",
+            angles=(0.0, 15.0, 30.0, 45.0),
+            per_angle=(0.0, 0.1, math.nan, 0.3),
+            spread=0.3,
+            truth_spread=1e-16,
+            time_per_impact_s=1e-4,
+            recorded_utc=utc_now(),
+        )
+        store.add_probes([probe])
+        (back,) = store.probes(run_id)
+    assert back.key == probe.key and back.angles == probe.angles and back.spread == 0.3
+    assert back.per_angle[:2] == (0.0, 0.1) and math.isnan(back.per_angle[2])
+    with pytest.raises(ValueError, match="ProbeRecord.status"):
+        ProbeRecord(**{**probe.to_dict(), "status": "fine"})
