@@ -174,8 +174,23 @@ def test_the_commands_read_a_store_with_3d_rows(store_3d: Path, capsys: pytest.C
     assert document["dimension"] == 3 and document["fronts"]
     assert main(["pareto", str(store_3d), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["fronts"] == []
-    assert main(["advise", str(store_3d), "--dimension", "3", "--engine", "mujoco", "--regime", "sliding",
-                 "--error", "1e-30"]) == 1
+    assert (
+        main(
+            [
+                "advise",
+                str(store_3d),
+                "--dimension",
+                "3",
+                "--engine",
+                "mujoco",
+                "--regime",
+                "sliding",
+                "--error",
+                "1e-30",
+            ]
+        )
+        == 1
+    )
     assert "no settings of mujoco tried reach" in capsys.readouterr().err
 
 

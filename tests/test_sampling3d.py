@@ -12,7 +12,7 @@ from impactbench.bench import FULL_MIN_N
 from impactbench.bench3d import coverage3d
 from impactbench.registry import default_registry
 from impactbench.sampling import family_from_dict, probe_samples, sample_family
-from impactbench.sampling3d import UNSOLVED, build_sphere, classify3d, stick_value
+from impactbench.sampling3d import BUILDERS3D, UNSOLVED, build_sphere, classify3d, stick_value
 from impactbench.spatial import solve_scene
 
 FAMILIES = {name: f for name, f in default_registry().families().items() if f.dimension == 3}
@@ -35,8 +35,16 @@ def test_the_three_families_are_3d_and_have_probe_scenes() -> None:
 def test_the_sphere_builder_sets_the_contact_velocity_and_spin_axis() -> None:
     """slip 1.2 m/s at heading 30 deg, normal speed 2 m/s; spin 10 rad/s tilted 90 deg from +z at
     spin_heading 90 deg from the slip: the axis is (cos 120, sin 120, 0) deg."""
-    p = {"slip": 1.2, "heading": math.radians(30), "normal_speed": 2.0, "spin": 10.0, "spin_tilt": math.pi / 2,
-         "spin_heading": math.pi / 2, "mu": 0.3, "e": 0.5}
+    p = {
+        "slip": 1.2,
+        "heading": math.radians(30),
+        "normal_speed": 2.0,
+        "spin": 10.0,
+        "spin_tilt": math.pi / 2,
+        "spin_heading": math.pi / 2,
+        "mu": 0.3,
+        "e": 0.5,
+    }
     scene = build_sphere("s", (), p, {})
     slip, vn = _slip_and_normal(scene)
     np.testing.assert_allclose(slip, [1.2 * math.cos(math.radians(30)), 1.2 * math.sin(math.radians(30))], atol=1e-15)
@@ -100,16 +108,10 @@ def test_yaw_only_turns_the_impact() -> None:
         if sample.region != region.name:
             continue
         unturned = {**sample.params, "yaw": 0.0}
-        scene = BUILDERS(region.builder)("x", (), unturned, region.options)
+        scene = BUILDERS3D[region.builder]("x", (), unturned, region.options)
         a, b = solve_scene(sample.scene), solve_scene(scene)
         assert (a.regime, a.solution.tier) == (b.regime, b.solution.tier)
         assert a.solution.impulse[2] == pytest.approx(b.solution.impulse[2], rel=1e-9)
-
-
-def BUILDERS(name: str):  # noqa: N802 - a lookup that reads like the table it wraps
-    from impactbench.sampling3d import BUILDERS3D
-
-    return BUILDERS3D[name]
 
 
 def test_an_unsolvable_sample_is_kept_as_unsolved(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -147,5 +149,6 @@ def test_bad_3d_family_tables_are_refused_by_name() -> None:
         family_from_dict("x", {"builder": "ground", "region": [{"parameters": {"e": 0.5}}], "probe": []})
     with pytest.raises(ValueError, match=r"probe\[0\]: needs a name and constant parameters"):
         family_from_dict(
-            "x", {"dimension": 3, "builder": "capsule3d", "region": region, "probe": [{"parameters": {"tilt": [0.1, 0.2]}}]}
+            "x",
+            {"dimension": 3, "builder": "capsule3d", "region": region, "probe": [{"parameters": {"tilt": [0.1, 0.2]}}]},
         )

@@ -35,7 +35,6 @@ if TYPE_CHECKING:
     from impactbench.engines import Settings
 
     from .bench3d import Spatial3DSettings
-
     from .runner import Job, JobResult
 
 __all__ = [
@@ -528,7 +527,7 @@ def _write_report(store_path: Path, out: Path, records: Sequence[ReplayRecord]) 
 
 def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) -> str:
     """The 3-D part of the printed summary (empty when the run has no 3-D rows)."""
-    from .bench3d import coverage3d, format_coverage3d, format_probes, format_summary3d
+    from .bench3d import coverage3d, format_coverage3d, format_probes, format_summary3d, unsolved_of
 
     spatial = [r for r in records if r.dimension == 3]
     probes = store.probes(run_id)
@@ -536,11 +535,10 @@ def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) ->
         return ""
     run = store.run(run_id)
     scenes = {(r.family, r.sample, r.scene_hash): r for r in spatial}
-    unsolved = [_Unsolved(str(name).split("/")[0]) for name in run.options.get("unsolved", ())]
     skipped = ", ".join(f"{e} ({why})" for e, why in dict(run.options.get("planar_only", {})).items())
     return (
         "\n3-D samples per regime and solver tier (spatial solver, Poisson)\n"
-        + format_coverage3d(coverage3d([*scenes.values(), *unsolved]))
+        + format_coverage3d(coverage3d([*scenes.values(), *unsolved_of(run.options)]))
         + ("\n" + f"not replayed on 3-D families: {skipped}\n" if skipped else "")
         + "\n3-D velocity error over C0 vs the spatial solver\n"
         + format_summary3d(spatial)
@@ -548,15 +546,6 @@ def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) ->
         + format_probes(probes)
         + "\n"
     )
-
-
-@dataclass(frozen=True, slots=True)
-class _Unsolved:
-    """A 3-D sample the spatial solver could not solve, for the coverage count."""
-
-    family: str
-    regime: str = "unsolved"
-    tier: int = 3
 
 
 def _children_cpu_s() -> float:

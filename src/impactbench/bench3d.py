@@ -85,7 +85,9 @@ class Spatial3DSettings:
 
     def probe_settings(self) -> dict[str, tuple[Settings, ...]]:
         """Per engine, the named presets among its settings (the probe's)."""
-        return {e: tuple(s for s in ladder if s.preset not in ("sweep", "custom")) for e, ladder in self.settings.items()}
+        return {
+            e: tuple(s for s in ladder if s.preset not in ("sweep", "custom")) for e, ladder in self.settings.items()
+        }
 
 
 def _variants(presets: Mapping[str, Settings], chosen: Sequence[str]) -> list[Settings]:
@@ -96,7 +98,9 @@ def _variants(presets: Mapping[str, Settings], chosen: Sequence[str]) -> list[Se
     return picked
 
 
-def spatial_settings(engines: Sequence[str], presets: Sequence[str], sweep: str, extra: Mapping[str, Settings]) -> Spatial3DSettings:
+def spatial_settings(
+    engines: Sequence[str], presets: Sequence[str], sweep: str, extra: Mapping[str, Settings]
+) -> Spatial3DSettings:
     """The 3-D settings of each of ``engines`` (names already checked) for the chosen presets and sweep."""
     from impactbench.engines import EngineError, get_engine
 
@@ -156,11 +160,15 @@ def _truth(scene_json: str) -> tuple[s3.Scene3D, Any]:
 
 
 def _moved(scene: s3.Scene3D, states: Sequence[s3.State3D]) -> s3.Scene3D:
-    bodies = tuple(b if b.is_ground else replace(b, velocity=st.velocity, omega=st.omega) for b, st in zip(scene.bodies, states))
+    bodies = tuple(
+        b if b.is_ground else replace(b, velocity=st.velocity, omega=st.omega) for b, st in zip(scene.bodies, states)
+    )
     return replace(scene, bodies=bodies)  # type: ignore[arg-type]
 
 
-def metrics3d(scene: s3.Scene3D, truth: Any, bodies: Sequence[s3.State3D], impulse: Sequence[float], penetration: float) -> dict[str, float | None]:
+def metrics3d(
+    scene: s3.Scene3D, truth: Any, bodies: Sequence[s3.State3D], impulse: Sequence[float], penetration: float
+) -> dict[str, float | None]:
     """The store's metric columns of one 3-D replay against the exact answer (``docs/store.md``)."""
     from .compare3d import approach_speed, velocity_error3d
 
@@ -287,11 +295,13 @@ def _probe_job(job: Job, adapter: Any, settings: Settings, tick: Callable[[], No
 # ---------------------------------------------------------------------------
 
 
-def probe_jobs(probes: Sequence[Sample3D], settings: Mapping[str, Sequence[Settings]], angles: Sequence[float] = PROBE_ANGLES) -> list[tuple[Job, Sample3D]]:
+def probe_jobs(
+    probes: Sequence[Sample3D], settings: Mapping[str, Sequence[Settings]], angles: Sequence[float] = PROBE_ANGLES
+) -> list[tuple[Job, Sample3D]]:
     """One probe job per scene x engine x settings, with its sample."""
     from .runner import Job
 
-    out = []
+    out: list[tuple[Job, Sample3D]] = []
     for engine, ladder in settings.items():
         for entry in ladder or (None,):
             for sample in probes:
@@ -345,7 +355,12 @@ def run_probes(
         pairs = [
             (j, s)
             for j, s in pairs
-            if (scene_hash(s.scene), j.engine, settings.versions.get(j.engine, "unknown"), canonical_json(dict(j.settings)))
+            if (
+                scene_hash(s.scene),
+                j.engine,
+                settings.versions.get(j.engine, "unknown"),
+                canonical_json(dict(j.settings)),
+            )
             not in done
         ]
     by_index = {job.index: (job, sample) for job, sample in pairs}
@@ -366,6 +381,21 @@ def run_probes(
 # ---------------------------------------------------------------------------
 # Text summaries
 # ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Unsolved:
+    """A 3-D sample the spatial solver could not solve (not replayed), for the coverage count."""
+
+    family: str
+    regime: str = "unsolved"
+    tier: int = 3
+
+
+def unsolved_of(options: Mapping[str, Any]) -> list[Unsolved]:
+    """The unsolved samples a run's ``options`` name (``family/seed/index``)."""
+    return [Unsolved(str(name).split("/")[0]) for name in options.get("unsolved", ())]
+
 
 COVERAGE3D_COLUMNS = ("samples", "sliding", "sticking", "reversal", "unsolved", "tier 1", "tier 2", "tier 3")
 

@@ -341,7 +341,9 @@ def probe_spreads(spreads: Mapping[str, Mapping[str, float]], *, floor: float) -
         values = [max(spreads[label].get(scene, math.nan), floor) for label in labels]
         rows = np.arange(len(labels)) + (k - (len(scenes) - 1) / 2) * height
         colours = [engine_colour(label.split(":")[0]) for label in labels]
-        ax.barh(rows, values, height=height, color=colours, hatch=hatches[k % len(hatches)], edgecolor="white", label=scene)
+        ax.barh(
+            rows, values, height=height, color=colours, hatch=hatches[k % len(hatches)], edgecolor="white", label=scene
+        )
     ax.set_yticks(np.arange(len(labels)), labels, fontsize=9)
     ax.invert_yaxis()
     ax.set_xscale("log")
@@ -354,7 +356,9 @@ def probe_spreads(spreads: Mapping[str, Mapping[str, float]], *, floor: float) -
     return fig
 
 
-def probe_angles(curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]], *, floor: float) -> Figure:
+def probe_angles(
+    curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]], *, floor: float
+) -> Figure:
     """Per scene (a panel), each engine:preset's deviation against the turn angle (degrees):
     ``curves[scene][label] = (angles, deviations)``; log scale, values below ``floor`` drawn at it."""
     scenes = sorted(curves)
@@ -366,8 +370,15 @@ def probe_angles(curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequen
     for ax, scene in zip(axes, scenes):
         for label, (angles, values) in sorted(curves[scene].items()):
             style = style_of.setdefault(label, next(styles))
-            ax.plot(angles, np.maximum(np.asarray(values, dtype=np.float64), floor), style, marker="o", ms=3,
-                    color=engine_colour(label.split(":")[0]), label=label)
+            ax.plot(
+                angles,
+                np.maximum(np.asarray(values, dtype=np.float64), floor),
+                style,
+                marker="o",
+                ms=3,
+                color=engine_colour(label.split(":")[0]),
+                label=label,
+            )
         ax.set_yscale("log")
         ax.set_title(scene, fontsize=10)
         ax.set_xlabel("turn about the normal, degrees", fontsize=9)

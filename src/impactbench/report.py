@@ -374,9 +374,11 @@ def _worst_cases(records: Sequence[ReplayRecord], metric: str, per_group: int) -
 def _replay_path(store: Store, record: ReplayRecord) -> tuple[object, np.ndarray | None, str]:
     """Replay ``record`` again: (Routh outcome, the engine's impulse path or None, a note)."""
     from .engines import EngineError, Settings, get_engine
-    from .scene import analytic
+    from .scene import Scene, analytic
 
     scene = store.scene(record.scene_hash)
+    if not isinstance(scene, Scene):
+        raise TypeError(f"{record.scene_name}: the impulse diagram is drawn for planar scenes only")
     outcome = analytic(scene).outcome
     try:
         adapter = get_engine(record.engine)
@@ -430,9 +432,9 @@ def _case_html(store: Store, case: _Case, metric: str) -> str:
 
 
 def _scene_json(store: Store, record: ReplayRecord) -> object:
-    from .scene import scene_to_dict
+    from .store import scene_dict
 
-    return scene_to_dict(store.scene(record.scene_hash))
+    return scene_dict(store.scene(record.scene_hash))
 
 
 # -- history ----------------------------------------------------------------------------
@@ -557,11 +559,10 @@ def _spatial(store: Store, run: RunRecord, records: Sequence[ReplayRecord], metr
             "<section id='spatial'><h2>Three dimensions</h2><p>This run has no 3-D family: "
             "<code>impactbench bench --families sphere-3d,capsule-3d,box-3d</code>.</p></section>"
         )
-    from .bench3d import coverage3d
+    from .bench3d import coverage3d, unsolved_of
 
     scenes = {(r.family, r.sample, r.scene_hash): r for r in records}
-    unsolved = [{"family": str(n).split("/")[0], "regime": "unsolved", "tier": 3} for n in run.options.get("unsolved", ())]
-    table = coverage3d([*scenes.values(), *(_Row(**u) for u in unsolved)])
+    table = coverage3d([*scenes.values(), *unsolved_of(run.options)])
     columns = ("samples", "sliding", "sticking", "reversal", "unsolved", "tier 1", "tier 2", "tier 3")
     coverage = _table(("family", *columns), [(_e(f), *(str(c.get(k, 0)) for k in columns)) for f, c in table.items()])
     skipped = dict(run.options.get("planar_only", {}))
@@ -575,21 +576,17 @@ def _spatial(store: Store, run: RunRecord, records: Sequence[ReplayRecord], metr
     )
     parts = [
         f"<section id='spatial'><h2>Three dimensions</h2>{note}{coverage}",
-        _summary(summarise(records, metric), metric).replace("id='summary'", "id='spatial-summary'", 1)
-        .replace("<h2>Summary</h2>", "<h3>Summary</h3>", 1) if records else "",
+        _summary(summarise(records, metric), metric)
+        .replace("id='summary'", "id='spatial-summary'", 1)
+        .replace("<h2>Summary</h2>", "<h3>Summary</h3>", 1)
+        if records
+        else "",
         _pareto(records, metric, section="spatial-pareto"),
         _heat_maps(records, metric),
         _probe_section(probes),
         "</section>",
     ]
     return "".join(parts)
-
-
-@dataclass(frozen=True, slots=True)
-class _Row:
-    family: str
-    regime: str
-    tier: int
 
 
 def _probe_section(probes: Sequence[ProbeRecord]) -> str:

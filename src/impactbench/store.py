@@ -36,20 +36,20 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from . import scene3d as s3
 from .engine_api import FAILURE_CATEGORIES as ENGINE_FAILURES
 from .metrics import metric_columns
-from . import scene3d as s3
 from .scene import Scene, scene_from_dict, scene_to_dict
 from .scene3d import Scene3D
 
 __all__ = [
     "FAILURE_CATEGORIES",
     "MIGRATIONS",
-    "ProbeRecord",
     "RUN_STATES",
     "SCHEMA_VERSION",
     "STATUSES",
     "STORE_NAME",
+    "ProbeRecord",
     "ReplayRecord",
     "RunRecord",
     "Store",
@@ -440,7 +440,7 @@ class Store:
         with self._db:
             self._db.execute("UPDATE runs SET status = 'running', finished_utc = NULL WHERE id = ?", (run_id,))
 
-    def add_scenes(self, scenes: Iterable[Scene]) -> None:
+    def add_scenes(self, scenes: Iterable[Scene | Scene3D]) -> None:
         """Record scenes by hash (a scene already stored is kept as it is)."""
         rows = [(scene_hash(s), canonical_json(scene_dict(s))) for s in scenes]
         with self._db:
