@@ -232,8 +232,8 @@ def plan(selection: Selection) -> Plan:
         raise ValueError(f"--n must be >= 0, got {n}")
     if selection.mode == "full" and selection.n is None:
         per_scene = max(sum(max(len(s), 1) for s in settings.values()), 1)
-        families = len(selection.families) or len(default_registry().families())
-        n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))
+        families = max(sum(f.dimension == 2 for f in _families(selection).values()), 1)
+        n = max(FULL_MIN_N, math.ceil(FULL_REPLAYS / per_scene / families))  # the 3-D families come on top
     chosen = samples(selection, n)
     probes = _probes(selection) if spatial is not None else ()
     return Plan(chosen, MappingProxyType(settings), MappingProxyType(versions), n, spatial, probes)
