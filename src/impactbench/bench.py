@@ -221,7 +221,6 @@ def engine_settings(selection: Selection) -> tuple[dict[str, tuple[Settings, ...
 
 def plan(selection: Selection) -> Plan:
     """The run's samples and settings; ValueError for unknown names or a bad count."""
-    from .registry import default_registry
 
     settings, versions = engine_settings(selection)
     spatial = _spatial(selection, tuple(settings))
