@@ -281,3 +281,12 @@ def test_a_3d_scene_round_trips_through_the_store(store_3d: Path) -> None:
         row = store.replays()[0]
         scene = store.scene(row.scene_hash)
     assert isinstance(scene, s3.Scene3D) and scene.name == row.scene_name
+
+
+def test_the_3d_metrics_are_the_registry_entries_with_a_3d_definition() -> None:
+    from impactbench.metrics import METRICS
+
+    truth = solve_scene(SPHERE.scene)
+    columns = set(metrics3d(SPHERE.scene, truth, truth.bodies, truth.impulse, 0.0))
+    declared = {m.columns()[0] for m in METRICS if m.spatial}
+    assert columns == declared

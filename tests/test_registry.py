@@ -116,7 +116,10 @@ def test_files_are_package_data() -> None:
     root = resources.files("impactbench.scenarios")
     families = sorted(f.name for f in root.iterdir() if f.name.endswith(".toml"))
     assert len(families) >= 4
-    assert {registry.default_registry().family(n) for n in NAMES} == set(families)
+    spatial = {f"{name}.toml" for name, f in registry.default_registry().families().items() if f.dimension == 3}
+    # Every planar file holds named scenes; a 3-D family holds its sampled space and probe scenes only.
+    assert {registry.default_registry().family(n) for n in NAMES} | spatial == set(families)
+    assert spatial == {"sphere-3d.toml", "capsule-3d.toml", "box-3d.toml"}
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -64,8 +64,9 @@ __all__ = [
 
 PROBE_ANGLES: tuple[float, ...] = DEFAULT_ANGLES
 """The probe's turns about the contact normal, degrees."""
-TRUTH_CACHE = 4096
-"""Exact answers kept per worker process (a 3-D scene is replayed under every settings)."""
+TRUTH_CACHE = 1024
+"""Exact answers kept per worker process (a 3-D scene is replayed under every settings; the full
+suite has 480 3-D scenes, each answer tens of kB with its impulse path)."""
 
 
 # ---------------------------------------------------------------------------
@@ -183,7 +184,7 @@ def metrics3d(
     engine_loss = ke0 - s3.kinetic_energy(scene, bodies)
     dv = after_engine - after_truth
     dp = p_engine - p_true
-    return {
+    return {  # the columns of the metrics with a 3-D definition (Metric.spatial)
         "physics_velocity": velocity_error3d(scene, bodies, truth.bodies, c0),
         "physics_normal": -float(dv @ n) / c0,
         "physics_tangential": float(np.linalg.norm(dv - (dv @ n) * n)) / c0,

@@ -80,6 +80,9 @@ class Metric:
     """The value from the scored errors, for a metric against an analytic answer."""
     measured: Callable[[Replay], float | None] | None = None
     """The value from the replay alone, for a metric of the engine's run itself."""
+    spatial: str = ""
+    """Its definition in a 3-D row (against the spatial solver, ``physics_`` column only;
+    :func:`impactbench.bench3d.metrics3d`); empty: NULL in 3-D rows."""
 
     def columns(self) -> tuple[str, ...]:
         """The store columns of this metric."""
@@ -101,6 +104,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         False,
         scored=lambda e: e.velocity,
+        spatial="largest of the cg velocity error |dv| and the spin error as a speed sqrt(dw . J dw / m) of a free body, over C0",
     ),
     Metric(
         "normal",
@@ -109,6 +113,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         True,
         scored=lambda e: e.normal,
+        spatial="minus the error in the contact's normal separation velocity, over C0",
     ),
     Metric(
         "tangential",
@@ -117,6 +122,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         True,
         scored=lambda e: e.tangential,
+        spatial="magnitude of the error in the contact's final slip velocity, over C0",
     ),
     Metric(
         "energy",
@@ -125,6 +131,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         True,
         scored=lambda e: e.energy,
+        spatial="error in the kinetic energy lost, over the kinetic energy before impact",
     ),
     Metric(
         "impulse_normal",
@@ -133,6 +140,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         True,
         scored=lambda e: e.impulse_normal,
+        spatial="error of the normal component of the contact impulse, over the true normal impulse",
     ),
     Metric(
         "impulse_friction",
@@ -141,6 +149,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         True,
         scored=lambda e: e.impulse_tangent,
+        spatial="magnitude of the error of the tangential contact impulse, over the true normal impulse",
     ),
     Metric(
         "regime_match",
@@ -157,6 +166,7 @@ METRICS: tuple[Metric, ...] = (
         "lower",
         False,
         measured=lambda r: r.max_penetration,
+        spatial="deepest overlap of the two bodies seen during the replay",
     ),
     Metric(
         "contact_duration",
