@@ -34,6 +34,7 @@ def test_the_section_shows_coverage_summary_pareto_and_the_probe(mixed: Path, tm
         assert f"id='{anchor}'" in spatial
     assert spatial.count("<img") >= 3  # Pareto, probe spreads, probe per angle
     assert "capsule-3d" in spatial and "sphere-3d" in spatial
+    assert "<i>hard</i> family" not in spatial, "the planar hard-family note stays with the planar summary"
     probe_table = spatial[spatial.index('class="probe"') :]
     assert probe_table.count("<tr>") == len(probes) + 1
     # The planar summary holds planar rows only; every row (3-D too) is in the per-scene table.

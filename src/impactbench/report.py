@@ -180,7 +180,7 @@ def _json_short(value: object) -> str:
     return str(value)
 
 
-def _summary(summaries: Sequence[GroupSummary], metric: str) -> str:
+def _summary(summaries: Sequence[GroupSummary], metric: str, *, section: str = "summary") -> str:
     rows = [
         (
             f'<span class="sw" style="background:{figures.engine_colour(s.engine)}"></span>{_e(s.engine)}',
@@ -200,12 +200,14 @@ def _summary(summaries: Sequence[GroupSummary], metric: str) -> str:
         rows,
         css="summary",
     )
-    return (
-        f"<section id='summary'><h2>Summary</h2><p class='note'>Error: <code>{_e(metric)}</code>, "
-        "dimensionless; statistics over the replays that finished. Time per impact: the median over the "
-        f"replays of the stepping loop's wall time, world building apart.</p>{table}"
-        f"<p class='note'>{_HARD_NOTE}</p></section>"
+    note = (
+        f"<p class='note'>Error: <code>{_e(metric)}</code>, dimensionless; statistics over the replays that "
+        "finished. Time per impact: the median over the replays of the stepping loop's wall time, world "
+        "building apart.</p>"
     )
+    if section != "summary":
+        return f"<h3 id='{section}'>Summary</h3>{note}{table}"
+    return f"<section id='summary'><h2>Summary</h2>{note}{table}<p class='note'>{_HARD_NOTE}</p></section>"
 
 
 def _pareto(records: Sequence[ReplayRecord], metric: str, section: str = "pareto") -> str:
@@ -576,11 +578,7 @@ def _spatial(store: Store, run: RunRecord, records: Sequence[ReplayRecord], metr
     )
     parts = [
         f"<section id='spatial'><h2>Three dimensions</h2>{note}{coverage}",
-        _summary(summarise(records, metric), metric)
-        .replace("id='summary'", "id='spatial-summary'", 1)
-        .replace("<h2>Summary</h2>", "<h3>Summary</h3>", 1)
-        if records
-        else "",
+        _summary(summarise(records, metric), metric, section="spatial-summary") if records else "",
         _pareto(records, metric, section="spatial-pareto"),
         _heat_maps(records, metric),
         _probe_section(probes),

@@ -243,9 +243,9 @@ class ProbeRecord:
         return (self.scene_hash, self.engine, self.engine_version, self.settings)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form: the store row."""
+        """JSON-ready form: the store row (a NaN deviation as None)."""
         row = {f.name: getattr(self, f.name) for f in fields(self)}
-        row["angles"], row["per_angle"] = list(self.angles), list(self.per_angle)
+        row["angles"], row["per_angle"] = list(self.angles), [_number(v) for v in self.per_angle]
         return row
 
 
