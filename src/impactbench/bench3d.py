@@ -160,6 +160,14 @@ def _truth(scene_json: str) -> tuple[s3.Scene3D, Any]:
     return scene, solve_scene(scene)
 
 
+@functools.lru_cache(maxsize=256)
+def _settings(settings_json: str) -> Settings:
+    """The Settings of a canonical settings JSON (one object per text, as the planar jobs have)."""
+    from impactbench.engines import Settings
+
+    return Settings(**json.loads(settings_json))
+
+
 def _moved(scene: s3.Scene3D, states: Sequence[s3.State3D]) -> s3.Scene3D:
     bodies = tuple(
         b if b.is_ground else replace(b, velocity=st.velocity, omega=st.omega) for b, st in zip(scene.bodies, states)
@@ -222,7 +230,7 @@ def run_job3d(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     from impactbench.engines import EngineError
 
     from .engine3d import PLANAR
-    from .runner import JobResult, _settings
+    from .runner import JobResult
 
     try:
         adapter = _adapter(job.engine)
