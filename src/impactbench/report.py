@@ -539,8 +539,6 @@ def _sort_key(value: object) -> str:
 
 # -- measured impacts -------------------------------------------------------------------
 
-_MEASURED_LAWS = ("mirror", "newton-lcp", "poisson", "poisson + measured rounding + k")
-"""The laws drawn in the measured figures (every law and candidate is in the table)."""
 _MEASURED_ABSENT = (
     "<section id='measured'><h2>Measured impacts</h2><p>Not on this page: the laws and the engines "
     "against the shipped square drops take about 15 s of CPU, so the page has them only when asked: "
@@ -566,6 +564,8 @@ def _params_text(name: str, params: Mapping[str, float | None]) -> str:
         value = params.get(key)
         if value:
             parts.append(f"{key} {_num(1e3 * value)} mm")
+    if params.get("tangential"):
+        parts.append(f"tangential restitution {_num(params['tangential'])}")
     return _e(", ".join(parts))
 
 
@@ -613,7 +613,7 @@ def _measured(score: Score | None) -> str:
     """The laws and the engines against measured square drops (docs/measured.md), or how to get them."""
     if score is None:
         return _MEASURED_ABSENT
-    laws = [_series(score.laws[n]) for n in _MEASURED_LAWS if n in score.laws] or [
+    laws = [_series(score.laws[n]) for n in score.figure_laws()] or [
         _series(m) for m in list(score.laws.values())[:4]
     ]
     engines = [_series(m) for m in score.engines.values()]

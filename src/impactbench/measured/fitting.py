@@ -17,7 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .model import K_UNIFORM, MIRROR, Errors, ImpactArrays, Params, errors, predict
+from .model import K_UNIFORM, MIRROR, Errors, ImpactArrays, Params, Prediction, errors, predict
+
+Predictor = Callable[[ImpactArrays, Params], Prediction]
+"""A model's prediction of impacts: :func:`impactbench.measured.model.predict` or another."""
 
 __all__ = [
     "FREE",
@@ -28,7 +31,7 @@ __all__ = [
     "split",
 ]
 
-FREE: tuple[str, ...] = ("e", "mu", "mu_static", "rounding", "k")
+FREE: tuple[str, ...] = ("e", "mu", "mu_static", "rounding", "k", "tangential")
 """Parameters a fit may free; the others keep the start's values."""
 _BOUNDS = {
     "e": (0.0, 1.0),
@@ -36,6 +39,7 @@ _BOUNDS = {
     "mu_static": (0.0, 1.5),
     "rounding": (0.0, 1.2e-2),
     "k": (0.4 * K_UNIFORM, 1.6 * K_UNIFORM),
+    "tangential": (0.0, 1.0),
 }
 """Search bounds; for ``mu_static`` the bound is on the excess mu_static - mu."""
 
@@ -47,17 +51,21 @@ def _params(start: Params, free: Sequence[str], vector: npt.NDArray[np.float64])
     return start.with_values(**values)
 
 
-def _objective(data: ImpactArrays, start: Params, free: Sequence[str]) -> Callable[[npt.NDArray[np.float64]], float]:
+def _objective(
+    data: ImpactArrays, start: Params, free: Sequence[str], predictor: Predictor = predict
+) -> Callable[[npt.NDArray[np.float64]], float]:
     def mean_error(vector: npt.NDArray[np.float64]) -> float:
-        return float(np.mean(errors(data, predict(data, _params(start, free, vector)).post).total))
+        return float(np.mean(errors(data, predictor(data, _params(start, free, vector)).post).total))
 
     return mean_error
 
 
-def _grid_start(data: ImpactArrays, start: Params, free: Sequence[str]) -> npt.NDArray[np.float64]:
+def _grid_start(
+    data: ImpactArrays, start: Params, free: Sequence[str], predictor: Predictor
+) -> npt.NDArray[np.float64]:
     """The best (e, mu) of a coarse grid, the other free parameters at their start values."""
     x0 = np.array([_start_value(start, name) for name in free])
-    objective = _objective(data, start, free)
+    objective = _objective(data, start, free, predictor)
     best, best_x = math.inf, x0
     es = np.linspace(0.05, 0.95, 19) if "e" in free else [None]
     mus = np.linspace(0.0, 0.6, 13) if "mu" in free else [None]
@@ -80,9 +88,12 @@ def _start_value(start: Params, name: str) -> float:
     return float(getattr(start, name))
 
 
-def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu")) -> Params:
-    """The parameters of ``start.law`` that minimise the mean error over ``data``,
-    with the parameters named in ``free`` (see :data:`FREE`) fitted, the rest kept."""
+def fit(
+    data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu"), predictor: Predictor = predict
+) -> Params:
+    """The parameters of ``start.law`` that minimise the mean error over ``data`` of ``predictor``
+    (default the corner impact), with the parameters named in ``free`` (see :data:`FREE`) fitted,
+    the rest kept."""
     from scipy.optimize import minimize
 
     free = tuple(free)
@@ -94,10 +105,10 @@ def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu")) ->
         start = start.with_values(mu=0.0, mu_static=None)
     if len(data) == 0:
         raise ValueError("impacts: a fit needs at least one impact")
-    x0 = _grid_start(data, start, free)
+    x0 = _grid_start(data, start, free, predictor)
     bounds = np.array([_BOUNDS[name] for name in free])
     width = bounds[:, 1] - bounds[:, 0]
-    objective = _objective(data, start, free)
+    objective = _objective(data, start, free, predictor)
     best_x, best_value = x0, math.inf
     # Nelder-Mead in units of each bound's width, from the grid's best and from starts
     # with the extra parameters inside their range (the objective has kinks).
@@ -172,18 +183,24 @@ def fold_of(n: int, folds: int, seed: int = 0) -> npt.NDArray[np.int64]:
 
 
 def cross_validate(
-    data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu"), *, folds: int = 5, seed: int = 0
+    data: ImpactArrays,
+    start: Params,
+    free: Sequence[str] = ("e", "mu"),
+    *,
+    folds: int = 5,
+    seed: int = 0,
+    predictor: Predictor = predict,
 ) -> CrossValidation:
-    """``folds``-fold cross-validation of fitting ``free`` parameters of ``start``."""
+    """``folds``-fold cross-validation of fitting ``free`` parameters of ``start`` under ``predictor``."""
     which = fold_of(len(data), folds, seed)
     post = np.empty_like(data.post)
     regime = np.empty(len(data), dtype=np.int8)
     fitted = []
     for k in range(folds):
         test = which == k
-        params = fit(data.take(~test), start, free)
+        params = fit(data.take(~test), start, free, predictor)
         fitted.append(params)
-        prediction = predict(data.take(test), params)
+        prediction = predictor(data.take(test), params)
         post[test] = prediction.post
         regime[test] = prediction.regime
     return CrossValidation(
@@ -193,7 +210,7 @@ def cross_validate(
         errors=errors(data, post),
         regime=regime,
         folds=tuple(fitted),
-        whole=fit(data, start, free),
+        whole=fit(data, start, free, predictor),
     )
 
 

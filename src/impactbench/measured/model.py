@@ -60,6 +60,10 @@ class Params:
     """Radius of the block's rounded corners, m: moves the contact point in and down."""
     k: float = K_UNIFORM
     """Radius of gyration, m."""
+    tangential: float = 0.0
+    """Tangential restitution beta in [0, 1]: when the slip stops during the impact (the
+    sticking and reversal regimes), the contact's tangential compliance gives part of it
+    back, and the final slip is the law's less beta times the initial slip S0."""
 
     def __post_init__(self) -> None:
         if self.law not in (*LAWS, MIRROR):
@@ -74,14 +78,24 @@ class Params:
             raise ValueError(f"rounding must be in [0, {SIDE / 2}) m, got {self.rounding!r}")
         if not self.k > 0.0:
             raise ValueError(f"k must be positive, got {self.k!r}")
+        if not 0.0 <= self.tangential <= 1.0:
+            raise ValueError(f"tangential must be in [0, 1], got {self.tangential!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The PARAMS.json entry of this law (without its ``law`` key)."""
-        return {"e": self.e, "mu": self.mu, "mu_static": self.mu_static, "rounding": self.rounding, "k": self.k}
+        return {
+            "e": self.e,
+            "mu": self.mu,
+            "mu_static": self.mu_static,
+            "rounding": self.rounding,
+            "k": self.k,
+            "tangential": self.tangential,
+        }
 
     @classmethod
     def from_dict(cls, law: str, data: dict[str, Any]) -> Params:
-        """Read a PARAMS.json entry; ``rounding`` and ``k`` default to the sharp uniform block."""
+        """Read a PARAMS.json entry; ``rounding``, ``k`` and ``tangential`` default to the sharp,
+        uniform, tangentially rigid block."""
         if not isinstance(data, dict) or "e" not in data:
             raise ValueError(f"params.{law}: an object with at least 'e' is required")
         ms = data.get("mu_static")
@@ -92,6 +106,7 @@ class Params:
             mu_static=None if ms is None else float(ms),
             rounding=float(data.get("rounding", 0.0)),
             k=float(data.get("k", K_UNIFORM)),
+            tangential=float(data.get("tangential", 0.0)),
         )
 
     def with_values(self, **values: float | None) -> Params:
@@ -171,7 +186,24 @@ def predict(data: ImpactArrays, params: Params) -> Prediction:
         m1=1.0, k1=params.k, x1=x1, y1=y1, u1=data.pre[:, 0], v1=data.pre[:, 1], w1=data.pre[:, 2],
         m2=math.inf, k2=1.0, e=params.e, mu=params.mu, mu_static=params.mu_static, law=params.law,
     )  # fmt: skip
-    return Prediction(np.column_stack([r["u1"], r["v1"], r["w1"]]), r["regime"])
+    post = np.column_stack([r["u1"], r["v1"], r["w1"]])
+    if params.tangential:
+        stopped = (r["regime"] == REGIMES.index("sticking")) | (r["regime"] == REGIMES.index("reversal"))
+        post = post + np.where(stopped[:, None], tangential_kick(data, params, x1, y1), 0.0)
+    return Prediction(post, r["regime"])
+
+
+def tangential_kick(
+    data: ImpactArrays, params: Params, x1: npt.NDArray[np.float64], y1: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """Change (n, 3) of (u, v, omega) by the tangential impulse that moves the contact's slip by
+    ``-params.tangential * S0`` (m = 1 kg, so the impulse is du; omega by its moment about the cg).
+
+    The slip of the contact point is S = u + omega * y1 (the cg at (x1, y1) from the contact);
+    a tangential impulse P on the block changes it by P (1 + y1**2 / k**2)."""
+    s0 = data.pre[:, 0] + data.pre[:, 2] * y1
+    impulse = -params.tangential * s0 / (1.0 + (y1 / params.k) ** 2)
+    return np.column_stack([impulse, np.zeros_like(impulse), impulse * y1 / params.k**2])
 
 
 @dataclass(frozen=True, slots=True)

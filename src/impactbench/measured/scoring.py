@@ -58,6 +58,12 @@ CANDIDATES: tuple[tuple[str, str, tuple[str, ...], bool], ...] = (
     ("poisson + measured rounding + k", "poisson", ("e", "mu", "k"), True),
     ("poisson + measured rounding + k + mu_static", "poisson", ("e", "mu", "k", "mu_static"), True),
     ("newton-lcp + measured rounding + k", "newton-lcp", ("e", "mu", "k"), True),
+    ("poisson + tangential", "poisson", ("e", "mu", "tangential"), False),
+    ("poisson + k + tangential", "poisson", ("e", "mu", "k", "tangential"), False),
+    ("poisson + rounding + k + tangential", "poisson", ("e", "mu", "rounding", "k", "tangential"), False),
+    ("poisson + measured rounding + k + tangential", "poisson", ("e", "mu", "k", "tangential"), True),
+    ("stronge + measured rounding + k + tangential", "stronge", ("e", "mu", "k", "tangential"), True),
+    ("newton-lcp + measured rounding + k + tangential", "newton-lcp", ("e", "mu", "k", "tangential"), True),
 )
 """The models :func:`study` compares: (label, law, free parameters, whether the corners
 carry the rounding measured from geometry, :attr:`Extraction.corner_rounding`)."""
@@ -115,11 +121,22 @@ class Score:
     laws: Mapping[str, ModelScore]
     engines: Mapping[str, ModelScore] = field(default_factory=dict)
 
+    @property
+    def best(self) -> str:
+        """The law or candidate with the lowest mean error (out of fold in a study)."""
+        return min(self.laws, key=lambda name: float(np.mean(self.laws[name].errors.total)))
+
+    def figure_laws(self) -> tuple[str, ...]:
+        """The models the dashboard draws: the mirror baseline, newton-lcp, Routh-Poisson and the best."""
+        chosen = [name for name in (MIRROR, ENGINE_LAW, "poisson") if name in self.laws]
+        return tuple(chosen + [self.best] if self.laws and self.best not in chosen else chosen)
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form: counts, and each law's and engine's summary."""
+        """JSON-ready form: counts, the best model, and each law's and engine's summary."""
         return {
             "impacts": self.impacts,
             "trained_on": self.trained_on,
+            "best": self.best if self.laws else None,
             "laws": {name: s.to_dict() for name, s in self.laws.items()},
             "engines": {name: s.to_dict() for name, s in self.engines.items()},
         }
