@@ -90,3 +90,15 @@ def test_extract_then_fit_recovers_e_and_mu_from_solver_made_drop_files(tmp_path
     got = fit(arrays(extraction.impacts), Params("poisson", 0.3, 0.5))
     assert got.e == pytest.approx(truth.e, abs=0.01)
     assert got.mu == pytest.approx(truth.mu, abs=0.01)
+
+
+def test_fit_recovers_the_tangential_restitution() -> None:
+    """Synthetic impacts with tangential restitution 0.3; enough of them stop slipping (sticking
+    or reversal, where the term acts) for the fit to find it back with e and mu."""
+    truth = Params("poisson", e=0.45, mu=0.12, tangential=0.3)
+    data = synthetic(truth, n=80, noise=0.005)
+    stopped = np.isin(predict(data, truth).regime, [1, 2])
+    assert stopped.sum() >= 20
+    got = fit(data, Params("poisson", 0.5, 0.3), ("e", "mu", "tangential"))
+    assert got.tangential == pytest.approx(0.3, abs=0.03)
+    assert got.e == pytest.approx(0.45, abs=0.02) and got.mu == pytest.approx(0.12, abs=0.02)

@@ -13,7 +13,7 @@ from impactbench.cli import main
 from impactbench.measured import drops as D
 from impactbench.measured.figure import measured_figure
 from impactbench.measured.model import REACH, ImpactArrays, Params, approach_speed, arrays, errors, predict
-from impactbench.measured.scoring import engine_posts, load_params, score, study
+from impactbench.measured.scoring import CANDIDATES, engine_posts, load_params, score, study
 
 ACCEPTED = (2, 4, 6, 7)
 """Shipped drops whose first impact is accepted (``impactbench measured extract``)."""
@@ -123,3 +123,47 @@ def test_study_predicts_every_impact_out_of_fold(impacts: tuple[D.MeasuredImpact
     assert np.max(np.abs(accurate.errors.total - result.laws["newton-lcp"].errors.total)) < 0.01
     summary = result.to_dict()
     assert {"mean", "median", "p90", "ci95", "regimes"} <= set(summary["laws"]["poisson"])
+
+
+def _slip(data: ImpactArrays, state: np.ndarray) -> np.ndarray:
+    """Slip of the contact corner, u + omega * y1 (the cg at (x1, y1) from the contact), m/s."""
+    from impactbench.measured.model import lever
+
+    _, y1 = lever(data)
+    return state[:, 0] + state[:, 2] * y1
+
+
+def test_tangential_restitution_gives_back_beta_of_the_slip_of_a_sticking_impact(
+    impacts: tuple[D.MeasuredImpact, ...],
+) -> None:
+    """A sticking impact ends with no slip; with tangential restitution beta it ends with
+    -beta * S0, by a tangential impulse at the contact (v unchanged; omega changed by the
+    impulse's moment du * y1 / k**2 about the cg, m = 1 kg); a sliding impact is left as it was."""
+    from impactbench.measured.model import lever
+
+    data = arrays(impacts)
+    sticky, sliding = Params("poisson", e=0.46, mu=1.0), Params("poisson", e=0.46, mu=0.0)
+    rigid = predict(data, sticky)
+    assert np.all(rigid.regime == 1)
+    kicked = predict(data, sticky.with_values(tangential=0.3))
+    np.testing.assert_allclose(_slip(data, kicked.post), -0.3 * _slip(data, data.pre), atol=1e-12)
+    kick = kicked.post - rigid.post
+    _, y1 = lever(data)
+    np.testing.assert_allclose(kick[:, 1], 0.0, atol=1e-15)
+    np.testing.assert_allclose(kick[:, 2], kick[:, 0] * y1 / sticky.k**2, rtol=1e-12)
+    np.testing.assert_array_equal(predict(data, sliding.with_values(tangential=0.3)).post, predict(data, sliding).post)
+
+
+def test_tangential_restitution_is_mirror_symmetric(impacts: tuple[D.MeasuredImpact, ...]) -> None:
+    data = arrays(impacts)
+    params = Params("poisson", e=0.46, mu=0.3, tangential=0.4)
+    flip = np.array([-1.0, 1.0, -1.0])
+    np.testing.assert_allclose(predict(mirrored(data), params).post, predict(data, params).post * flip, atol=1e-12)
+
+
+def test_study_names_its_best_model_and_the_dashboard_draws_it(impacts: tuple[D.MeasuredImpact, ...]) -> None:
+    chosen = [c for c in CANDIDATES if c[0] in ("mirror", "newton-lcp", "poisson", "poisson + tangential")]
+    result = study(impacts, candidates=chosen, folds=2)
+    means = {name: float(np.mean(s.errors.total)) for name, s in result.laws.items()}
+    assert result.best == min(means, key=means.__getitem__) and result.to_dict()["best"] == result.best
+    assert result.figure_laws()[:3] == ("mirror", "newton-lcp", "poisson") and result.best in result.figure_laws()

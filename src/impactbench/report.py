@@ -613,9 +613,7 @@ def _measured(score: Score | None) -> str:
     """The laws and the engines against measured square drops (docs/measured.md), or how to get them."""
     if score is None:
         return _MEASURED_ABSENT
-    laws = [_series(score.laws[n]) for n in score.figure_laws()] or [
-        _series(m) for m in list(score.laws.values())[:4]
-    ]
+    laws = [_series(score.laws[n]) for n in score.figure_laws()] or [_series(m) for m in list(score.laws.values())[:4]]
     engines = [_series(m) for m in score.engines.values()]
     parts = [
         _figure(

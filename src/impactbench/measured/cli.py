@@ -136,6 +136,20 @@ def _study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _flat(args: argparse.Namespace) -> int:
+    from .flat import flat_study
+
+    flat, outcome = flat_study(args.dir, folds=args.folds)
+    result = {**outcome.to_dict(), "rejected_counts": flat.counts()}
+    counts = ", ".join(f"{n} {reason}" for reason, n in sorted(flat.counts().items())) or "none"
+    header = (
+        f"{result['impacts']} flat landings (rejected: {counts}), {args.folds}-fold cross-validation; "
+        "error over C0 of the lowest corner"
+    )
+    _print(result, args.json, header)
+    return 0
+
+
 def add_commands(subparsers: Any) -> None:
     """Add ``measured`` and its actions to the main parser's ``subparsers``."""
     measured = subparsers.add_parser("measured", help="the impact laws and the engines against measured square drops")
@@ -185,3 +199,11 @@ def add_commands(subparsers: Any) -> None:
     study.add_argument("--models", default=None, metavar="M,..", help="models and engine/preset names the figure draws")
     study.add_argument("--json", action="store_true", help="print one JSON object")
     study.set_defaults(run=_study)
+
+    flat = actions.add_parser(
+        "flat", help="drops landing nearly flat: single-corner and two-corner models, cross-validated"
+    )
+    flat.add_argument("dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench")
+    flat.add_argument("--folds", type=int, default=5)
+    flat.add_argument("--json", action="store_true", help="print one JSON object")
+    flat.set_defaults(run=_flat)

@@ -88,9 +88,7 @@ def _start_value(start: Params, name: str) -> float:
     return float(getattr(start, name))
 
 
-def fit(
-    data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu"), predictor: Predictor = predict
-) -> Params:
+def fit(data: ImpactArrays, start: Params, free: Sequence[str] = ("e", "mu"), predictor: Predictor = predict) -> Params:
     """The parameters of ``start.law`` that minimise the mean error over ``data`` of ``predictor``
     (default the corner impact), with the parameters named in ``free`` (see :data:`FREE`) fitted,
     the rest kept."""

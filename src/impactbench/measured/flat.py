@@ -4,9 +4,11 @@ A block landing within :data:`~impactbench.measured.drops.MIN_TILT` of flat
 touches with one corner and, a fraction of a frame later, with the other
 corner of its lower face: the frames around the impact are not two ballistic
 arcs that meet, so :mod:`.drops` rejects these drops (reason ``flat``).
-Here each side is fitted as its own ballistic arc: rows ``j-5 .. j-1``
-before and ``j+2 .. j+6`` after (rows ``j`` and ``j+1`` hold the contact),
-both evaluated at ``t*``, the moment the pre-impact arc's lowest corner
+Here each side is fitted as its own ballistic arc of five rows: before, the
+latest arc ending at row ``j-1``, ``j-2`` or ``j-3`` that fits (in a flat
+landing the first corner often touches a frame or two before ``vz`` turns);
+after, the earliest starting at row ``j+2``, ``j+3`` or ``j+4`` (the second
+corner's contact takes a frame or more). Both are evaluated at ``t*``, the moment the pre-impact arc's lowest corner
 reaches the ground (the median contact height of the corner impacts). The
 post-impact velocities are those of the post arc carried back to ``t*``, as
 if the contact were instantaneous.
@@ -38,9 +40,9 @@ from .drops import (
     GRAVITY,
     MAX_CHI2,
     MIN_TILT,
+    Extraction,
     MeasuredImpact,
     Rejection,
-    _drop_number,
     _tilt,
     corners,
     impact_row,
@@ -48,13 +50,23 @@ from .drops import (
     shipped_drops,
 )
 from .model import ImpactArrays, Params, Prediction, predict
+from .scoring import Score
 
-__all__ = ["MAX_IMPACTS", "FlatExtraction", "extract_flat", "predict_sequence", "predict_single"]
+__all__ = [
+    "FLAT_CANDIDATES",
+    "MAX_IMPACTS",
+    "FlatExtraction",
+    "extract_flat",
+    "flat_study",
+    "predict_sequence",
+    "predict_single",
+]
 
 MAX_IMPACTS = 12
 """Most corner impacts of one flat landing; rows still approaching after them are refused (NaN)."""
 POST_GAP = 2
-"""The post-impact arc starts this many rows after the impact row j."""
+"""The post-impact arc starts at least this many rows after the impact row j (and at most
+twice as many); the pre-impact arc may end up to this many rows earlier than row j-1."""
 _NOISE = np.array([5e-5, 5e-5, 1e-3])
 
 
@@ -93,25 +105,40 @@ def _contact_time(pre: np.ndarray, t_ref: float, ground: float, lo: float, hi: f
     return None
 
 
-def _flat_drop(drop: int, rows: npt.NDArray[np.float64], ground: float) -> MeasuredImpact | Rejection | None:
-    """The flat landing of one drop, a rejection, or None when the drop does not land flat."""
+def _first_arc(
+    rows: npt.NDArray[np.float64], firsts: Iterable[int], t_ref: float | None
+) -> tuple[np.ndarray, float, int]:
+    """The first of the arcs through rows ``first .. first+4`` (``first`` from ``firsts``) whose
+    chi-square per dof is within :data:`MAX_CHI2`, else the first arc tried: (arc, chi2, first).
+    ``t_ref`` None: the arc's own last row."""
+    tried = []
+    for first in firsts:
+        index = np.arange(first, first + ARC_ROWS)
+        ref = index[-1] / FRAME_RATE if t_ref is None else t_ref
+        arc, chi2 = _arc(index / FRAME_RATE, rows[index, :3], ref)
+        if chi2 <= MAX_CHI2:
+            return arc, chi2, first
+        tried.append((arc, chi2, first))
+    return tried[0]
+
+
+def _flat_drop(drop: int, rows: npt.NDArray[np.float64], ground: float) -> MeasuredImpact | Rejection:
+    """The flat landing of one drop, or why it is not scored."""
     j = impact_row(rows[:, 4])
-    if j is None or j < ARC_ROWS or j + POST_GAP + ARC_ROWS > len(rows):
-        return None
-    before = np.arange(j - ARC_ROWS, j)
-    after = np.arange(j + POST_GAP, j + POST_GAP + ARC_ROWS)
-    t_pre = (j - 1) / FRAME_RATE
-    pre, chi_pre = _arc(before / FRAME_RATE, rows[before, :3], t_pre)
+    if j is None or j < ARC_ROWS + POST_GAP or j + 2 * POST_GAP + ARC_ROWS > len(rows):
+        return Rejection(drop, "flat-edge: too few rows either side of the impact for the flat arcs")
+    pre, chi_pre, first = _first_arc(rows, range(j - ARC_ROWS, j - ARC_ROWS - POST_GAP - 1, -1), None)
+    t_pre = (first + ARC_ROWS - 1) / FRAME_RATE
     t_star = _contact_time(pre, t_pre, ground, t_pre, (j + 1) / FRAME_RATE)
     s = (j / FRAME_RATE if t_star is None else t_star) - t_pre
     config = pre[0] + pre[1] * s - np.array([0.0, 0.5 * GRAVITY * s * s, 0.0])
     if _tilt(float(config[2])) >= MIN_TILT:
-        return None
+        return Rejection(drop, f"flat-tilt: the pre-impact arc alone lands {_tilt(float(config[2])):.3f} rad from flat")
     if t_star is None:
         return Rejection(drop, "flat-no-contact: the pre-impact arc does not reach the ground by row j+1")
     if not chi_pre <= MAX_CHI2:
         return Rejection(drop, f"flat-fit-pre: chi-square per degree of freedom {chi_pre:.3g} > {MAX_CHI2:g} before")
-    post, chi_post = _arc(after / FRAME_RATE, rows[after, :3], t_star)
+    post, chi_post, _ = _first_arc(rows, range(j + POST_GAP, j + 2 * POST_GAP + 1), t_star)
     if not chi_post <= MAX_CHI2:
         return Rejection(drop, f"flat-fit-post: chi-square per degree of freedom {chi_post:.3g} > {MAX_CHI2:g} after")
     v_pre = pre[1] - np.array([0.0, GRAVITY * s, 0.0])
@@ -126,15 +153,14 @@ def _flat_drop(drop: int, rows: npt.NDArray[np.float64], ground: float) -> Measu
     )  # fmt: skip
 
 
-def extract_flat(folder: str | Path | None = None, *, ground: float, drops: Iterable[int] | None = None) -> FlatExtraction:
-    """The flat landings of the drop files of ``folder`` (default: the shipped drops), the ground
-    at height ``ground`` (m, the file's frame: the median contact height of the corner impacts)."""
+def extract_flat(corners_found: Extraction, folder: str | Path | None = None) -> FlatExtraction:
+    """The flat landings among the drops of ``folder`` (default: the shipped drops) that
+    ``corners_found`` (their corner extraction) rejected as ``flat``, the ground at its median
+    contact height; every one of them either scored or rejected with its reason."""
     root = shipped_drops() if folder is None else Path(folder)
-    paths = sorted(root.glob("traj_*.csv"), key=_drop_number)
-    if drops is not None:
-        wanted = set(drops)
-        paths = [p for p in paths if _drop_number(p) in wanted]
-    judged = [_flat_drop(_drop_number(p), read_drop(p), ground) for p in paths]
+    wanted = [r.drop for r in corners_found.rejected if r.reason.startswith("flat")]
+    ground = corners_found.median_height
+    judged = [_flat_drop(n, read_drop(root / f"traj_{n}.csv"), ground) for n in wanted]
     return FlatExtraction(
         impacts=tuple(i for i in judged if isinstance(i, MeasuredImpact)),
         rejected=tuple(r for r in judged if isinstance(r, Rejection)),
@@ -184,3 +210,46 @@ def predict_sequence(data: ImpactArrays, params: Params) -> Prediction:
     else:
         state[pending] = math.nan
     return Prediction(state, regime)
+
+
+FLAT_CANDIDATES: tuple[tuple[str, str, tuple[str, ...], str], ...] = (
+    ("mirror", "mirror", ("e",), "single"),
+    ("poisson, one corner", "poisson", ("e", "mu"), "single"),
+    ("poisson, one corner (corner fit)", "poisson", (), "single"),
+    ("poisson, two corners", "poisson", ("e", "mu"), "sequence"),
+    ("newton-lcp, two corners", "newton-lcp", ("e", "mu"), "sequence"),
+    ("poisson + k, two corners", "poisson", ("e", "mu", "k"), "sequence"),
+    ("poisson + k + tangential, two corners", "poisson", ("e", "mu", "k", "tangential"), "sequence"),
+)
+"""The flat-landing models :func:`flat_study` compares: (label, law, free parameters, ``single``
+or ``sequence``). No free parameters: the corner impacts' Routh-Poisson fit, applied unchanged."""
+
+_PREDICTORS = {"single": predict_single, "sequence": predict_sequence}
+
+
+def flat_study(folder: str | Path | None = None, *, folds: int = 5, seed: int = 0) -> tuple[FlatExtraction, Score]:
+    """The flat landings of ``folder`` (default: the shipped drops) and the cross-validated scores
+    of :data:`FLAT_CANDIDATES` on them (every landing predicted by a fit that did not see it)."""
+    from .drops import extract
+    from .fitting import cross_validate, fit
+    from .model import arrays, errors, regime_names
+    from .scoring import ModelScore
+
+    corner = extract(folder)
+    flat = extract_flat(corner, folder)
+    if len(flat.impacts) < folds:
+        raise ValueError(f"{len(flat.impacts)} flat landings: too few for {folds}-fold cross-validation")
+    data, laws = arrays(flat.impacts), {}
+    for label, law, free, kind in FLAT_CANDIDATES:
+        predictor = _PREDICTORS[kind]
+        if free:
+            cv = cross_validate(data, Params(law, 0.5, 0.3), free, folds=folds, seed=seed, predictor=predictor)
+            post, regime, params = cv.post, cv.regime, cv.whole
+        else:  # fitted on the corner impacts, which the flat landings are not among
+            params = fit(arrays(corner.impacts), Params(law, 0.5, 0.3))
+            prediction = predictor(data, params)
+            post, regime = prediction.post, prediction.regime
+        laws[label] = ModelScore(
+            label, data.drops, data.post, post, errors(data, post), tuple(regime_names(regime)), params=params
+        )
+    return flat, Score(impacts=len(data), trained_on=0, laws=laws)
