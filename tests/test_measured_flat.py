@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -116,3 +117,26 @@ def test_shipped_flat_drop_is_extracted_with_its_tilt() -> None:
     flat = extract_flat(corner)
     assert [i.drop for i in flat.impacts] == [1]
     assert D._tilt(flat.impacts[0].angle) < D.MIN_TILT
+
+
+def test_measured_flat_command_prints_every_candidate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``measured flat DIR --json`` on eight sequence-made flat landings: every candidate scored on
+    all eight, and the two-corner model (the one that made them, noise-free here) beats one corner."""
+    from impactbench.cli import main
+    from impactbench.measured.flat import FLAT_CANDIDATES
+
+    landings = flat_landings(8, seed=9)
+    posts = predict_sequence(landings, Params("poisson", e=0.5, mu=0.2)).post
+    for n in range(8):
+        tilt = float(landings.angle[n])
+        y = 0.03 * (np.cos(tilt) + np.sin(abs(tilt))) - 1e-3  # the ground 1 mm below the file's zero
+        write_drop(
+            tmp_path / f"traj_{n + 1}.csv", config=(0.0, y, tilt), pre=tuple(landings.pre[n]), post=tuple(posts[n])
+        )
+    write_drop(tmp_path / "traj_9.csv", config=(0.0, 0.03 * (np.cos(0.6) + np.sin(0.6)) - 1e-3, 0.6),
+               pre=(0.3, -2.0, 1.0), post=(0.1, 0.9, -6.0))  # fmt: skip
+    assert main(["measured", "flat", str(tmp_path), "--folds", "2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["impacts"] == 8 and result["rejected_counts"] == {}
+    assert list(result["laws"]) == [c[0] for c in FLAT_CANDIDATES]
+    assert result["laws"]["poisson, two corners"]["mean"] < 0.01 < result["laws"]["poisson, one corner"]["mean"]

@@ -150,6 +150,42 @@ def _flat(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floor(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .drops import load_extraction
+    from .fitting import fit
+    from .floor import impulse_floor, noise_floor, regression_floor
+    from .model import Params, arrays
+
+    extraction = load_extraction(_read(args.impacts))
+    data = arrays(extraction.impacts)
+    rounding = extraction.corner_rounding if math.isfinite(extraction.corner_rounding) else 0.0
+    model = fit(data, Params("poisson", 0.5, 0.3, rounding=rounding), ("e", "mu", "k", "tangential"))
+    noise = noise_floor(extraction.impacts, model, folder=args.dir, samples=args.samples)
+    result = {
+        "impacts": len(data),
+        "model": model.to_dict(),
+        "noise": {"mean": float(noise.mean()), "std": float(noise.std())},
+        "impulse": {
+            "sharp, uniform k": float(np.mean(impulse_floor(data, Params("poisson", 0.5)))),
+            "model's contact and k": float(np.mean(impulse_floor(data, model))),
+        },
+        "regression": {f"degree {d}": float(np.mean(regression_floor(data, degree=d))) for d in (1, 2, 3)},
+    }
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{len(data)} impacts; floors of the mean error over C0")
+    print(f"tracking noise alone (a perfect model, {args.samples} samples)  {noise.mean():.4f} +- {noise.std():.4f}")
+    for name, value in result["impulse"].items():
+        print(f"best single impulse per impact, {name:<22}  {value:.4f}")
+    for name, value in result["regression"].items():
+        print(f"polynomial regression, cross-validated, {name:<12}  {value:.4f}")
+    return 0
+
+
 def add_commands(subparsers: Any) -> None:
     """Add ``measured`` and its actions to the main parser's ``subparsers``."""
     measured = subparsers.add_parser("measured", help="the impact laws and the engines against measured square drops")
@@ -207,3 +243,10 @@ def add_commands(subparsers: Any) -> None:
     flat.add_argument("--folds", type=int, default=5)
     flat.add_argument("--json", action="store_true", help="print one JSON object")
     flat.set_defaults(run=_flat)
+
+    floor = actions.add_parser("floor", help="how low the error can go: tracking noise, best impulse, regression")
+    floor.add_argument("impacts", metavar="IMPACTS.json")
+    floor.add_argument("--dir", default=None, metavar="DIR", help="the drop files (default: the shipped drops)")
+    floor.add_argument("--samples", type=int, default=20, help="noise samples per drop")
+    floor.add_argument("--json", action="store_true", help="print one JSON object")
+    floor.set_defaults(run=_floor)
