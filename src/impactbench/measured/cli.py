@@ -163,15 +163,17 @@ def _floor(args: argparse.Namespace) -> int:
     rounding = extraction.corner_rounding if math.isfinite(extraction.corner_rounding) else 0.0
     model = fit(data, Params("poisson", 0.5, 0.3, rounding=rounding), ("e", "mu", "k", "tangential"))
     noise = noise_floor(extraction.impacts, model, folder=args.dir, samples=args.samples)
+    impulse = {
+        "sharp, uniform k": float(np.mean(impulse_floor(data, Params("poisson", 0.5)))),
+        "model's contact and k": float(np.mean(impulse_floor(data, model))),
+    }
+    regression = {f"degree {d}": float(np.mean(regression_floor(data, degree=d))) for d in (1, 2, 3)}
     result = {
         "impacts": len(data),
         "model": model.to_dict(),
         "noise": {"mean": float(noise.mean()), "std": float(noise.std())},
-        "impulse": {
-            "sharp, uniform k": float(np.mean(impulse_floor(data, Params("poisson", 0.5)))),
-            "model's contact and k": float(np.mean(impulse_floor(data, model))),
-        },
-        "regression": {f"degree {d}": float(np.mean(regression_floor(data, degree=d))) for d in (1, 2, 3)},
+        "impulse": impulse,
+        "regression": regression,
     }
     if args.json:
         json.dump(result, sys.stdout, indent=2)
@@ -179,9 +181,9 @@ def _floor(args: argparse.Namespace) -> int:
         return 0
     print(f"{len(data)} impacts; floors of the mean error over C0")
     print(f"tracking noise alone (a perfect model, {args.samples} samples)  {noise.mean():.4f} +- {noise.std():.4f}")
-    for name, value in result["impulse"].items():
+    for name, value in impulse.items():
         print(f"best single impulse per impact, {name:<22}  {value:.4f}")
-    for name, value in result["regression"].items():
+    for name, value in regression.items():
         print(f"polynomial regression, cross-validated, {name:<12}  {value:.4f}")
     return 0
 
