@@ -78,6 +78,7 @@ def _fit(args: argparse.Namespace) -> int:
         print(
             f"{law:<11} e {entry['e']:.4f}  mu {entry['mu']:.4f}  mu_static {'-' if ms is None else f'{ms:.4f}'}  "
             f"rounding {1e3 * float(entry['rounding']):.2f} mm  k {1e3 * float(entry['k']):.2f} mm  "  # type: ignore[arg-type]
+            f"tangential {float(entry['tangential']):.3f}  "  # type: ignore[arg-type]
             f"training error {entry['train_error']:.4f} ({len(entry['train_drops'])} impacts)"  # type: ignore[arg-type]
         )
     return 0
