@@ -12,8 +12,8 @@ the drops that land nearly flat (one corner against two corners in sequence);
 
 from .drops import Extraction, MeasuredImpact, Rejection, extract, impact_scene, load_extraction, shipped_drops
 from .figure import measured_figure, save_figure
-from .flat import FlatExtraction, extract_flat, flat_study, predict_sequence
 from .fitting import CrossValidation, cross_validate, fit, fit_laws, split
+from .flat import FlatExtraction, extract_flat, flat_study, predict_sequence
 from .model import REACH, Errors, ImpactArrays, Params, arrays, errors, predict
 from .scoring import CANDIDATES, ModelScore, Score, load_params, measured_section, score, study
 
