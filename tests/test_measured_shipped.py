@@ -42,3 +42,35 @@ def test_cross_validated_figures_reproduce_the_earlier_measurement(shipped: Extr
     assert np.mean(lcp.errors.total) == pytest.approx(0.102, abs=0.01)
     low, high = cross_validate(data, Params("mirror", 0.5), ("e",)).interval()
     assert low <= 0.42 <= high
+
+
+def test_the_best_model_meets_the_goal_on_impacts_it_never_saw(shipped: Extraction) -> None:
+    """The goal: a mean test error <= 0.06 on unseen impacts. Routh-Poisson with the corner
+    rounding measured from the rest heights, a fitted k and tangential restitution reaches 0.059
+    (``impactbench measured study``, docs/measured.md); the tangential term is what takes it below
+    0.06 (0.065 without it), and it beats plain Routh-Poisson by more than its interval's half-width."""
+    data = arrays(shipped.impacts)
+    start = Params("poisson", 0.5, 0.3, rounding=shipped.corner_rounding)
+    best = cross_validate(data, start, ("e", "mu", "k", "tangential"))
+    without = cross_validate(data, start, ("e", "mu", "k"))
+    assert np.mean(best.errors.total) <= 0.06 < np.mean(without.errors.total)
+    assert 0.1 < best.whole.tangential < 0.5
+    low, high = best.interval()
+    plain = np.mean(cross_validate(data, Params("poisson", 0.5, 0.3)).errors.total)
+    assert plain - np.mean(best.errors.total) > (high - low) / 2
+
+
+def test_flat_landings_need_two_corners(shipped: Extraction) -> None:
+    """On the drops rejected as flat, one corner with the corner impacts' parameters is far off
+    (0.98), and two corners in sequence fitted out of fold beat the mirror baseline (0.16 against 0.24)."""
+    from impactbench.measured.flat import extract_flat, predict_sequence
+    from impactbench.measured.model import errors, predict
+
+    flat = extract_flat(shipped)
+    assert len(flat.impacts) + len(flat.rejected) == shipped.counts()["flat"]
+    data = arrays(flat.impacts)
+    corner_fit = cross_validate(arrays(shipped.impacts), Params("poisson", 0.5, 0.3)).whole
+    assert np.mean(errors(data, predict(data, corner_fit).post).total) > 0.5
+    two = cross_validate(data, Params("poisson", 0.5, 0.3), predictor=predict_sequence)
+    mirror = cross_validate(data, Params("mirror", 0.5), ("e",))
+    assert np.mean(two.errors.total) < np.mean(mirror.errors.total)

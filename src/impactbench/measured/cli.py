@@ -128,7 +128,7 @@ def _study(args: argparse.Namespace) -> int:
         rounding=rounding if math.isfinite(rounding) else 0.0,
     )
     result = outcome.to_dict()
-    header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0"
+    header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0; best: {result['best']}"
     _print(result, args.json, header)
     if args.figure:
         from .figure import save_figure
