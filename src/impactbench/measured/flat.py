@@ -26,6 +26,7 @@ Two models predict a flat landing from its pre-impact state:
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .drops import (
+    _NOISE,
     ARC_ROWS,
     CORNERS,
     FRAME_RATE,
@@ -67,7 +69,6 @@ MAX_IMPACTS = 12
 POST_GAP = 2
 """The post-impact arc starts at least this many rows after the impact row j (and at most
 twice as many); the pre-impact arc may end up to this many rows earlier than row j-1."""
-_NOISE = np.array([5e-5, 5e-5, 1e-3])
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,8 +81,6 @@ class FlatExtraction:
 
     def counts(self) -> dict[str, int]:
         """Rejections per rule (the reason's first word)."""
-        from collections import Counter
-
         return dict(Counter(r.reason.split(":")[0] for r in self.rejected))
 
 
