@@ -210,7 +210,9 @@ def add_commands(subparsers: Any) -> None:
         help="poisson, newton, stronge, newton-lcp (default: these four), mirror (the baseline)",
     )
     fit.add_argument(
-        "--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)"
+        "--free",
+        default="e,mu",
+        help="parameters to fit, from e, mu, mu_static, rounding, k, tangential (default e,mu)",
     )
     fit.add_argument(
         "--rounding",
