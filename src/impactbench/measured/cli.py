@@ -78,6 +78,7 @@ def _fit(args: argparse.Namespace) -> int:
         print(
             f"{law:<11} e {entry['e']:.4f}  mu {entry['mu']:.4f}  mu_static {'-' if ms is None else f'{ms:.4f}'}  "
             f"rounding {1e3 * float(entry['rounding']):.2f} mm  k {1e3 * float(entry['k']):.2f} mm  "  # type: ignore[arg-type]
+            f"tangential {float(entry['tangential']):.3f}  "  # type: ignore[arg-type]
             f"training error {entry['train_error']:.4f} ({len(entry['train_drops'])} impacts)"  # type: ignore[arg-type]
         )
     return 0
@@ -127,12 +128,64 @@ def _study(args: argparse.Namespace) -> int:
         rounding=rounding if math.isfinite(rounding) else 0.0,
     )
     result = outcome.to_dict()
-    header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0"
+    header = f"{result['impacts']} impacts, {args.folds}-fold cross-validation; error over C0; best: {result['best']}"
     _print(result, args.json, header)
     if args.figure:
         from .figure import save_figure
 
         save_figure(outcome, args.figure, _names(args.models) or None)
+    return 0
+
+
+def _flat(args: argparse.Namespace) -> int:
+    from .flat import flat_study
+
+    flat, outcome = flat_study(args.dir, folds=args.folds)
+    result = {**outcome.to_dict(), "rejected_counts": flat.counts()}
+    counts = ", ".join(f"{n} {reason}" for reason, n in sorted(flat.counts().items())) or "none"
+    header = (
+        f"{result['impacts']} flat landings (rejected: {counts}), {args.folds}-fold cross-validation; "
+        "error over C0 of the lowest corner"
+    )
+    _print(result, args.json, header)
+    return 0
+
+
+def _floor(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .drops import load_extraction
+    from .fitting import fit
+    from .floor import impulse_floor, noise_floor, regression_floor
+    from .model import Params, arrays
+
+    extraction = load_extraction(_read(args.impacts))
+    data = arrays(extraction.impacts)
+    rounding = extraction.corner_rounding if math.isfinite(extraction.corner_rounding) else 0.0
+    model = fit(data, Params("poisson", 0.5, 0.3, rounding=rounding), ("e", "mu", "k", "tangential"))
+    noise = noise_floor(extraction.impacts, model, folder=args.dir, samples=args.samples)
+    impulse = {
+        "sharp, uniform k": float(np.mean(impulse_floor(data, Params("poisson", 0.5)))),
+        "model's contact and k": float(np.mean(impulse_floor(data, model))),
+    }
+    regression = {f"degree {d}": float(np.mean(regression_floor(data, degree=d))) for d in (1, 2, 3)}
+    result = {
+        "impacts": len(data),
+        "model": model.to_dict(),
+        "noise": {"mean": float(noise.mean()), "std": float(noise.std())},
+        "impulse": impulse,
+        "regression": regression,
+    }
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{len(data)} impacts; floors of the mean error over C0")
+    print(f"tracking noise alone (a perfect model, {args.samples} samples)  {noise.mean():.4f} +- {noise.std():.4f}")
+    for name, value in impulse.items():
+        print(f"best single impulse per impact, {name:<22}  {value:.4f}")
+    for name, value in regression.items():
+        print(f"polynomial regression, cross-validated, {name:<12}  {value:.4f}")
     return 0
 
 
@@ -157,7 +210,9 @@ def add_commands(subparsers: Any) -> None:
         help="poisson, newton, stronge, newton-lcp (default: these four), mirror (the baseline)",
     )
     fit.add_argument(
-        "--free", default="e,mu", help="parameters to fit, from e, mu, mu_static, rounding, k (default e,mu)"
+        "--free",
+        default="e,mu",
+        help="parameters to fit, from e, mu, mu_static, rounding, k, tangential (default e,mu)",
     )
     fit.add_argument(
         "--rounding",
@@ -185,3 +240,18 @@ def add_commands(subparsers: Any) -> None:
     study.add_argument("--models", default=None, metavar="M,..", help="models and engine/preset names the figure draws")
     study.add_argument("--json", action="store_true", help="print one JSON object")
     study.set_defaults(run=_study)
+
+    flat = actions.add_parser(
+        "flat", help="drops landing nearly flat: single-corner and two-corner models, cross-validated"
+    )
+    flat.add_argument("dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench")
+    flat.add_argument("--folds", type=int, default=5)
+    flat.add_argument("--json", action="store_true", help="print one JSON object")
+    flat.set_defaults(run=_flat)
+
+    floor = actions.add_parser("floor", help="how low the error can go: tracking noise, best impulse, regression")
+    floor.add_argument("impacts", metavar="IMPACTS.json")
+    floor.add_argument("--dir", default=None, metavar="DIR", help="the drop files (default: the shipped drops)")
+    floor.add_argument("--samples", type=int, default=20, help="noise samples per drop")
+    floor.add_argument("--json", action="store_true", help="print one JSON object")
+    floor.set_defaults(run=_floor)
