@@ -235,7 +235,7 @@ def add_commands(subparsers: Any) -> None:
     study = actions.add_parser("study", help="cross-validated comparison of the candidate models and the engines")
     study.add_argument("impacts", metavar="IMPACTS.json")
     study.add_argument("--engines", default="pymunk,pybullet,mujoco", help="comma-separated; empty for none")
-    study.add_argument("--folds", type=int, default=5)
+    study.add_argument("--folds", type=int, default=5, help="cross-validation folds (default: 5)")
     study.add_argument("--figure", default=None, metavar="OUT.svg", help="draw predicted against measured velocities")
     study.add_argument("--models", default=None, metavar="M,..", help="models and engine/preset names the figure draws")
     study.add_argument("--json", action="store_true", help="print one JSON object")
@@ -245,7 +245,7 @@ def add_commands(subparsers: Any) -> None:
         "flat", help="drops landing nearly flat: single-corner and two-corner models, cross-validated"
     )
     flat.add_argument("dir", metavar="DIR", nargs="?", default=None, help="default: the drops shipped with impactbench")
-    flat.add_argument("--folds", type=int, default=5)
+    flat.add_argument("--folds", type=int, default=5, help="cross-validation folds (default: 5)")
     flat.add_argument("--json", action="store_true", help="print one JSON object")
     flat.set_defaults(run=_flat)
 
