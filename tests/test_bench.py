@@ -8,10 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from impactbench.bench import Selection, execute, plan
+import impactbench.metrics as metrics_module
+from impactbench.bench import Selection, execute, format_metrics, metrics_legend, plan
 from impactbench.cli import main
+from impactbench.metrics import METRICS, Metric
 from impactbench.runner import Job, JobResult, run_job
-from impactbench.store import STORE_NAME, Store
+from impactbench.store import STORE_NAME, ReplayRecord, Store
 
 SMALL = ["--engines", "pymunk", "--families", "disk-disk", "--n", "2", "--jobs", "2"]
 
@@ -36,6 +38,7 @@ def test_bench_writes_the_store_and_a_second_run_appends(tmp_path: Path, capsys:
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "samples per regime and Fig. 4 type" in text and "pymunk" in text
+    assert metrics_legend() in text and "impulse" in text and "penetration" in text
     assert (tmp_path / "index.html").exists()
     with Store.open(tmp_path, create=False) as store:
         (run,) = store.runs()
@@ -112,3 +115,57 @@ def test_bad_usage_exits_2_naming_the_known_choices(
 def test_tags_select_by_regime(tmp_path: Path) -> None:
     chosen = plan(Selection(engines=("pymunk",), families=("rod-ground",), tags=("reversal",), n=10))
     assert chosen.samples and {s.regime for s in chosen.samples} == {"reversal"}
+
+
+def _row(engine: str, regime: str, status: str = "ok", **metrics: float | None) -> ReplayRecord:
+    return ReplayRecord(
+        run_id=1,
+        family="disk-ground",
+        sample=0,
+        params={},
+        scene_hash="h",
+        scene_name="s",
+        regime=regime,
+        diagram="a",
+        model_regime=regime,
+        engine=engine,
+        engine_version="1",
+        preset="default",
+        settings="{}",
+        status=status,
+        metrics=metrics,
+    )
+
+
+def test_the_metric_summary_shows_every_registry_metric() -> None:
+    """p90 of magnitudes (numpy's linear percentile), the share for regime match; failures left out."""
+    rows = [
+        _row(
+            "pymunk",
+            "sliding",
+            physics_velocity=0.01 * (i + 1),  # 0.01 .. 0.10: p90 = 0.091
+            physics_normal=(-1) ** i * 0.1 * (i + 1),  # magnitudes 0.1 .. 1.0: p90 = 0.91
+            physics_regime_match=float(i < 7),  # 7 of 10 match
+            penetration=1e-3,
+            contact_duration=None,  # not measured: shown as '-'
+        )
+        for i in range(10)
+    ]
+    rows.append(_row("pymunk", "sliding", status="nan", physics_velocity=99.0))
+    lines = format_metrics(rows).splitlines()
+    assert all(part in lines[0] + lines[1] for m in METRICS for part in m.name.split("_"))
+    cells = lines[3].split()
+    assert cells[:4] == ["pymunk", "default", "sliding", "10"]
+    by_name = dict(zip((m.name for m in METRICS), cells[4:]))
+    assert by_name["velocity"] == "0.091" and by_name["normal"] == "0.91"
+    assert by_name["regime_match"] == "0.7" and by_name["penetration"] == "0.001"
+    assert by_name["contact_duration"] == "-" and by_name["energy"] == "-"
+    assert all(m.name in metrics_legend() for m in METRICS)
+
+
+def test_a_new_registry_metric_joins_the_summary(monkeypatch: pytest.MonkeyPatch) -> None:
+    extra = Metric("spin", "rad/s", "spin after impact", "lower", False, measured=lambda r: 0.0)
+    monkeypatch.setattr(metrics_module, "METRICS", (*METRICS, extra))
+    text = format_metrics([_row("pymunk", "sticking", spin=2.0)])
+    assert text.splitlines()[0].split()[-1] == "spin" and text.splitlines()[3].split()[-1] == "2"
+    assert "spin [rad/s]" in metrics_legend()

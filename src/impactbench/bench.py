@@ -33,6 +33,7 @@ from .store import STORE_NAME, ReplayRecord, RunRecord, Store, canonical_json, s
 if TYPE_CHECKING:
     from impactbench.engines import Settings
 
+    from .metrics import Metric
     from .runner import Job, JobResult
 
 __all__ = [
@@ -42,7 +43,9 @@ __all__ = [
     "Selection",
     "coverage",
     "format_coverage",
+    "format_metrics",
     "format_summary",
+    "metrics_legend",
     "plan",
     "run",
     "samples",
@@ -449,6 +452,59 @@ def format_summary(records: Sequence[ReplayRecord]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _metric_column(entry: Metric, reference: str) -> str:
+    return f"{reference}_{entry.name}" if entry.scored is not None else entry.name
+
+
+def _metric_cell(entry: Metric, values: Sequence[float]) -> float | None:
+    """A group's figure for one metric: the share of 1s of a higher-is-better
+    metric (regime match), else the p90 of the magnitudes (signed errors pooled)."""
+    if not values:
+        return None
+    if entry.better == "higher":
+        return float(np.mean(values))
+    return float(np.percentile(np.abs(values), 90))
+
+
+def format_metrics(records: Sequence[ReplayRecord], reference: str = "physics") -> str:
+    """Per engine, preset and regime (as :func:`format_summary`), one figure per
+    registry metric over the ok replays: the p90 of its magnitude, or for a
+    higher-is-better metric its mean; metrics scored against ``reference``."""
+    from .metrics import METRICS
+
+    groups: dict[tuple[str, str, str], list[ReplayRecord]] = defaultdict(list)
+    for r in records:
+        if r.status == "ok":
+            groups[(r.engine, r.preset, "hard" if r.family == "hard" else r.regime)].append(r)
+    heads = [entry.name.split("_", 1) + [""] * (entry.name.count("_") == 0) for entry in METRICS]
+    widths = [max(9, *(len(part) + 1 for part in head)) for head in heads]
+    lead = f"{'':<10}{'':<10}{'':<10}{'':>6}"
+    top = lead + "".join(f"{h[0]:>{w}}" for h, w in zip(heads, widths))
+    head = f"{'engine':<10}{'preset':<10}{'regime':<10}{'ok':>6}" + "".join(
+        f"{h[1]:>{w}}" for h, w in zip(heads, widths)
+    )
+    lines = [top, head, "-" * len(head)]
+    for (engine, preset, regime), group in sorted(groups.items()):
+        cells = f"{engine:<10}{preset:<10}{regime:<10}{len(group):>6}"
+        for entry, width in zip(METRICS, widths):
+            column = _metric_column(entry, reference)
+            values = [v for r in group if (v := r.metrics.get(column)) is not None and math.isfinite(v)]
+            value = _metric_cell(entry, values)
+            cells += f"{'-' if value is None else f'{value:.2g}':>{width}}"
+        lines.append(cells)
+    return "\n".join(lines) + "\n"
+
+
+def metrics_legend(reference: str = "physics") -> str:
+    """One line saying what :func:`format_metrics` shows, from the metric registry."""
+    from .metrics import METRICS
+
+    against = {"physics": "Routh-Poisson", "model": "newton-lcp"}.get(reference, reference)
+    p90 = ", ".join(f"{e.name} [{e.unit}]" for e in METRICS if e.better == "lower")
+    share = ", ".join(e.name for e in METRICS if e.better == "higher")
+    return f"every metric over the ok replays, against {against}: p90 of |value| of {p90}; share of replays for {share}"
+
+
 def format_failures(records: Sequence[ReplayRecord]) -> str:
     """Failures per engine and category."""
     counts = Counter((r.engine, r.status) for r in records if r.status != "ok")
@@ -516,6 +572,8 @@ def run(
     print(format_coverage(coverage(samples_of.values())))
     print("velocity error over C0: vs Routh-Poisson (physics) and vs newton-lcp (engine model)")
     print(format_summary(records))
+    print(metrics_legend())
+    print(format_metrics(records))
     print("failures")
     print(format_failures(records))
     print(f"dashboard: {_write_report(out / STORE_NAME, out, records)}")
