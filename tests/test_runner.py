@@ -124,3 +124,17 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run() -> None:
     assert sorted(remote) == sorted(local) == list(range(len(jobs)))
     assert all(local[i].status == "ok" for i in local)
     assert [timeless(remote[i]) for i in sorted(remote)] == [timeless(local[i]) for i in sorted(local)]
+
+
+def test_dask_enforces_the_timeout_and_records_a_crash(fake_engines: None) -> None:
+    """On a LocalCluster a sleeping replay is cut at --timeout and an aborting one is recorded with its
+    last words; the chunks' other replays are answered."""
+    distributed = pytest.importorskip("distributed")
+    jobs = _jobs(["pymunk", "sleeper", "pymunk", "aborter", "pymunk"])
+    start = time.monotonic()
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        results = _run(DaskPool(cluster.scheduler_address, chunk=5, timeout=5.0), jobs)
+    assert time.monotonic() - start < 90, "the sleeper's 120 s must be cut at the timeout"
+    assert [results[i].status for i in range(5)] == ["ok", "timeout", "ok", "crashed", "ok"]
+    assert "killed after 5 s" in results[1].reason
+    assert "SIGABRT" in results[3].reason and LAST_WORDS in results[3].reason, results[3].reason

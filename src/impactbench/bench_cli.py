@@ -51,7 +51,10 @@ def _bench(args: argparse.Namespace) -> int:
     from .runner import DaskPool, LocalPool
 
     selection = _selection(args)
-    executor = DaskPool(args.dask) if args.dask else LocalPool(args.jobs, timeout=args.timeout)
+    local = None if args.dask else LocalPool(args.jobs, timeout=args.timeout)
+    executor = local or DaskPool(args.dask, timeout=args.timeout)
+    # Local workers start now and load the engines while the run is planned.
+    started = local or contextlib.nullcontext()
     options = {
         "engines": list(selection.engines),
         "families": list(selection.families),
@@ -61,16 +64,17 @@ def _bench(args: argparse.Namespace) -> int:
         "seed": selection.seed,
         "mode": selection.mode,
         "repeats": selection.repeats,
-        "jobs": None if args.dask else executor.jobs,  # type: ignore[union-attr]
+        "jobs": local.jobs if local else None,
         "timeout": args.timeout,
         "executor": f"dask {args.dask}" if args.dask else "local",
     }
     command = shlex.join(["impactbench", *sys.argv[1:]]) if sys.argv[1:2] == ["bench"] else "impactbench bench"
     out = Path(args.out)
     with contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext():
-        status = run(
-            out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
-        )
+        with started:
+            status = run(
+                out=out, selection=selection, executor=executor, command=command, options=options, resume=args.resume
+            )
         if status == 0 and args.measured:
             print(f"dashboard with measured impacts: {_measured_report(out)}")
     if args.json:

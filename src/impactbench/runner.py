@@ -4,14 +4,17 @@
 it. Two executors:
 
 - :class:`LocalPool` (the default): ``jobs`` worker processes of this
-  machine, one job at a time each. A job past ``timeout`` seconds (counted
-  from the engine's loading, or from its last finished repeat) kills its worker and is
-  recorded as ``timeout``; a worker that dies (a segfault or an abort inside
-  an engine) is recorded as ``crashed`` with the last lines it wrote to
-  stderr. A new worker takes the dead one's place and the run carries on.
+  machine, each running one job at a time with the next one queued. A job
+  past ``timeout`` seconds (counted from the engine's loading, or from its
+  last finished repeat) kills its worker and is recorded as ``timeout``; a
+  worker that dies (a segfault or an abort inside an engine) is recorded as
+  ``crashed`` with the last lines it wrote to stderr. A new worker takes the
+  dead one's place, the queued job runs elsewhere, and the run carries on.
 - :class:`DaskPool`: the same jobs on a ``distributed`` cluster (its workers
-  need impactbench installed). A worker lost while running a job is
-  recorded as ``crashed``; the scheduler, not this module, bounds the time.
+  need impactbench installed), in chunks. Each Dask worker thread runs its
+  replays through a one-worker :class:`LocalPool` of its own, so the timeout
+  and the crash handling are the same; a Dask worker lost while running a
+  chunk is recorded as ``crashed`` against the job that killed it.
 
 Timing: the stepping loop's wall time (``Replay.wall_s``) and the world's
 build time (``Replay.build_s``) are kept apart, each the median over the
@@ -20,17 +23,23 @@ job's ``repeats`` replays.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import functools
+import json
 import math
-import multiprocessing
 import os
+import shutil
 import signal
+import socket
 import statistics
+import subprocess
+import sys
 import tempfile
 import threading
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
@@ -43,6 +52,8 @@ TAIL_LINES = 12
 """Lines of a dead worker's stderr kept as its last words."""
 TICK_S = 0.5
 """A worker reports a finished repeat when this long has passed since its last report, s."""
+PREFETCH = 2
+"""Jobs sent ahead to a local worker: the one it runs and the next."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,13 +191,20 @@ def stderr_tail(path: Path, lines: int = TAIL_LINES) -> str:
 # Local worker processes
 # ---------------------------------------------------------------------------
 
+_BOOT = (
+    "import json, sys; sys.path[:] = json.loads(sys.argv[2]); "
+    "from impactbench.runner import _worker_main; _worker_main(int(sys.argv[1]))"
+)
+"""A worker's program: the parent's import path, then :func:`_worker_main` on the inherited socket."""
 
-def _worker_main(conn: Connection, stderr_path: str) -> None:
-    """A worker: redirect stdout/stderr (C level too) to its file, then run jobs until told to stop."""
+
+def _worker_main(fd: int) -> None:
+    """A worker: run the jobs that arrive on the socket ``fd`` until told to stop (or the parent is gone).
+
+    Its stdout and stderr (C level too) are its log file, opened by the parent.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent owns Ctrl-C
-    fd = os.open(stderr_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND)
-    os.dup2(fd, 1)
-    os.dup2(fd, 2)
+    conn = Connection(fd)
     import impactbench.engines
     import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
 
@@ -201,7 +219,10 @@ def _worker_main(conn: Connection, stderr_path: str) -> None:
             last = now
 
     while True:
-        job = conn.recv()
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
         if job is None:
             return
         last = time.monotonic()
@@ -215,19 +236,62 @@ def _worker_main(conn: Connection, stderr_path: str) -> None:
         conn.send(("done", result))
 
 
+class _Process:
+    """A worker process started by :mod:`subprocess` (a daemonic process, such as a
+    Dask worker, may start these), talking over a socket pair."""
+
+    def __init__(self, log: Path) -> None:
+        ours, theirs = socket.socketpair()
+        with theirs, log.open("ab") as out:
+            self._popen = subprocess.Popen(
+                [sys.executable, "-c", _BOOT, str(theirs.fileno()), json.dumps(sys.path)],
+                pass_fds=(theirs.fileno(),),
+                stdin=subprocess.DEVNULL,
+                stdout=out,
+                stderr=out,
+            )
+        self.conn = Connection(ours.detach())
+
+    def is_alive(self) -> bool:
+        return self._popen.poll() is None
+
+    def kill(self) -> None:
+        self._popen.kill()
+
+    def join(self, timeout: float) -> None:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self._popen.wait(timeout)
+
+    @property
+    def exitcode(self) -> int | None:
+        """The exit status; minus the signal's number when a signal ended it."""
+        return self._popen.poll()
+
+
 @dataclass
 class _Worker:
-    process: Any
-    conn: Connection
+    process: _Process
     stderr: Path
-    job: Job | None = None
+    queue: deque[Job] = field(default_factory=deque)
+    """Jobs sent and not answered yet, the running one first."""
     deadline: float = math.inf
+    """When the running job is overdue (monotonic clock, s)."""
     ready: bool = False
     """Whether the worker has started and said so (a job's clock starts only then)."""
 
+    @property
+    def conn(self) -> Connection:
+        return self.process.conn
+
 
 class LocalPool:
-    """``jobs`` local worker processes (spawned, so no engine state is inherited)."""
+    """``jobs`` local worker processes (new interpreters, so no engine state is inherited).
+
+    Each worker holds up to :data:`PREFETCH` jobs, so that it starts the next
+    as soon as one is done. Used as a context manager, the workers live across
+    :meth:`run` calls (and start loading while the caller prepares its jobs);
+    otherwise each :meth:`run` starts and stops its own.
+    """
 
     def __init__(self, jobs: int | None = None, *, timeout: float = 30.0) -> None:
         if jobs is not None and jobs < 1:
@@ -236,69 +300,81 @@ class LocalPool:
             raise ValueError(f"--timeout must be positive, got {timeout}")
         self.jobs = jobs or os.cpu_count() or 1
         self.timeout = timeout
-        self._context = multiprocessing.get_context("spawn")
+        self._folder: Path | None = None
+        self._workers: list[_Worker] = []
+        self._spawned = 0
 
-    def _spawn(self, folder: Path, number: int) -> _Worker:
-        parent, child = self._context.Pipe()
-        stderr = folder / f"worker-{number}.log"
-        process = self._context.Process(target=_worker_main, args=(child, str(stderr)), daemon=True)
-        process.start()
-        child.close()
-        return _Worker(process, parent, stderr)
+    def __enter__(self) -> LocalPool:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start(self) -> None:
+        """Start the workers (they load the engines in the background); a no-op when started."""
+        if self._folder is None:
+            self._folder = Path(tempfile.mkdtemp(prefix="impactbench-workers-"))
+            self._workers = [self._spawn() for _ in range(self.jobs)]
+
+    def close(self) -> None:
+        """Stop the workers and remove their log files."""
+        for worker in self._workers:
+            _stop(worker)
+        self._workers = []
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+            self._folder = None
+
+    def _spawn(self) -> _Worker:
+        assert self._folder is not None
+        stderr = self._folder / f"worker-{self._spawned}.log"
+        self._spawned += 1
+        return _Worker(_Process(stderr), stderr)
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
-        pending = iter(jobs)
-        with tempfile.TemporaryDirectory(prefix="impactbench-workers-") as tmp:
-            folder = Path(tmp)
-            spawned = 0
-            workers = []
-            for _ in range(self.jobs):
-                workers.append(self._spawn(folder, spawned))
-                spawned += 1
-            try:
-                self._loop(workers, pending, on_result, folder, spawned)
-            finally:
-                for worker in workers:
-                    _stop(worker)
+        if self._folder is not None:
+            self._loop(iter(jobs), on_result)
+            return
+        with self:
+            self._loop(iter(jobs), on_result)
 
-    def _loop(
-        self,
-        workers: list[_Worker],
-        pending: Iterator[Job],
-        on_result: Callable[[JobResult], None],
-        folder: Path,
-        spawned: int,
-    ) -> None:
+    def _loop(self, pending: Iterator[Job], on_result: Callable[[JobResult], None]) -> None:
+        backlog: deque[Job] = deque()
+        """Jobs given back by a worker that was replaced before starting them."""
         exhausted = False
         while True:
-            for worker in workers:
-                if worker.ready and worker.job is None and not exhausted:
-                    job = next(pending, None)
+            for worker in self._workers:
+                while worker.ready and len(worker.queue) < PREFETCH:
+                    job = backlog.popleft() if backlog else None if exhausted else next(pending, None)
                     if job is None:
                         exhausted = True
                         break
-                    worker.job, worker.deadline = job, time.monotonic() + self.timeout
+                    if not worker.queue:
+                        worker.deadline = time.monotonic() + self.timeout
+                    worker.queue.append(job)
                     worker.conn.send(job)
-            busy = [w for w in workers if w.job is not None]
-            if exhausted and not busy:
+            busy = [w for w in self._workers if w.queue]
+            if exhausted and not busy and not backlog:
                 return
-            watched = [w for w in workers if w.job is not None or not w.ready]
+            watched = [w.conn for w in self._workers if w.queue or not w.ready]
             soonest = min((w.deadline for w in busy), default=time.monotonic() + 60.0)
-            ready = wait([w.conn for w in watched], timeout=max(soonest - time.monotonic(), 0.0))
-            for i, worker in enumerate(workers):
+            ready = wait(watched, timeout=max(soonest - time.monotonic(), 0.0))
+            for i, worker in enumerate(self._workers):
                 result = self._collect(worker, ready)
                 if result is None:
                     continue
                 on_result(result)
                 if not worker.process.is_alive() or result.status in ("timeout", "crashed"):
+                    backlog.extend(worker.queue)  # sent, not started: they run elsewhere
+                    worker.queue.clear()
                     _stop(worker)
-                    workers[i] = self._spawn(folder, spawned)
-                    spawned += 1
+                    self._workers[i] = self._spawn()
 
     def _collect(self, worker: _Worker, ready: Sequence[Any]) -> JobResult | None:
         """The worker's finished job, if any: a result, a crash or a timeout."""
-        job = worker.job
+        job = worker.queue[0] if worker.queue else None
         if worker.conn in ready:
             try:
                 kind, payload = worker.conn.recv()
@@ -306,7 +382,7 @@ class LocalPool:
                 worker.process.join(5.0)
                 if job is None:
                     raise RuntimeError(f"a worker failed to start: {_last_words(worker)}") from None
-                worker.job = None
+                worker.queue.popleft()
                 return JobResult(job.index, "unknown", "crashed", reason=_last_words(worker))
             if kind == "ready":
                 worker.ready = True
@@ -314,13 +390,14 @@ class LocalPool:
             if kind == "tick":
                 worker.deadline = time.monotonic() + self.timeout
                 return None
-            worker.job = None
+            worker.queue.popleft()
+            worker.deadline = time.monotonic() + self.timeout  # the next queued job starts now
             result: JobResult = payload
             return result
         if job is not None and time.monotonic() >= worker.deadline:
             worker.process.kill()
             worker.process.join(5.0)
-            worker.job = None
+            worker.queue.popleft()
             return JobResult(
                 job.index, "unknown", "timeout", reason=f"killed after {self.timeout:g} s without an answer"
             )
@@ -335,9 +412,9 @@ def _last_words(worker: _Worker) -> str:
 
 
 def _stop(worker: _Worker) -> None:
-    """Stop a worker: ask it to leave, kill it if it does not."""
+    """Stop a worker: ask an idle one to leave, kill it if it does not (and a busy one at once)."""
     with contextlib.suppress(OSError, ValueError):
-        if worker.process.is_alive() and worker.job is None:
+        if worker.process.is_alive() and not worker.queue:
             worker.conn.send(None)
             worker.process.join(2.0)
     if worker.process.is_alive():
@@ -351,16 +428,48 @@ def _stop(worker: _Worker) -> None:
 # ---------------------------------------------------------------------------
 
 
-def _run_chunk(jobs: Sequence[Job]) -> list[JobResult]:
-    return [run_job(job) for job in jobs]
+_sidecars = threading.local()
+"""On a Dask worker: per worker thread, the local pool that runs its replays."""
+
+
+def _sidecar(timeout: float) -> LocalPool:
+    """This thread's one-worker pool with ``timeout`` (kept between chunks; stopped at exit)."""
+    pool: LocalPool | None = getattr(_sidecars, "pool", None)
+    if pool is None or pool.timeout != timeout:
+        if pool is not None:
+            pool.close()
+        pool = LocalPool(1, timeout=timeout)
+        pool.start()
+        atexit.register(pool.close)
+        _sidecars.pool = pool
+    return pool
+
+
+def _run_chunk(jobs: Sequence[Job], timeout: float | None = None) -> list[JobResult]:
+    """A chunk's results, on a Dask worker: with ``timeout``, each job runs in a child
+    process of the worker with the local pool's timeout and crash handling; without, here."""
+    if timeout is None:
+        return [run_job(job) for job in jobs]
+    results: list[JobResult] = []
+    _sidecar(timeout).run(jobs, results.append)
+    return results
 
 
 class DaskPool:
-    """The jobs on an existing ``distributed`` cluster at ``address`` (``tcp://host:port``)."""
+    """The jobs on an existing ``distributed`` cluster at ``address`` (``tcp://host:port``).
 
-    def __init__(self, address: str, *, chunk: int = 32) -> None:
+    Each Dask worker thread runs its chunks' replays in a child process of its
+    own, kept between chunks: a replay past ``timeout`` seconds kills that child
+    and is recorded as ``timeout``, one that kills it as ``crashed`` with its
+    last stderr lines, as in :class:`LocalPool`.
+    """
+
+    def __init__(self, address: str, *, chunk: int = 32, timeout: float = 30.0) -> None:
+        if not timeout > 0:
+            raise ValueError(f"--timeout must be positive, got {timeout}")
         self.address = address
         self.chunk = chunk
+        self.timeout = timeout
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs`` in chunks of ``chunk`` on the cluster, calling ``on_result`` here."""
@@ -369,7 +478,7 @@ class DaskPool:
         listed = list(jobs)
         chunks = [listed[i : i + self.chunk] for i in range(0, len(listed), self.chunk)]
         with Client(self.address) as client:
-            futures = {client.submit(_run_chunk, c, pure=False): c for c in chunks}
+            futures = {client.submit(_run_chunk, c, self.timeout, pure=False): c for c in chunks}
             running = as_completed(futures)
             for future in running:
                 chunk = futures.pop(future)
@@ -378,7 +487,7 @@ class DaskPool:
                 except Exception as error:  # a lost worker, or an error outside the engines
                     if len(chunk) > 1:  # run each job alone, so only the culprit is recorded
                         for job in chunk:
-                            single = client.submit(_run_chunk, [job], pure=False)
+                            single = client.submit(_run_chunk, [job], self.timeout, pure=False)
                             futures[single] = [job]
                             running.add(single)
                         continue
