@@ -412,13 +412,24 @@ class DrakeEngine(EngineBase[_Plant]):
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x (TAMSI, SAP, lagged, continuous), restitution calibrated
-        for 20 steps per contact: 20 settings, exact lead-in."""
+        """Time step x (TAMSI, SAP, lagged) but lagged at 1/60 s, and the
+        continuous plant at 1e-4 s with target accuracy 1e-4; restitution
+        calibrated for 20 steps per contact, exact lead-in: 15 settings.
+        Measured on a sample of the full suite (``benchmarks/bench_runner.py
+        --project``): the continuous plant costs 10-100x a discrete step's
+        replay, 2-12x more again at its other time steps or at accuracy
+        1e-8, for the errors of accuracy 1e-4; lagged at 1/60 s was among the
+        costliest rungs and on no Pareto front."""
         base = self.presets()["default"]
-        return tuple(
-            sweep_rung(base, dt=dt, approximation=a, restitution="calibrated", lead_in="exact")
-            for dt in SWEEP_DTS
-            for a in ("tamsi", "sap", "lagged", "continuous")
+        calibrated = {"restitution": "calibrated", "lead_in": "exact"}
+        discrete = [(dt, a) for dt in SWEEP_DTS for a in ("tamsi", "sap", "lagged")]
+        return (
+            *(
+                sweep_rung(base, dt=dt, approximation=a, **calibrated)
+                for dt, a in discrete
+                if (dt, a) != (SWEEP_DTS[0], "lagged")
+            ),
+            sweep_rung(base, dt=1e-4, approximation="continuous", accuracy=1e-4, **calibrated),
         )
 
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:

@@ -518,16 +518,18 @@ class MujocoEngine(EngineBase[_Built]):
 
     def sweep(self) -> tuple[Settings, ...]:
         """The settings ladder: MuJoCo's defaults over the time steps of
-        :data:`~impactbench.engine_api.SWEEP_DTS` and with 1 and 10 iterations,
+        :data:`~impactbench.engine_api.SWEEP_DTS` down to 1e-4 s (at 1e-5 s they
+        cost the most and were on no Pareto front: ``benchmarks/bench_runner.py
+        --project``) and with 1 and 10 iterations,
         solref time constants 5 and 10 ms, a harder solimp and noslip; the
         one-step recipe (``accurate``) over the time steps, with a pyramidal
         cone, the PGS and CG solvers, impratio 10 and 100 and noslip; and the
         compliant recipe with one-step friction and with friction on the
-        contact's own solref (``solreffriction`` (0, 0)) (24 settings)."""
+        contact's own solref (``solreffriction`` (0, 0)) (23 settings)."""
         presets = self.presets()
         base, accurate, compliant = presets["default"], presets["accurate"], presets["compliant"]
         return (
-            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS),
+            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS if dt >= 1e-4),
             *(sweep_rung(base, iterations=n) for n in (1, 10)),
             *(sweep_rung(base, solref=(tc, 1.0)) for tc in (0.005, 0.01)),
             sweep_rung(base, solimp=(0.99, 0.999, 0.001, 0.5, 2.0)),

@@ -386,14 +386,16 @@ class PybulletEngine(EngineBase[_World]):
 
     def sweep(self) -> tuple[Settings, ...]:
         """The settings ladder: PyBullet's defaults over the time steps of
-        :data:`~impactbench.engine_api.SWEEP_DTS`; at 1/240 s 10 and 200
-        iterations, contact ERP 0 and 0.2, contact slop 0 and 1 mm, restitution
-        threshold 0 and 1 m/s; and the ``accurate`` recipe over the time steps
-        (18 settings)."""
+        :data:`~impactbench.engine_api.SWEEP_DTS` down to 1e-4 s; at 1/240 s 10
+        and 200 iterations, contact ERP 0 and 0.2, contact slop 0 and 1 mm,
+        restitution threshold 0 and 1 m/s; and the ``accurate`` recipe over
+        every time step (17 settings). The defaults at 1e-5 s were the costliest
+        rung (8 % of the full suite's CPU) and on no Pareto front
+        (``benchmarks/bench_runner.py --project``)."""
         presets = self.presets()
         base, accurate = presets["default"], presets["accurate"]
         return (
-            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS),
+            *(sweep_rung(base, dt=dt) for dt in SWEEP_DTS if dt >= 1e-4),
             *(sweep_rung(base, iterations=n) for n in (10, 200)),
             *(sweep_rung(base, contactERP=erp) for erp in (0.0, 0.2)),
             *(sweep_rung(base, contactSlop=slop) for slop in (0.0, 1e-3)),
