@@ -1,33 +1,55 @@
 """Speed of the benchmark itself: replays per second per core, the share of the
-wall time spent inside the engines' own stepping, and the speed-up of
-``--jobs 2`` over ``--jobs 1`` (goal >= 1.7x on 2 cores).
+wall time spent inside the engines' stepping loops, the speed-up of
+``--jobs 2`` over ``--jobs 1`` (goal >= 1.7x on 2 cores), and the full suite's
+projected time (goal: within 15 minutes on 2 cores).
 
-    .venv/bin/python benchmarks/bench_runner.py            # the quick suite, 3 rounds
-    .venv/bin/python benchmarks/bench_runner.py --full     # and the full suite once (about 10 min)
+    .venv/bin/python benchmarks/bench_runner.py                 # the quick suite, 3 rounds of each
+    .venv/bin/python benchmarks/bench_runner.py --project 25    # + the full suite projected from every 25th scene
+    .venv/bin/python benchmarks/bench_runner.py --full          # + the full suite timed once on 2 workers
 
-Each round runs the suite into a fresh store in a temporary directory, as
-``impactbench bench`` does (sampling, workers, store writes), and reads the
-stepping time back from the store: sum over rows of ``time_per_impact_s x
-repeats``. Replays per CPU-second (the workers' user + system time) is the
-rate an idle core would give; the wall-clock figures depend on what else the
-machine runs. Medians over the rounds are printed; the baseline of the speed-up
-is ``--jobs 1`` measured in the same run.
+Each round runs the quick suite into a fresh store in a temporary directory
+as ``impactbench bench`` does (workers started before planning, sampling,
+store writes), rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
+a changing load weighs on both alike. Printed: medians over the rounds of
+the wall time, replays per second per worker, the stepping share (the
+stored ``time_per_impact_s x repeats`` summed over rows, over the workers'
+wall or CPU time), and the CPU seconds per replay of workers and parent
+together, a figure other load on the machine hardly moves. Their ratio
+gives the speed-up two idle cores would show; the wall ratio is the one
+this machine gave, with the load averages printed beside it.
+
+``--project K`` replays every K-th scene of the full suite (every engine,
+every settings rung) here in this process, times each job's CPU, and scales
+the CPU per job of each (family, engine, rung) by its number of jobs in the
+full suite: the projected CPU time, over 2 cores, is the wall time of the
+full suite on an idle 2-core machine (plus the parent's share, measured on
+the quick rounds).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import sys
 import tempfile
 import time
+from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from impactbench.bench import QUICK_N, Selection, execute
-from impactbench.runner import LocalPool
-from impactbench.store import STORE_NAME, Store
+from impactbench.bench import QUICK_N, Plan, Selection, execute, plan
+from impactbench.pareto import fronts
+from impactbench.runner import Job, JobResult, LocalPool, run_job
+from impactbench.sampling import Sample
+from impactbench.store import STORE_NAME, ReplayRecord, Store, canonical_json
+
+CORES = 2
+"""The machine the goals are stated for."""
+GOAL_S = 15 * 60
+"""The full suite's goal on it, s."""
 
 
 @dataclass(frozen=True)
@@ -39,6 +61,10 @@ class Measurement:
     """Time inside the engines' stepping loops, summed over every timed replay, s."""
     cpu_s: float
     """CPU time (user + system) of the worker processes, s."""
+    parent_cpu_s: float
+    """CPU time of this process during the run (planning, dispatch, store writes), s."""
+    load: tuple[float, float]
+    """One-minute load average before and after the round."""
 
     @property
     def per_core(self) -> float:
@@ -46,9 +72,9 @@ class Measurement:
         return self.replays / self.wall_s / self.jobs
 
     @property
-    def per_cpu_second(self) -> float:
-        """Replays per CPU-second of the workers: the rate of an idle core."""
-        return self.replays / self.cpu_s
+    def cpu_per_replay_ms(self) -> float:
+        """Workers' and parent's CPU time per replay, ms."""
+        return 1e3 * (self.cpu_s + self.parent_cpu_s) / self.replays
 
     @property
     def stepping_share(self) -> float:
@@ -57,58 +83,188 @@ class Measurement:
 
     @property
     def stepping_cpu_share(self) -> float:
-        """Share of the workers' CPU time spent stepping the engines."""
+        """Stepping time over the workers' CPU time (above 1 when the loops waited for a busy CPU)."""
         return self.stepping_s / self.cpu_s
+
+
+def _cpu(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
 
 
 def measure(selection: Selection, jobs: int) -> Measurement:
     """One run of ``selection`` on ``jobs`` workers into a fresh store."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    load = os.getloadavg()[0]
+    children, parent = _cpu(resource.RUSAGE_CHILDREN), _cpu(resource.RUSAGE_SELF)
     with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
         start = time.perf_counter()
-        run_id = execute(store, selection, LocalPool(jobs, timeout=30.0))
+        with LocalPool(jobs, timeout=30.0) as pool:
+            run_id = execute(store, selection, pool)
         wall = time.perf_counter() - start
         rows = store.replays(run_id)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    cpu = _cpu(resource.RUSAGE_CHILDREN) - children
     stepping = sum((r.time_per_impact_s or 0.0) * r.repeats for r in rows)
-    return Measurement(jobs, len(rows), wall, stepping, cpu)
-
-
-def report(label: str, rounds: list[Measurement]) -> None:
-    wall = statistics.median(m.wall_s for m in rounds)
-    per_core = statistics.median(m.per_core for m in rounds)
-    share = statistics.median(m.stepping_share for m in rounds)
-    per_cpu = statistics.median(m.per_cpu_second for m in rounds)
-    cpu_share = statistics.median(m.stepping_cpu_share for m in rounds)
-    print(
-        f"{label:<6} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {wall:7.1f} s  "
-        f"{per_core:6.1f} replays/s/core (wall)  {per_cpu:6.1f} replays/CPU-s  "
-        f"stepping {share:5.1%} of worker wall, {cpu_share:5.1%} of worker CPU  ({len(rounds)} rounds, medians)"
+    return Measurement(
+        jobs, len(rows), wall, stepping, cpu, _cpu(resource.RUSAGE_SELF) - parent, (load, os.getloadavg()[0])
     )
+
+
+def report(label: str, rounds: Sequence[Measurement]) -> None:
+    def med(values: object) -> float:
+        return statistics.median(values)  # type: ignore[arg-type]
+
+    loads = ", ".join(f"{m.load[0]:.1f}-{m.load[1]:.1f}" for m in rounds)
+    print(
+        f"{label:<6} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {med(m.wall_s for m in rounds):7.1f} s  "
+        f"{med(m.per_core for m in rounds):6.1f} replays/s/core  "
+        f"CPU {med(m.cpu_per_replay_ms for m in rounds):6.2f} ms/replay "
+        f"(parent {med(1e3 * m.parent_cpu_s / m.replays for m in rounds):.2f})  "
+        f"stepping {med(m.stepping_share for m in rounds):5.1%} of worker wall, "
+        f"{med(m.stepping_cpu_share for m in rounds):5.1%} of worker CPU  "
+        f"({len(rounds)} rounds, medians; load {loads})"
+    )
+
+
+def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
+    """Rounds of ``--jobs 1`` and ``--jobs 2`` in turn; prints the figures and the speed-up."""
+    selection = Selection(n=QUICK_N, mode="quick", sweep="short")
+    one: list[Measurement] = []
+    two: list[Measurement] = []
+    for _ in range(rounds):
+        one.append(measure(selection, 1))
+        two.append(measure(selection, 2))
+    report("quick", one)
+    report("quick", two)
+    wall = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
+    per_round = statistics.median(a.wall_s / b.wall_s for a, b in zip(one, two))
+    print(
+        f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {wall:.2f}x wall (round by round {per_round:.2f}x; goal >= 1.7x)"
+    )
+    cpu = statistics.median(a.cpu_per_replay_ms for a in one) / statistics.median(b.cpu_per_replay_ms for b in two)
+    print(
+        f"CPU per replay, --jobs 1 over --jobs 2: {cpu:.2f} "
+        f"(on 2 otherwise idle cores the wall speed-up would be about {2 * cpu:.2f}x)"
+    )
+    return one, two
+
+
+def _full_plan() -> Plan:
+    return plan(Selection(mode="full", sweep="full"))
+
+
+def project(every: int, parent_ms: float) -> None:
+    """The full suite's CPU time from every ``every``-th scene, per engine and per rung."""
+    full = _full_plan()
+    chosen = set(range(0, len(full.samples), every))
+    rung_of = {e: {canonical_json(s.to_dict()): i for i, s in enumerate(ladder)} for e, ladder in full.settings.items()}
+    counts: dict[str, int] = defaultdict(int)
+    for s in full.samples:
+        counts[s.family] += 1
+    sampled: dict[str, int] = defaultdict(int)
+    for i in chosen:
+        sampled[full.samples[i].family] += 1
+    cpu: dict[tuple[str, str, int], float] = defaultdict(float)
+    records: list[ReplayRecord] = []
+    jobs = full.jobs(3)
+    order = full.order()
+    start = time.process_time()
+    for job, (i, engine, _) in zip(jobs, order):
+        if i not in chosen:
+            continue
+        t0 = time.process_time()
+        try:
+            result = run_job(job)
+        except Exception as error:  # a worker records these as crashed; the time still counts
+            result = JobResult(job.index, "unknown", "crashed", reason=str(error))
+        sample = full.samples[i]
+        cpu[(sample.family, engine, rung_of[engine][canonical_json(dict(job.settings))])] += time.process_time() - t0
+        records.append(_row(sample, job, result))
+    spent = time.process_time() - start
+    scale = {f: counts[f] / sampled[f] for f in sampled}
+    per_rung: dict[tuple[str, int], float] = defaultdict(float)
+    for (family, engine, rung), seconds in cpu.items():
+        per_rung[(engine, rung)] += seconds * scale[family]
+    replays = len(jobs)
+    total = sum(per_rung.values()) + parent_ms * 1e-3 * replays
+    print(
+        f"\nfull suite projected from {len(chosen)} of its {len(full.samples)} scenes ({spent:.0f} CPU-s spent here): "
+        f"{replays} replays, {total:.0f} CPU-s (parent {parent_ms:.2f} ms/replay included), "
+        f"{total / CORES / 60:.1f} min on {CORES} idle cores (goal {GOAL_S / 60:.0f} min)"
+    )
+    engines: dict[str, float] = defaultdict(float)
+    for (engine, _), seconds in per_rung.items():
+        engines[engine] += seconds
+    for engine, seconds in sorted(engines.items(), key=lambda kv: -kv[1]):
+        rungs = len(full.settings[engine])
+        print(
+            f"  {engine:<10} {seconds:8.0f} CPU-s  {1e3 * seconds / (rungs * len(full.samples)):8.2f} ms/replay  "
+            f"({rungs} settings)"
+        )
+    on_front = _on_fronts(records)
+    print("  the costliest settings (projected CPU-s, ms per replay, on a Pareto front of the sample, settings):")
+    for (engine, rung), seconds in sorted(per_rung.items(), key=lambda kv: -kv[1])[:16]:
+        settings = full.settings[engine][rung]
+        fronts_of = ",".join(sorted(on_front.get(canonical_json(settings.to_dict()), ()))) or "none"
+        print(
+            f"  {seconds:8.0f} {1e3 * seconds / len(full.samples):8.2f}  {fronts_of:<40} {engine} #{rung} "
+            f"{settings.preset} dt {settings.dt:.3g} {canonical_json(dict(settings.params))[:80]}"
+        )
+
+
+def _row(sample: Sample, job: Job, result: JobResult) -> ReplayRecord:
+    """The fields of a store row that the Pareto fronts read."""
+    return ReplayRecord(
+        run_id=0,
+        family=sample.family,
+        sample=sample.index,
+        params=sample.params,
+        scene_hash="",
+        scene_name=sample.scene.name,
+        regime=sample.regime,
+        diagram=sample.diagram,
+        model_regime=sample.model_regime,
+        engine=job.engine,
+        engine_version=result.engine_version,
+        preset=str(job.settings.get("preset", "")),
+        settings=canonical_json(dict(job.settings)),
+        status=result.status,
+        metrics=result.metrics,
+        time_per_impact_s=result.time_per_impact_s,
+        repeats=result.repeats,
+    )
+
+
+def _on_fronts(records: Sequence[ReplayRecord]) -> dict[str, set[str]]:
+    """Settings JSON -> the fronts (``metric:regime``) it is on, in the sample's records."""
+    out: dict[str, set[str]] = defaultdict(set)
+    for metric in ("physics", "model"):
+        for (_, regime), points in fronts(records, metric=metric).items():
+            for point in points:
+                out[point.settings].add(f"{metric[:4]}:{regime[:5]}")
+    return out
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=3)
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3, help="quick-suite rounds of each --jobs (0: none)")
+    parser.add_argument("--project", type=int, metavar="K", help="project the full suite from every K-th scene")
     parser.add_argument("--full", action="store_true", help="also time the full suite once on 2 workers")
     args = parser.parse_args()
-    quick = Selection(n=QUICK_N, mode="quick", sweep="short")
-    one = [measure(quick, 1) for _ in range(args.rounds)]
-    two = [measure(quick, 2) for _ in range(args.rounds)]
-    report("quick", one)
-    report("quick", two)
-    speedup = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
-    print(f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {speedup:.2f}x wall (goal >= 1.7x)")
-    efficiency = statistics.median(b.per_cpu_second for b in two) / statistics.median(a.per_cpu_second for a in one)
-    print(
-        f"replays per CPU-second, --jobs 2 over --jobs 1: {efficiency:.2f} "
-        f"(on 2 otherwise idle cores the wall speed-up would be about {2 * efficiency:.2f}x)"
-    )
+    print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} CPUs)")
+    parent_ms = 0.0
+    if args.rounds > 0:
+        _, two = quick(args.rounds)
+        parent_ms = statistics.median(1e3 * m.parent_cpu_s / m.replays for m in two)
+    if args.project:
+        project(args.project, parent_ms)
     if args.full:
-        full = measure(Selection(mode="full", sweep="full"), 2)
+        full = measure(Selection(mode="full", sweep="full"), CORES)
         report("full", [full])
-        print(f"full suite: {full.replays} replays in {full.wall_s / 60:.1f} min (goal: >= 50,000 within 15 min)")
+        print(
+            f"full suite: {full.replays} replays in {full.wall_s / 60:.1f} min, "
+            f"{full.cpu_per_replay_ms * full.replays / 1e3 / CORES / 60:.1f} min of CPU over {CORES} cores "
+            f"(goal: >= 50,000 within {GOAL_S / 60:.0f} min)"
+        )
     return 0
 
 

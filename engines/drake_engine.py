@@ -421,7 +421,7 @@ class DrakeEngine(EngineBase[_Plant]):
         1e-8, for the errors of accuracy 1e-4; lagged at 1/60 s was among the
         costliest rungs and on no Pareto front."""
         base = self.presets()["default"]
-        calibrated = {"restitution": "calibrated", "lead_in": "exact"}
+        calibrated: dict[str, Any] = {"restitution": "calibrated", "lead_in": "exact"}
         discrete = [(dt, a) for dt in SWEEP_DTS for a in ("tamsi", "sap", "lagged")]
         return (
             *(

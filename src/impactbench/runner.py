@@ -40,7 +40,7 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -335,28 +335,25 @@ class LocalPool:
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
         if self._folder is not None:
-            self._loop(iter(jobs), on_result)
+            self._loop(deque(jobs), on_result)
             return
         with self:
-            self._loop(iter(jobs), on_result)
+            self._loop(deque(jobs), on_result)
 
-    def _loop(self, pending: Iterator[Job], on_result: Callable[[JobResult], None]) -> None:
-        backlog: deque[Job] = deque()
-        """Jobs given back by a worker that was replaced before starting them."""
-        exhausted = False
+    def _loop(self, pending: deque[Job], on_result: Callable[[JobResult], None]) -> None:
+        """Hand out ``pending`` (jobs given back by a replaced worker go first) until all are answered."""
         while True:
+            # Near the end no job waits behind another: an idle worker could have run it.
+            depth = PREFETCH if len(pending) > PREFETCH * len(self._workers) else 1
             for worker in self._workers:
-                while worker.ready and len(worker.queue) < PREFETCH:
-                    job = backlog.popleft() if backlog else None if exhausted else next(pending, None)
-                    if job is None:
-                        exhausted = True
-                        break
+                while worker.ready and len(worker.queue) < depth and pending:
+                    job = pending.popleft()
                     if not worker.queue:
                         worker.deadline = time.monotonic() + self.timeout
                     worker.queue.append(job)
                     worker.conn.send(job)
             busy = [w for w in self._workers if w.queue]
-            if exhausted and not busy and not backlog:
+            if not busy and not pending:
                 return
             watched = [w.conn for w in self._workers if w.queue or not w.ready]
             soonest = min((w.deadline for w in busy), default=time.monotonic() + 60.0)
@@ -367,7 +364,7 @@ class LocalPool:
                     continue
                 on_result(result)
                 if not worker.process.is_alive() or result.status in ("timeout", "crashed"):
-                    backlog.extend(worker.queue)  # sent, not started: they run elsewhere
+                    pending.extendleft(reversed(worker.queue))  # sent, not started: they run elsewhere
                     worker.queue.clear()
                     _stop(worker)
                     self._workers[i] = self._spawn()
