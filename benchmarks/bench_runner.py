@@ -142,8 +142,8 @@ def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
     )
     cpu = statistics.median(a.cpu_per_replay_ms for a in one) / statistics.median(b.cpu_per_replay_ms for b in two)
     print(
-        f"CPU per replay, --jobs 1 over --jobs 2: {cpu:.2f} "
-        f"(on 2 otherwise idle cores the wall speed-up would be about {2 * cpu:.2f}x)"
+        f"CPU per replay, --jobs 1 over --jobs 2: {cpu:.2f} (1.00: two workers cost each other nothing; "
+        f"on 2 idle cores the wall speed-up is about 2x this, less the serial planning)"
     )
     return one, two
 

@@ -417,7 +417,7 @@ class DrakeEngine(EngineBase[_Plant]):
         calibrated for 20 steps per contact, exact lead-in: 15 settings.
         Measured on a sample of the full suite (``benchmarks/bench_runner.py
         --project``): the continuous plant costs 10-100x a discrete step's
-        replay, 2-12x more again at its other time steps or at accuracy
+        replay, 2-13x more again at its other time steps or at accuracy
         1e-8, for the errors of accuracy 1e-4; lagged at 1/60 s was among the
         costliest rungs and on no Pareto front."""
         base = self.presets()["default"]
