@@ -412,24 +412,17 @@ class DrakeEngine(EngineBase[_Plant]):
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x (TAMSI, SAP, lagged) but lagged at 1/60 s, and the
-        continuous plant at 1e-4 s with target accuracy 1e-4; restitution
-        calibrated for 20 steps per contact, exact lead-in: 15 settings.
-        Measured on a sample of the full suite (``benchmarks/bench_runner.py
-        --project``): the continuous plant costs 10-100x a discrete step's
-        replay, 2-13x more again at its other time steps or at accuracy
-        1e-8, for the errors of accuracy 1e-4; lagged at 1/60 s was among the
-        costliest rungs and on no Pareto front."""
+        """Time step x (TAMSI, SAP, lagged), restitution calibrated for 20
+        steps per contact, exact lead-in: 15 settings. The continuous plant
+        is left to ``--settings``: integrated with error control, a replay
+        costs 10-100x a discrete step's, and some cost far more (a hard-family
+        sample took 19 s per replay at 1e-4 s and accuracy 1e-4, more CPU than
+        the rest of the quick suite; ``benchmarks/bench_runner.py --project``)."""
         base = self.presets()["default"]
-        calibrated: dict[str, Any] = {"restitution": "calibrated", "lead_in": "exact"}
-        discrete = [(dt, a) for dt in SWEEP_DTS for a in ("tamsi", "sap", "lagged")]
-        return (
-            *(
-                sweep_rung(base, dt=dt, approximation=a, **calibrated)
-                for dt, a in discrete
-                if (dt, a) != (SWEEP_DTS[0], "lagged")
-            ),
-            sweep_rung(base, dt=1e-4, approximation="continuous", accuracy=1e-4, **calibrated),
+        return tuple(
+            sweep_rung(base, dt=dt, approximation=a, restitution="calibrated", lead_in="exact")
+            for dt in SWEEP_DTS
+            for a in ("tamsi", "sap", "lagged")
         )
 
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:
