@@ -435,13 +435,17 @@ class DrakeEngine(EngineBase[_Plant]):
         )
 
     def sweep(self) -> tuple[Settings, ...]:
-        """Time step x (TAMSI, SAP, lagged, continuous), restitution calibrated
-        for 20 steps per contact: 20 settings, exact lead-in."""
+        """Time step x (TAMSI, SAP, lagged), restitution calibrated for 20
+        steps per contact, exact lead-in: 15 settings. The continuous plant
+        is left to ``--settings``: integrated with error control, a replay
+        costs 10-100x a discrete step's, and some cost far more (a hard-family
+        sample took 19 s per replay at 1e-4 s and accuracy 1e-4, more CPU than
+        the rest of the quick suite; ``benchmarks/bench_runner.py --project``)."""
         base = self.presets()["default"]
         return tuple(
             sweep_rung(base, dt=dt, approximation=a, restitution="calibrated", lead_in="exact")
             for dt in SWEEP_DTS
-            for a in ("tamsi", "sap", "lagged", "continuous")
+            for a in ("tamsi", "sap", "lagged")
         )
 
     def family(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> Hashable:

@@ -30,6 +30,9 @@ from impactbench.sampling import probe_samples
 from impactbench.spatial import solve_scene
 from impactbench.store import STORE_NAME, Store, scene_dict
 
+FREE_PORT = "127.0.0.1:0"
+"""The Dask scheduler's HTTP server on a free loopback port (its default, 8787, may be taken)."""
+
 SPHERE = probe_samples(default_registry().families()["sphere-3d"])[0]
 """The sphere sliding at 30 degrees to +x (scenarios/sphere-3d.toml), mu 0.3, e 0.5."""
 LAST_WORDS = "fatal: the 3-D engine lost its contact manifold"
@@ -265,7 +268,9 @@ def test_dask_local_cluster_gives_the_3d_rows_and_probes_of_a_local_run() -> Non
     probes = [job for job, _ in probe_jobs([capsule], {"mujoco": [Settings(preset="default")]})]
     jobs += [Job(len(jobs) + i, p.scene, p.engine, p.settings, p.repeats) for i, p in enumerate(probes)]
     local = _run(LocalPool(2, timeout=60.0), jobs)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=FREE_PORT
+    ) as cluster:
         remote = _run(DaskPool(cluster.scheduler_address, chunk=2), jobs)
 
     def timeless(r: JobResult) -> tuple[object, ...]:

@@ -15,6 +15,9 @@ from impactbench.registry import scenario
 from impactbench.runner import DaskPool, Job, JobResult, LocalPool, run_job
 from impactbench.scene import scene_to_dict
 
+FREE_PORT = "127.0.0.1:0"
+"""The Dask scheduler's HTTP server on a free loopback port (its default, 8787, may be taken)."""
+
 LAST_WORDS = "fatal: the engine lost its contact manifold"
 
 
@@ -115,7 +118,9 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run() -> None:
         )
     ]
     local = _run(LocalPool(2, timeout=60.0), jobs)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=FREE_PORT
+    ) as cluster:
         remote = _run(DaskPool(cluster.scheduler_address, chunk=3), jobs)
 
     def timeless(r: JobResult) -> tuple[object, ...]:
@@ -124,3 +129,19 @@ def test_dask_local_cluster_gives_the_rows_of_a_local_run() -> None:
     assert sorted(remote) == sorted(local) == list(range(len(jobs)))
     assert all(local[i].status == "ok" for i in local)
     assert [timeless(remote[i]) for i in sorted(remote)] == [timeless(local[i]) for i in sorted(local)]
+
+
+def test_dask_enforces_the_timeout_and_records_a_crash(fake_engines: None) -> None:
+    """On a LocalCluster a sleeping replay is cut at --timeout and an aborting one is recorded with its
+    last words; the chunks' other replays are answered."""
+    distributed = pytest.importorskip("distributed")
+    jobs = _jobs(["pymunk", "sleeper", "pymunk", "aborter", "pymunk"])
+    start = time.monotonic()
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=FREE_PORT
+    ) as cluster:
+        results = _run(DaskPool(cluster.scheduler_address, chunk=5, timeout=5.0), jobs)
+    assert time.monotonic() - start < 90, "the sleeper's 120 s must be cut at the timeout"
+    assert [results[i].status for i in range(5)] == ["ok", "timeout", "ok", "crashed", "ok"]
+    assert "killed after 5 s" in results[1].reason
+    assert "SIGABRT" in results[3].reason and LAST_WORDS in results[3].reason, results[3].reason
