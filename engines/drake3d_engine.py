@@ -27,7 +27,6 @@ has nothing to act on in 3-D.
 
 from __future__ import annotations
 
-import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -53,12 +52,6 @@ from ._spatial_loop import World3D, run_spatial, start_bodies
 from .drake_engine import SCHEMA, DrakeEngine, calibrated_law, config, ignored_law, properties
 
 __all__ = ["Drake3DEngine", "contact_law3d"]
-
-logging.getLogger("drake").addFilter(
-    lambda record: "half spaces are not currently supported for deformable" not in record.getMessage()
-)
-"""The scenes hold no deformable bodies: Drake's warning that its ground half-space takes no
-part in deformable contact says nothing about them."""
 
 _ALONG_X = RigidTransform(RotationMatrix.MakeYRotation(math.pi / 2))
 """Drake's capsule / cylinder axis (local z) turned onto the body's local x."""

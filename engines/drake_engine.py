@@ -46,6 +46,7 @@ Settings ``params`` (see :data:`PARAMS`): ``approximation``, ``restitution``,
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import time
 from collections.abc import Hashable, Mapping
@@ -79,6 +80,12 @@ from impactbench.routh import approach_velocities, impact_constants
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, contact, radius_of_gyration
 
 from ._planar_loop import LOOP_PARAMS, ContactPoint, State, free_bodies, run_world, start_states
+
+logging.getLogger("drake").addFilter(
+    lambda record: "half spaces are not currently supported for deformable" not in record.getMessage()
+)
+"""The scenes hold no deformable bodies: Drake's warning that its ground half-space takes no
+part in deformable contact says nothing about them."""
 
 __all__ = [
     "APPROXIMATIONS",
