@@ -154,6 +154,9 @@ class Drake3DEngine(Spatial):
 
     name = "drake"
     PARAMS = SCHEMA
+    EXPLICIT_PRESETS = ("accurate-continuous",)
+    """The continuous plant took 1.2 s of CPU per 3-D box-corner replay in a full run
+    (196 s for 160 scenes, 8x the rest of Drake's 3-D rows of that family together)."""
 
     def __init__(self) -> None:
         self._planar = DrakeEngine()

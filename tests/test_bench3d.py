@@ -295,3 +295,20 @@ def test_the_3d_metrics_are_the_registry_entries_with_a_3d_definition() -> None:
     columns = set(metrics3d(SPHERE.scene, truth, truth.bodies, truth.impulse, 0.0))
     declared = {m.columns()[0] for m in METRICS if m.spatial}
     assert columns == declared
+
+
+def test_explicit_presets_run_only_when_named() -> None:
+    """Drake's continuous plant is not a variant of ``accurate`` in the benchmark; named, it runs."""
+    from impactbench.bench3d import spatial_settings
+    from impactbench.engine3d import spatial_engine
+
+    adapter = spatial_engine("drake")
+    if adapter is None:
+        pytest.skip("drake has no 3-D adapter here")
+    assert "accurate-continuous" in adapter.presets()
+    chosen = spatial_settings(["drake"], ["accurate"], "none", {}).settings["drake"]
+    assert [s.preset for s in chosen] == [
+        name for name in adapter.presets() if name.startswith("accurate") and name != "accurate-continuous"
+    ]
+    named = spatial_settings(["drake"], ["accurate-continuous"], "none", {}).settings["drake"]
+    assert [s.preset for s in named] == ["accurate-continuous"]

@@ -9,7 +9,9 @@ planar side plans it, and its jobs are recorded ``unsupported``.
 
 Settings: for each chosen preset ``P``, the 3-D adapter's ``P`` and its 3-D
 variants ``P-*`` (MuJoCo's ``default-elliptic``, PyBullet's
-``default-cone-friction``, ...); with a sweep, the engine's settings ladder
+``default-cone-friction``, ...), but not the adapter's
+:attr:`~impactbench.engine3d.Spatial.EXPLICIT_PRESETS` (Drake's
+``accurate-continuous``), which run only when named; with a sweep, the engine's settings ladder
 (the planar adapter's: the same Settings schema); ``--settings`` as for the
 planar families.
 
@@ -91,11 +93,16 @@ class Spatial3DSettings:
         }
 
 
-def _variants(presets: Mapping[str, Settings], chosen: Sequence[str]) -> list[Settings]:
-    """``P`` and its 3-D variants ``P-*`` for each chosen preset ``P``, in the adapter's order."""
+def _variants(presets: Mapping[str, Settings], chosen: Sequence[str], explicit: Sequence[str] = ()) -> list[Settings]:
+    """``P`` and its 3-D variants ``P-*`` for each chosen preset ``P``, in the adapter's order;
+    a preset in ``explicit`` only when it is named itself."""
     picked = []
     for wanted in chosen:
-        picked += [s for name, s in presets.items() if name == wanted or name.startswith(f"{wanted}-")]
+        picked += [
+            s
+            for name, s in presets.items()
+            if name == wanted or (name.startswith(f"{wanted}-") and name not in explicit)
+        ]
     return picked
 
 
@@ -121,7 +128,7 @@ def spatial_settings(
             planar_only[name] = PLANAR
             continue
         versions[name] = str(adapter.version)
-        ladder = _variants(adapter.presets(), presets)
+        ladder = _variants(adapter.presets(), presets, type(adapter).EXPLICIT_PRESETS)
         if sweep != "none":
             rungs = tuple(get_engine(name).sweep())
             ladder.extend(_short(rungs) if sweep == "short" else rungs)

@@ -185,6 +185,9 @@ class Spatial(Harness[s3.Scene3D, Trace3D, Any, Replay3D]):
     name: ClassVar[str]
     PARAMS: ClassVar[Mapping[str, Param]]
     """The planar adapter's settings schema (the same knobs, the same rules)."""
+    EXPLICIT_PRESETS: ClassVar[tuple[str, ...]] = ()
+    """Presets the benchmark runs only when named (``bench --presets``), not as a
+    3-D variant ``P-*`` of a chosen preset ``P`` (too costly for every sample)."""
 
     @abc.abstractmethod
     def presets(self) -> Mapping[str, Settings]:
