@@ -18,7 +18,9 @@ the params and the scene (one contact point, touching), takes a world from
 the cache or builds one, times the build apart from the loop, applies the
 one set of rules to the adapter's :class:`Trace3D` (NaN, tunnelling beyond
 the thinner body's width along the normal, no contact, no separation,
-energy gain without gravity) and adds the common notes (deep overlap, an
+energy gain without gravity, the end energy at the bodies' end orientations),
+maps each body's end spin back to the impact orientation
+(:func:`spins_at_impact`) and adds the common notes (deep overlap, an
 ignored ``mu_static``). The adapter supplies ``build`` (a fresh world, posed
 and moving) and ``run`` (the stepping loop until
 :data:`~impactbench.engine_api.SEPARATED_STEPS` quiet steps after the contact
@@ -57,10 +59,12 @@ __all__ = [
     "Spatial",
     "Trace3D",
     "check_trace3d",
+    "end_orientations",
     "extent_along3d",
     "family_of_bodies3d",
     "half_thickness3d",
     "spatial_engine",
+    "spins_at_impact",
     "tunnel_depth3d",
 ]
 
@@ -85,17 +89,49 @@ class Trace3D:
     """True if the loop ended on separation (not on the step budget)."""
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    orientations: tuple[s3.Quaternion, s3.Quaternion] | None = None
+    """Orientations when the loop stopped, unit quaternions [w, x, y, z] of the scene's
+    body frames (body -> world); None: taken as the scene's (no spin mapped back)."""
+
+
+def end_orientations(scene: s3.Scene3D, trace: Trace3D) -> tuple[s3.Quaternion, s3.Quaternion]:
+    """The bodies' orientations when the trace's loop stopped (the scene's where it has none)."""
+    if trace.orientations is None:
+        return (scene.bodies[0].orientation, scene.bodies[1].orientation)
+    return trace.orientations
+
+
+def spins_at_impact(scene: s3.Scene3D, trace: Trace3D) -> tuple[s3.State3D, s3.State3D]:
+    """The trace's end velocities with each free body's spin mapped back to its scene
+    orientation through the conserved world angular momentum
+    (:func:`~impactbench.scene3d.spin_at_scene_orientation`: after separation a body moves
+    torque-free about its cg, with or without uniform gravity); cg velocities as read."""
+    ends = end_orientations(scene, trace)
+    states = list(trace.bodies)
+    for i, body in enumerate(scene.bodies):
+        if not body.is_ground and trace.orientations is not None:
+            omega = s3.spin_at_scene_orientation(body, states[i].omega, ends[i])
+            states[i] = s3.State3D(states[i].velocity, omega)
+    return (states[0], states[1])
 
 
 @dataclass(frozen=True, slots=True)
 class Replay3D:
-    """One 3-D impact as an engine played it."""
+    """One 3-D impact as an engine played it.
+
+    ``bodies`` are the velocities at the end of the stepping loop with the post-impact
+    spin mapped back to the impact orientation through the conserved angular momentum:
+    a body whose principal moments differ precesses torque-free between separation and
+    the loop's end, which turns its world spin while its world angular momentum
+    L = R I R^T omega stays; R0 I^-1 R0^T L (R0 the scene orientation) is the spin the
+    ground truth's post-impact state is compared with."""
 
     engine: str
     version: str
     settings: Settings
     bodies: tuple[s3.State3D, s3.State3D]
-    """Post-impact velocities, world, scene order (the ground at rest)."""
+    """Post-impact velocities, world, scene order (the ground at rest), spins at the
+    scene orientation (class docstring)."""
     impulse: tuple[float, float, float]
     """Accumulated contact impulse on the contact's body 1, world, N s."""
     max_penetration: float
@@ -166,7 +202,7 @@ def check_trace3d(scene: s3.Scene3D, settings: Settings, trace: Trace3D, facts: 
 
     def energies() -> tuple[float, float]:
         before = s3.kinetic_energy(scene) if facts is None else facts.energy
-        return before, s3.kinetic_energy(scene, trace.bodies)
+        return before, s3.kinetic_energy(scene, trace.bodies, end_orientations(scene, trace))
 
     apply_rules(
         trace,
@@ -243,7 +279,7 @@ class Spatial(Harness[s3.Scene3D, Trace3D, Any, Replay3D]):
             engine=self.name,
             version=self.version,
             settings=settings,
-            bodies=trace.bodies,
+            bodies=spins_at_impact(scene, trace),
             impulse=trace.impulse,
             max_penetration=max(trace.max_penetration, 0.0),
             steps=trace.steps,

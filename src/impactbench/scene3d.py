@@ -65,10 +65,12 @@ __all__ = [
     "load_scene",
     "placed_on_ground",
     "principal_inertia",
+    "quaternion_of",
     "rotated_about_normal",
     "rotation_matrix",
     "scene_from_dict",
     "scene_to_dict",
+    "spin_at_scene_orientation",
     "tangent_basis",
     "validate_scene",
 ]
@@ -77,6 +79,8 @@ QUATERNION_TOLERANCE = 1e-6
 """Largest accepted | |q| - 1 | of an orientation quaternion."""
 
 Vec3 = tuple[float, float, float]
+Quaternion = tuple[float, float, float, float]
+"""A unit quaternion [w, x, y, z]."""
 Array = npt.NDArray[np.float64]
 
 
@@ -185,6 +189,43 @@ def rotation_matrix(quaternion: Sequence[float]) -> Array:
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def quaternion_of(rotation: npt.ArrayLike) -> Quaternion:
+    """The unit quaternion [w, x, y, z] (w >= 0) of a 3x3 rotation matrix (body -> world),
+    the inverse of :func:`rotation_matrix` (Shepperd's method: the largest of the four
+    squared components first, for accuracy)."""
+    m = np.asarray(rotation, dtype=np.float64)
+    trace = float(m[0, 0] + m[1, 1] + m[2, 2])
+    squares = (1.0 + trace, 1.0 + 2.0 * m[0, 0] - trace, 1.0 + 2.0 * m[1, 1] - trace, 1.0 + 2.0 * m[2, 2] - trace)
+    k = int(np.argmax(squares))
+    big = 0.5 * math.sqrt(squares[k])
+    quarter = 0.25 / big
+    if k == 0:
+        q = (big, (m[2, 1] - m[1, 2]) * quarter, (m[0, 2] - m[2, 0]) * quarter, (m[1, 0] - m[0, 1]) * quarter)
+    elif k == 1:
+        q = ((m[2, 1] - m[1, 2]) * quarter, big, (m[0, 1] + m[1, 0]) * quarter, (m[0, 2] + m[2, 0]) * quarter)
+    elif k == 2:
+        q = ((m[0, 2] - m[2, 0]) * quarter, (m[0, 1] + m[1, 0]) * quarter, big, (m[1, 2] + m[2, 1]) * quarter)
+    else:
+        q = ((m[1, 0] - m[0, 1]) * quarter, (m[0, 2] + m[2, 0]) * quarter, (m[1, 2] + m[2, 1]) * quarter, big)
+    sign = -1.0 if q[0] < 0.0 else 1.0
+    return (sign * float(q[0]), sign * float(q[1]), sign * float(q[2]), sign * float(q[3]))
+
+
+def spin_at_scene_orientation(body: Body3D, omega: Sequence[float], orientation: Sequence[float]) -> Vec3:
+    """The world spin, rad/s, that the free ``body`` has at its scene orientation when it
+    spins at ``omega`` (world) at ``orientation`` (quaternion [w, x, y, z]) after torque-free
+    motion: the world angular momentum about the cg, L = R I R^T omega, is conserved, so the
+    spin is R0 I^-1 R0^T L (R0 the scene orientation, I the principal moments). An
+    isotropic body's spin is returned unchanged (L = i omega for every orientation)."""
+    moments = np.asarray(principal_inertia(body))
+    if moments[0] == moments[1] == moments[2]:
+        return _vec(np.asarray(omega, dtype=np.float64))
+    final = rotation_matrix(orientation)
+    momentum = final @ (moments * (final.T @ np.asarray(omega, dtype=np.float64)))
+    start = rotation_matrix(body.orientation)
+    return _vec(start @ ((start.T @ momentum) / moments))
 
 
 def _quaternion_product(p: Sequence[float], q: Sequence[float]) -> tuple[float, float, float, float]:
@@ -804,15 +845,20 @@ def apply_impulse(scene: Scene3D, where: Contact3D, impulse: npt.ArrayLike) -> t
     return states[0], states[1]
 
 
-def kinetic_energy(scene: Scene3D, states: Sequence[State3D] | None = None) -> float:
-    """Total kinetic energy, J, of the scene's bodies (or of their ``states``, scene order)."""
+def kinetic_energy(
+    scene: Scene3D,
+    states: Sequence[State3D] | None = None,
+    orientations: Sequence[Sequence[float]] | None = None,
+) -> float:
+    """Total kinetic energy, J, of the scene's bodies (or of their ``states``, scene order),
+    each at its scene orientation or at ``orientations`` (quaternions [w, x, y, z], scene order)."""
     total = 0.0
     for i, body in enumerate(scene.bodies):
         if body.is_ground:
             continue
         v = np.asarray(body.velocity if states is None else states[i].velocity)
         w = np.asarray(body.omega if states is None else states[i].omega)
-        rotation = rotation_matrix(body.orientation)
+        rotation = rotation_matrix(body.orientation if orientations is None else orientations[i])
         w_body = rotation.T @ w
         total += 0.5 * body.mass * float(v @ v) + 0.5 * float(np.dot(principal_inertia(body), w_body**2))
     return total
