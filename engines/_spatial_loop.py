@@ -1,7 +1,7 @@
 """The 3-D stepping loop and readout of the DART and Drake 3-D adapters.
 
 Each adapter supplies a world (:class:`World3D`: place the free bodies, step,
-read their velocities and the deepest overlap) and hands it to
+read their velocities, orientations and the deepest overlap) and hands it to
 :func:`run_spatial`, which steps it until the contact has carried no impulse
 for ``separation_steps`` steps and returns the harness's
 :class:`~impactbench.engine3d.Trace3D`. As in the planar loop
@@ -56,6 +56,11 @@ class World3D(Protocol):
 
     def depth(self) -> float | None:
         """The deepest overlap between the two bodies now, m, or None when they do not touch."""
+        ...
+
+    def orientations(self) -> list[s3.Quaternion]:
+        """Orientation of each free body's scene body frame now, [w, x, y, z] (scene order
+        of the free bodies)."""
         ...
 
 
@@ -118,8 +123,10 @@ def run_spatial(world: World3D, scene: s3.Scene3D, settings: Settings, params: M
                 break
     wall = time.perf_counter() - t0
     states = [REST, REST]
-    for index, state in zip(free, world.velocities()):
+    turns = [body.orientation for body in scene.bodies]
+    for index, state, turn in zip(free, world.velocities(), world.orientations()):
         states[index] = s3.State3D(_vec(state.velocity), _vec(state.omega))
+        turns[index] = turn
     notes = [f"impulse spread over {contact_steps} steps"] if contact_steps > 1 else []
     return Trace3D(
         bodies=(states[0], states[1]),
@@ -130,4 +137,5 @@ def run_spatial(world: World3D, scene: s3.Scene3D, settings: Settings, params: M
         separated=separated,
         wall_s=wall,
         notes=notes,
+        orientations=(turns[0], turns[1]),
     )

@@ -171,6 +171,10 @@ class _World:
             out.append(s3.State3D((v[0], v[1], v[2]), (w[0], w[1], w[2])))
         return out
 
+    def orientations(self) -> list[s3.Quaternion]:
+        """Each node's world rotation: its frame is the scene body frame (shapes offset within)."""
+        return [s3.quaternion_of(node.getWorldTransform().rotation()) for node in self.nodes]
+
     def depth(self) -> float | None:
         result = self.world.getLastCollisionResult()
         n = result.getNumContacts()

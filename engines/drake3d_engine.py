@@ -142,6 +142,12 @@ class _World:
             out.append(s3.State3D((v[0], v[1], v[2]), (w[0], w[1], w[2])))
         return out
 
+    def orientations(self) -> list[s3.Quaternion]:
+        """Each body's world rotation: its frame is the scene body frame (the capsule's and
+        cylinder's turn onto local x is in their geometry's pose)."""
+        poses = (self.plant.EvalBodyPoseInWorld(self.context, rigid) for rigid in self.bodies)
+        return [s3.quaternion_of(pose.rotation().matrix()) for pose in poses]
+
     def depth(self) -> float | None:
         """The deepest point pair of the scene graph's penetration query (geometry only)."""
         query = self.plant.get_geometry_query_input_port().Eval(self.context)

@@ -4,7 +4,7 @@ Frames: MuJoCo's world is the scene's (z up); the ground is a plane at z = 0 in
 the world body. A free joint's qpos is the cg position and the quaternion
 [w, x, y, z] (the scene's convention); its qvel is the cg velocity in world
 axes and the angular velocity in *body* axes, rotated to and from the
-scene's world vectors here. Capsules and cylinders lie along the body's local
+scene's world vectors here; the end orientation is the qpos quaternion. Capsules and cylinders lie along the body's local
 x axis (``fromto``), boxes take half sizes. The inertia is the scene's
 principal moments about the body axes (``diaginertia``). Contacts come from
 one explicit ``<contact><pair>`` (condim 3, friction mu along both tangents).
@@ -111,6 +111,13 @@ def _state(data: mujoco.MjData, qa: int, va: int) -> s3.State3D:
     return s3.State3D((float(v[0]), float(v[1]), float(v[2])), (float(w[0]), float(w[1]), float(w[2])))
 
 
+def _unit(quaternion: Any) -> s3.Quaternion:
+    """A free joint's qpos quaternion [w, x, y, z] (the scene's convention), normalised."""
+    w, x, y, z = (float(c) for c in quaternion)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    return (w / norm, x / norm, y / norm, z / norm)
+
+
 def _pose(world: _World, scene: s3.Scene3D) -> None:
     """Each free body's qpos (cg, quaternion) and qvel (world velocity, body-axes spin)."""
     for index, qa in world.qadr.items():
@@ -195,8 +202,10 @@ class Mujoco3DEngine(Spatial):
             if data.warning[warning].number > 0:
                 raise EngineError(f"MuJoCo diverged ({warning.name}) within {step} steps")
         states = [s3.State3D((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))] * 2
+        turns = [body.orientation for body in scene.bodies]
         for index, qa in world.qadr.items():
             states[index] = _state(data, qa, world.vadr[index])
+            turns[index] = _unit(data.qpos[qa + 3 : qa + 7])
         return Trace3D(
             bodies=(states[0], states[1]),
             impulse=(float(impulse[0]), float(impulse[1]), float(impulse[2])),
@@ -205,4 +214,5 @@ class Mujoco3DEngine(Spatial):
             contact_steps=contact_steps,
             separated=separated,
             wall_s=wall,
+            orientations=(turns[0], turns[1]),
         )

@@ -7,7 +7,8 @@ position and quaternion, PyBullet's [x, y, z, w] order); its inertia is the
 scene's principal moments (``localInertiaDiagonal``). Capsules and cylinders,
 along local z in Bullet, are turned onto the body's local x axis by their
 collision frame. ``resetBaseVelocity`` / ``getBaseVelocity`` take and give
-world vectors. Material as the planar adapter: the contact's body 1 gets
+world vectors, ``getBasePositionAndOrientation`` the end orientation (the
+base frame's: the collision frame's turn stays inside the shape). Material as the planar adapter: the contact's body 1 gets
 ``restitution = e`` and ``lateralFriction = mu``, the other body 1 and 1
 (Bullet multiplies them).
 
@@ -46,6 +47,13 @@ _X_FROM_Z = (0.0, math.sqrt(0.5), 0.0, math.sqrt(0.5))
 
 def _xyzw(q: tuple[float, float, float, float]) -> list[float]:
     return [q[1], q[2], q[3], q[0]]
+
+
+def _wxyz(q: Any) -> s3.Quaternion:
+    """PyBullet's [x, y, z, w] base orientation as the scene's [w, x, y, z], normalised."""
+    x, y, z, w = (float(c) for c in q)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    return (w / norm, x / norm, y / norm, z / norm)
 
 
 def _collision_shape(client: int, shape: s3.Shape3D) -> int:
@@ -195,10 +203,13 @@ class Pybullet3DEngine(Spatial):
                 break
         wall = time.perf_counter() - t0
         states = [s3.State3D((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))] * 2
+        turns = [body.orientation for body in scene.bodies]
         for index, body in enumerate(scene.bodies):
             if not body.is_ground:
                 v, w = pybullet.getBaseVelocity(world.ids[index], physicsClientId=cid)
                 states[index] = s3.State3D(tuple(map(float, v)), tuple(map(float, w)))  # type: ignore[arg-type]
+                _, xyzw = pybullet.getBasePositionAndOrientation(world.ids[index], physicsClientId=cid)
+                turns[index] = _wxyz(xyzw)
         notes = []
         if params["advanceToContact"] and where.gap > 0.0:
             notes.append(f"advanceToContact is not applied in 3-D: the scene starts {where.gap:.3g} m apart")
@@ -211,4 +222,5 @@ class Pybullet3DEngine(Spatial):
             separated=separated,
             wall_s=wall,
             notes=notes,
+            orientations=(turns[0], turns[1]),
         )
