@@ -189,7 +189,7 @@ def test_tier2_cylinder_tilted_in_a_vertical_plane():
 def cube_on_a_corner_in_the_xz_plane(tilt: float, velocity, omega, mu: float) -> Scene3D:
     """A cube turned 45 deg about z (a diagonal mirror plane becomes x-z), then tilted about y:
     its lowest corner lies in that plane, and the plane is a symmetry plane of the cube."""
-    q = s3._quaternion_product(about_y(tilt), (math.cos(math.pi / 8), 0.0, 0.0, math.sin(math.pi / 8)))
+    q = s3.quaternion_product(about_y(tilt), (math.cos(math.pi / 8), 0.0, 0.0, math.sin(math.pi / 8)))
     return on_ground(Box((0.1, 0.1, 0.1)), q, velocity, omega, mu=mu)
 
 

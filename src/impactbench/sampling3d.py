@@ -104,17 +104,6 @@ def _quaternion(axis: Sequence[float], angle: float) -> tuple[float, float, floa
     return (math.cos(half), *(math.sin(half) * float(a) for a in axis))  # type: ignore[return-value]
 
 
-def _product(p: Sequence[float], q: Sequence[float]) -> tuple[float, float, float, float]:
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return (
-        pw * qw - px * qx - py * qy - pz * qz,
-        pw * qx + px * qw + py * qz - pz * qy,
-        pw * qy - px * qz + py * qw + pz * qx,
-        pw * qz + px * qy - py * qx + pz * qw,
-    )
-
-
 def _on_ground(
     name: str,
     tags: Sequence[str],
@@ -162,7 +151,9 @@ def build_capsule(name: str, tags: Sequence[str], p: Mapping[str, float], option
 def build_box(name: str, tags: Sequence[str], p: Mapping[str, float], options: Mapping[str, str]) -> s3.Scene3D:
     """A box landing on its lowest corner (module docstring: ``box3d``)."""
     shape = s3.Box((p.get("size_x", 0.2), p.get("size_y", 0.1), p.get("size_z", 0.05)))
-    orientation = _product(_quaternion((0.0, 1.0, 0.0), p["pitch"]), _quaternion((1.0, 0.0, 0.0), p["roll"]))
+    orientation = s3.quaternion_product(
+        _quaternion((0.0, 1.0, 0.0), p["pitch"]), _quaternion((1.0, 0.0, 0.0), p["roll"])
+    )
     return _on_ground(name, tags, shape, orientation, (0.0, 0.0, 0.0), p, options)
 
 

@@ -66,6 +66,7 @@ __all__ = [
     "placed_on_ground",
     "principal_inertia",
     "quaternion_of",
+    "quaternion_product",
     "rotated_about_normal",
     "rotation_matrix",
     "scene_from_dict",
@@ -228,7 +229,8 @@ def spin_at_scene_orientation(body: Body3D, omega: Sequence[float], orientation:
     return _vec(start @ ((start.T @ momentum) / moments))
 
 
-def _quaternion_product(p: Sequence[float], q: Sequence[float]) -> tuple[float, float, float, float]:
+def quaternion_product(p: Sequence[float], q: Sequence[float]) -> tuple[float, float, float, float]:
+    """The Hamilton product p q of two quaternions [w, x, y, z] (the rotation q, then p)."""
     pw, px, py, pz = p
     qw, qx, qy, qz = q
     return (
@@ -876,7 +878,7 @@ def rotated_about_normal(scene: Scene3D, angle: float) -> Scene3D:
     def moved(body: Body3D) -> Body3D:
         if body.is_ground:
             return body
-        w, x, y, z = _quaternion_product(turn, body.orientation)
+        w, x, y, z = quaternion_product(turn, body.orientation)
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         return replace(
             body,
