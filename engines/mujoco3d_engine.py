@@ -32,7 +32,7 @@ from impactbench import scene3d as s3
 from impactbench.engine3d import Spatial, Trace3D
 from impactbench.engine_api import SEPARATED_STEPS, EngineError, Settings
 
-from .mujoco_engine import _VERSION, GROUND_HALF, SCHEMA, MujocoEngine, _Options, _options
+from .mujoco_engine import _VERSION, GROUND_HALF, SCHEMA, MujocoEngine, _Options, _options, mjcf_head
 
 __all__ = ["Mujoco3DEngine", "mjcf3d"]
 
@@ -57,19 +57,7 @@ def _geom(shape: s3.Shape3D, name: str) -> str:
 def mjcf3d(scene: s3.Scene3D, settings: Settings, o: _Options) -> str:
     """The MJCF model: the two geoms, free joints and one contact pair."""
     where = s3.contact(scene)
-    parts = [
-        '<mujoco model="impactbench-3d">',
-        '<compiler angle="radian" inertiafromgeom="false"/>',
-        (
-            f'<option timestep="{settings.dt!r}" gravity="0 0 {-scene.gravity!r}"'
-            f' iterations="{settings.iterations}" solver="{o.solver}" cone="{o.cone}"'
-            f' impratio="{o.impratio!r}" integrator="{o.integrator}"'
-            f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"'
-            f' ccd_tolerance="{o.ccd_tolerance!r}" ccd_iterations="{o.ccd_iterations}"/>'
-        ),
-        '<default><geom contype="0" conaffinity="0"/></default>',
-        "<worldbody>",
-    ]
+    parts = mjcf_head("impactbench-3d", scene.gravity, settings, o)
     for index, body in enumerate(scene.bodies):
         if body.is_ground:
             parts.append(f'<geom name="g{index}" type="plane" size="{GROUND_HALF!r} {GROUND_HALF!r} 1"/>')

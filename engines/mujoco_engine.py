@@ -227,15 +227,14 @@ def _geom(shape: Any, name: str) -> str:
     raise ValueError(f"shape must be Disk, Rod, Box or Ground, got {type(shape).__name__}")
 
 
-def mjcf(scene: Scene, settings: Settings) -> str:
-    """The MJCF model of the scene: only the two geoms, their joints and one contact pair."""
-    o = _options(scene, settings)
-    i1, i2 = contact_pair(scene)
-    parts = [
-        '<mujoco model="impactbench">',
+def mjcf_head(model: str, gravity: float, settings: Settings, o: _Options) -> list[str]:
+    """The MJCF lines up to ``<worldbody>``: the compiler and the solver options (gravity
+    along -z, m/s^2), no collisions by default (the scene's one contact pair is explicit)."""
+    return [
+        f'<mujoco model="{model}">',
         '<compiler angle="radian" inertiafromgeom="false"/>',
         (
-            f'<option timestep="{settings.dt!r}" gravity="0 0 {-scene.gravity!r}"'
+            f'<option timestep="{settings.dt!r}" gravity="0 0 {-gravity!r}"'
             f' iterations="{settings.iterations}" solver="{o.solver}" cone="{o.cone}"'
             f' impratio="{o.impratio!r}" integrator="{o.integrator}"'
             f' noslip_iterations="{o.noslip_iterations}" tolerance="{o.tolerance!r}"'
@@ -244,6 +243,13 @@ def mjcf(scene: Scene, settings: Settings) -> str:
         '<default><geom contype="0" conaffinity="0"/></default>',
         "<worldbody>",
     ]
+
+
+def mjcf(scene: Scene, settings: Settings) -> str:
+    """The MJCF model of the scene: only the two geoms, their joints and one contact pair."""
+    o = _options(scene, settings)
+    i1, i2 = contact_pair(scene)
+    parts = mjcf_head("impactbench", scene.gravity, settings, o)
     for index, body in enumerate(scene.bodies):
         name = f"g{index}"
         if isinstance(body.shape, Ground):
