@@ -304,15 +304,18 @@ def test_export_json_flag_is_strict_json(tmp_path, capsys):
         run_id = store.begin_run(_run())
         store.add_scenes([scene])
         store.add_replays([_replay(run_id, scene_hash(scene)), _replay(run_id, scene_hash(scene), status="timeout")])
-    assert main(["export", str(tmp_path), "--json"]) == 0
-    text = capsys.readouterr().out
-    assert main(["export", str(tmp_path), "--format", "json"]) == 0
-    assert capsys.readouterr().out == text
-
     def refuse(token: str) -> None:
         raise ValueError(f"not strict JSON: {token}")
 
-    document = json.loads(text, parse_constant=refuse)
+    def exported(*options: str) -> dict:
+        """The export's document without its own time stamp (``datetime``, to the second)."""
+        assert main(["export", str(tmp_path), *options]) == 0
+        document = json.loads(capsys.readouterr().out, parse_constant=refuse)
+        document.pop("datetime")
+        return document
+
+    document = exported("--json")
+    assert exported("--format", "json") == document
     assert [r["status"] for r in document["replays"]] == ["ok", "timeout"]
     assert main(["export", str(tmp_path), "--json", "--format", "csv"]) == 2
     assert main(["export", str(tmp_path)]) == 2
