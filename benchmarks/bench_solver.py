@@ -330,9 +330,10 @@ def batch_section(n: int, repeat: int) -> list[Result]:
             batch_module.PARALLEL_MIN_ROWS = saved
 
     serial()
+    buffers = solve_batch(**kw)  # reused by the out= line: written in place, no fresh pages
     times = interleaved_seconds({"batch": lambda: solve_batch(**kw), "numpy": lambda: numpy_poisson(*args),
-                                 "serial": serial}, repeat)  # fmt: skip
-    t_batch, t_numpy, t_serial = (statistics.median(times[k]) for k in ("batch", "numpy", "serial"))
+                                 "serial": serial, "out": lambda: solve_batch(**kw, out=buffers)}, repeat)  # fmt: skip
+    t_batch, t_numpy, t_serial, t_out = (statistics.median(times[k]) for k in ("batch", "numpy", "serial", "out"))
     ratio = statistics.median(tn / tb for tn, tb in zip(times["numpy"], times["batch"], strict=True))
     ratio_serial = statistics.median(tn / ts for tn, ts in zip(times["numpy"], times["serial"], strict=True))
     speedup = statistics.median(ts / tb for ts, tb in zip(times["serial"], times["batch"], strict=True))
@@ -354,6 +355,7 @@ def batch_section(n: int, repeat: int) -> list[Result]:
         Result("batch", "sticking", "  fraction sticking", mix[1], ""),
         Result("batch", "reversal", "  fraction reversal", mix[2], ""),
         Result("batch", "batch", f"solve_batch poisson ({threads} threads), throughput", rate, "1/s"),
+        Result("batch", "batch_out", f"solve_batch poisson into out= arrays ({threads} threads)", n / t_out, "1/s"),
         Result("batch", "batch_serial", "solve_batch poisson, 1 thread, throughput", n / t_serial, "1/s"),
         Result("batch", "parallel_speedup", "  parallel speed-up over 1 thread", speedup, "x"),
         Result("batch", "numpy", "plain numpy np.where closed form, throughput", n / t_numpy, "1/s"),
@@ -368,6 +370,7 @@ def batch_section(n: int, repeat: int) -> list[Result]:
         Result("memory", "achieved", f"solve_batch at {moved} B/impact", rate * moved, "B/s"),
         Result("memory", "bandwidth_fraction", "fraction of the copy bandwidth (target >= 40 %)",
                rate * moved / bandwidth, ""),
+        Result("memory", "out_fraction", "  the same into out= arrays", moved * n / t_out / bandwidth, ""),
     ]  # fmt: skip
     return rows
 

@@ -385,3 +385,65 @@ def test_details_match_outcome_fields() -> None:
             ]:
                 assert r[name][i] == ref, (law, name, scale)
     assert "S0" not in solve_batch(**_good_row())
+
+
+# ------------------------------------------------------------ out= arrays
+
+
+def test_out_arrays_are_filled_and_returned(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Outputs written into given arrays equal fresh ones bit for bit, serial and parallel, and are those arrays."""
+    kw = _random_rows(3000, seed=11)
+    fresh = solve_batch(**kw, law="newton", details=True)
+    for threshold in (10**12, 0):  # the serial and the parallel kernel
+        monkeypatch.setattr(batch_module, "PARALLEL_MIN_ROWS", threshold)
+        out = {name: np.full_like(value, 7) for name, value in fresh.items()}
+        got = solve_batch(**kw, law="newton", details=True, out=out)
+        assert got.keys() == fresh.keys()
+        for name, value in fresh.items():
+            assert got[name] is out[name], name
+            np.testing.assert_array_equal(value, got[name], err_msg=name)
+    partial = {"I_N": np.empty(3000)}
+    got = solve_batch(**kw, out=partial)
+    assert got["I_N"] is partial["I_N"]
+    np.testing.assert_array_equal(got["I_N"], solve_batch(**kw)["I_N"])
+
+
+def test_out_array_may_be_its_own_input() -> None:
+    """Each row is read before it is written: ``u1`` fed from ``out["u1"]`` gives the fresh answer."""
+    kw = _random_rows(500, seed=12)
+    fresh = solve_batch(**kw)
+    buffer = np.array(kw["u1"])
+    got = solve_batch(**{**kw, "u1": buffer}, out={"u1": buffer})
+    np.testing.assert_array_equal(got["u1"], fresh["u1"])
+    np.testing.assert_array_equal(got["I_N"], fresh["I_N"])
+
+
+@pytest.mark.parametrize(
+    ("out", "words"),
+    [
+        ({"bogus": np.empty(40)}, "not an output of this call"),
+        ({"S0": np.empty(40)}, "not an output of this call"),  # details=False
+        ({"I_N": [0.0] * 40}, "must be a numpy array"),
+        ({"I_N": np.empty(41)}, "of shape (40,)"),
+        ({"I_N": np.empty(40, dtype=np.float32)}, "float64"),
+        ({"regime": np.empty(40)}, "int8"),
+        ({"I_N": np.empty(80)[::2]}, "C-contiguous"),
+    ],
+)
+def test_unfit_out_arrays_are_refused(out: dict[str, Any], words: str) -> None:
+    kw = _random_rows(40, seed=13)
+    with pytest.raises(ValueError, match="out") as info:
+        solve_batch(**kw, out=out)
+    assert words in str(info.value)
+
+
+def test_out_arrays_overlapping_an_input_are_refused() -> None:
+    kw = _random_rows(40, seed=14)
+    block = np.empty(41)
+    block[:40] = kw["u1"]
+    read_only = np.empty(40)
+    read_only.flags.writeable = False
+    with pytest.raises(ValueError, match="overlaps an input"):
+        solve_batch(**{**kw, "u1": block[:40]}, out={"I_N": block[1:]})
+    with pytest.raises(ValueError, match="writeable"):
+        solve_batch(**kw, out={"I_N": read_only})

@@ -287,12 +287,14 @@ def check_inputs(
         return 1
     if not (k1 > 0.0 and k2 > 0.0):
         return 2
-    if not (
-        math.isfinite(k1) and math.isfinite(x1) and math.isfinite(y1) and math.isfinite(u1)
-        and math.isfinite(v1) and math.isfinite(w1) and math.isfinite(k2) and math.isfinite(x2)
-        and math.isfinite(y2) and math.isfinite(u2) and math.isfinite(v2) and math.isfinite(w2)
-        and math.isfinite(e) and math.isfinite(mu) and math.isfinite(mus)
-    ):  # fmt: skip
+    # x - x is 0 for a finite x and NaN for an infinite or NaN one: one sum of
+    # such terms, added pairwise, tests all inputs without a branch apiece.
+    zeros = (
+        (((k1 - k1) + (x1 - x1)) + ((y1 - y1) + (u1 - u1)))
+        + (((v1 - v1) + (w1 - w1)) + ((k2 - k2) + (x2 - x2)))
+        + ((((y2 - y2) + (u2 - u2)) + ((v2 - v2) + (w2 - w2))) + (((e - e) + (mu - mu)) + (mus - mus)))
+    )  # fmt: skip
+    if zeros != 0.0:  # NaN compares unequal
         return 3
     if not (0.0 <= e <= 1.0):
         return 4
@@ -334,15 +336,16 @@ def solve_contact(
     if not C0 > 0.0:
         return failed_contact(NOT_APPROACHING)
     fixed1, fixed2 = m1 == math.inf, m2 == math.inf
-    if fixed1 or fixed2:
-        L = lever(k2, x2, y2) if fixed1 else lever(k1, x1, y1)
-    else:
-        L1, L2 = lever(k1, x1, y1), lever(k2, x2, y2)
-        L = L1 if L1 >= L2 else L2
+    # The scales as selects, which numba compiles without branches (their
+    # outcomes vary from row to row, so branches would often be mispredicted).
+    L1 = 0.0 if fixed1 else lever(k1, x1, y1)
+    L2 = 0.0 if fixed2 else lever(k2, x2, y2)
+    L = L1 if L1 >= L2 else L2  # the movable bodies' largest length
     if (not fixed1 and k1 * _K_RATIO_INV < L) or (not fixed2 and k2 * _K_RATIO_INV < L):
         return failed_contact(K_OUT_OF_RANGE)
-    M = m2 if fixed1 else (m1 if fixed2 or m1 <= m2 else m2)
-    V = C0 if C0 >= S0 >= -C0 else (S0 if S0 > 0 else -S0)
+    M = m1 if m1 <= m2 else m2  # the smaller mass is movable: not both are infinite
+    aS0 = S0 if S0 >= 0.0 else -S0
+    V = C0 if C0 >= aS0 else aS0
     # Only a scale outside the unit range is divided out: fewer lengths rounded in the subnormal range.
     eM = 0 if _UNIT_LO <= M <= _UNIT_HI else math.frexp(M)[1]
     eL = 0 if _UNIT_LO <= L <= _UNIT_HI else math.frexp(L)[1]
@@ -498,14 +501,15 @@ def _assemble(
         return failed_contact(status)
     u1p, v1p, w1p = (u1, v1, w1) if fixed1 else (u1 + du1, v1 + dv1, w1 + dw1)
     u2p, v2p, w2p = (u2, v2, w2) if fixed2 else (u2 + du2, v2 + dv2, w2 + dw2)
-    finite = (
-        math.isfinite(I_N) and math.isfinite(I_F) and math.isfinite(u1p) and math.isfinite(v1p)
-        and math.isfinite(w1p) and math.isfinite(u2p) and math.isfinite(v2p) and math.isfinite(w2p)
-        and math.isfinite(S_end) and math.isfinite(C_end) and math.isfinite(loss)
-        and math.isfinite(a) and math.isfinite(b) and math.isfinite(c) and math.isfinite(det)
-        and math.isfinite(work_c) and math.isfinite(work_r) and math.isfinite(F_c) and math.isfinite(I_c)
-        and (not corner or (math.isfinite(F1) and math.isfinite(I1)))  # (F1, I1) is a vertex only at a corner
+    vertex = ((F1 - F1) + (I1 - I1)) if corner else 0.0  # (F1, I1) is a vertex only at a corner
+    zeros = (  # 0 when every value is finite, else NaN (see check_inputs)
+        ((((I_N - I_N) + (I_F - I_F)) + ((u1p - u1p) + (v1p - v1p)))
+         + (((w1p - w1p) + (u2p - u2p)) + ((v2p - v2p) + (w2p - w2p))))
+        + ((((S_end - S_end) + (C_end - C_end)) + ((loss - loss) + (a - a)))
+           + (((b - b) + (c - c)) + ((det - det) + (work_c - work_c))))
+        + (((work_r - work_r) + (F_c - F_c)) + ((I_c - I_c) + vertex))
     )  # fmt: skip
+    finite = zeros == 0.0
     return (
         OK if finite else OUT_OF_RANGE, regime, diagram, gain, corner,
         I_N, I_F, u1p, v1p, w1p, u2p, v2p, w2p, S_end, C_end, loss,

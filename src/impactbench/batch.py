@@ -22,6 +22,7 @@ import hashlib
 import math
 import threading
 import types
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -295,6 +296,7 @@ def solve_batch(
     e: npt.ArrayLike, mu: npt.ArrayLike, mu_static: npt.ArrayLike | None = None,
     law: str = "poisson",
     details: bool = False,
+    out: Mapping[str, npt.NDArray[Any]] | None = None,
 ) -> dict[str, npt.NDArray[Any]]:  # fmt: skip
     """Solve many impacts at once; row by row the same answers as :func:`impactbench.solve`.
 
@@ -321,8 +323,16 @@ def solve_batch(
     ``work_restitution`` (J), as in :class:`impactbench.Outcome`.
     Invalid rows are NaN in every float output.
 
+    ``out`` (optional) gives arrays to write outputs into instead of fresh
+    ones, by name (any of the keys above; the dict of an earlier call of the
+    same shape will do): C-contiguous, writeable, of the broadcast shape and
+    the output's dtype. Fresh outputs cost the page faults of new memory
+    (about a quarter of the call at 1e6 rows); reused ones do not. An
+    ``out`` array may be one of the inputs itself (each row is read before
+    it is written), but must not otherwise overlap an input.
+
     Raises ``ValueError`` for an unknown ``law``, inputs that are not real
-    numbers, or shapes that do not broadcast.
+    numbers, shapes that do not broadcast, or an unfit ``out`` array.
     """
     if not isinstance(law, str) or law not in _LAW_CODES:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
@@ -332,20 +342,55 @@ def solve_batch(
         "e": e, "mu": mu, "mu_static": mu if mu_static is None else mu_static,
     }  # fmt: skip
     shape, flat = _rows(values)
-    columns = _solve_rows(flat, _LAW_CODES[law], details)
-    return {name: column.reshape(shape) for name, column in columns.items()}
+    given = _given_outputs(out or {}, shape, details, flat)
+    columns = _solve_rows(flat, _LAW_CODES[law], details, given)
+    return {name: given[name] if name in given else column.reshape(shape) for name, column in columns.items()}
 
 
-def _solve_rows(flat: list[npt.NDArray[np.float64]], law: int, details: bool) -> dict[str, npt.NDArray[Any]]:
-    """Run the kernel on (n,) inputs; every output once, each in an (n,) array of its own.
+def _output_dtypes(details: bool) -> dict[str, np.dtype[Any]]:
+    """Every output of a call and its dtype."""
+    floats = _OUTPUTS + (_DETAILS if details else ())
+    return {**{name: np.dtype(np.float64) for name in floats}, **{name: np.dtype(dt) for name, dt in _CODES}}
 
-    One array per output, not one (11, n) block: glibc hands freed blocks of up
-    to 32 MB back without fresh, page-faulting memory, and an (11, n) block is bigger.
+
+def _given_outputs(
+    out: Mapping[str, npt.NDArray[Any]], shape: tuple[int, ...], details: bool, inputs: list[npt.NDArray[np.float64]]
+) -> dict[str, npt.NDArray[Any]]:
+    """The ``out`` arrays of :func:`solve_batch`, checked: ``ValueError`` naming the first unfit one."""
+    dtypes = _output_dtypes(details)
+    for name, array in out.items():
+        if name not in dtypes:
+            raise ValueError(f"out[{name!r}]: not an output of this call; they are {', '.join(dtypes)}")
+        where = f"out[{name!r}]"
+        if not isinstance(array, np.ndarray):
+            raise ValueError(f"{where} must be a numpy array, got {type(array).__name__}")
+        if array.shape != shape or array.dtype != dtypes[name]:
+            raise ValueError(f"{where} must be {dtypes[name]} of shape {shape}, got {array.dtype} of shape {array.shape}")
+        if not (array.flags.c_contiguous and array.flags.writeable):
+            raise ValueError(f"{where} must be C-contiguous and writeable")
+        flat = array.reshape(-1)
+        for source in inputs:
+            same = source.ctypes.data == flat.ctypes.data and source.strides == flat.strides
+            if not same and np.shares_memory(source, flat):
+                raise ValueError(f"{where} overlaps an input without being that input")
+    return dict(out)
+
+
+def _solve_rows(
+    flat: list[npt.NDArray[np.float64]], law: int, details: bool, given: Mapping[str, npt.NDArray[Any]]
+) -> dict[str, npt.NDArray[Any]]:
+    """Run the kernel on (n,) inputs; every output once, each in an (n,) array of its own (or ``given``'s).
+
+    One array per output, not one (11, n) block, so that each is freed on its own.
     """
     n = len(flat[0])
-    codes = {name: np.empty(n, dtype=dtype) for name, dtype in _CODES}
-    out = {name: np.empty(n) for name in _OUTPUTS}
-    extra = {name: np.empty(n if details else 0) for name in _DETAILS}
+
+    def column(name: str, dtype: Any, size: int) -> npt.NDArray[Any]:
+        return given[name].reshape(-1) if name in given else np.empty(size, dtype=dtype)
+
+    codes = {name: column(name, dtype, n) for name, dtype in _CODES}
+    out = {name: column(name, np.float64, n) for name in _OUTPUTS}
+    extra = {name: column(name, np.float64, n if details else 0) for name in _DETAILS}
     args = (tuple(flat), law, tuple(codes.values()), tuple(out.values()), tuple(extra.values()))
     if n >= PARALLEL_MIN_ROWS:
         import numba
