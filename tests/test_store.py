@@ -304,6 +304,7 @@ def test_export_json_flag_is_strict_json(tmp_path, capsys):
         run_id = store.begin_run(_run())
         store.add_scenes([scene])
         store.add_replays([_replay(run_id, scene_hash(scene)), _replay(run_id, scene_hash(scene), status="timeout")])
+
     def refuse(token: str) -> None:
         raise ValueError(f"not strict JSON: {token}")
 

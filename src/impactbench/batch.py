@@ -365,7 +365,9 @@ def _given_outputs(
         if not isinstance(array, np.ndarray):
             raise ValueError(f"{where} must be a numpy array, got {type(array).__name__}")
         if array.shape != shape or array.dtype != dtypes[name]:
-            raise ValueError(f"{where} must be {dtypes[name]} of shape {shape}, got {array.dtype} of shape {array.shape}")
+            raise ValueError(
+                f"{where} must be {dtypes[name]} of shape {shape}, got {array.dtype} of shape {array.shape}"
+            )
         if not (array.flags.c_contiguous and array.flags.writeable):
             raise ValueError(f"{where} must be C-contiguous and writeable")
         flat = array.reshape(-1)
