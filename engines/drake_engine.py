@@ -320,22 +320,51 @@ def _ground() -> SceneBody:
     return SceneBody(Ground())
 
 
+CALIBRATION_TOLERANCE = 1e-6
+"""How close the unit plant's bounce comes to e; below the replays' own errors
+(a tolerance of 1e-4 showed up as errors of 1e-4 C0 in fine-step replays)."""
+
+
 @functools.lru_cache(maxsize=256)
 def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accuracy: float) -> tuple[float, float]:
-    """(dimensionless dissipation, the bounce it gives): bisection to 1e-4 in e."""
+    """(dimensionless dissipation, the bounce it gives), to :data:`CALIBRATION_TOLERANCE` in e.
+
+    The bounce falls as the dissipation grows. A bracket ``[lo, hi]`` is
+    grown by fours from [0, 1]; then the Illinois form of false position
+    (a secant step inside the bracket, halving the weight of an end that
+    stays twice) closes it, in about half the bounces of bisection. The
+    answer depends on the arguments alone.
+    """
     params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
     hi_e = _unit_bounce(approximation, steps, 0.0, params)
     if e >= hi_e:
         return 0.0, hi_e
-    lo, hi = 0.0, 1.0
-    while _unit_bounce(approximation, steps, hi, params) > e:
-        lo, hi = hi, 4.0 * hi
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
+    lo, f_lo = 0.0, hi_e - e
+    hi, f_hi = 1.0, _unit_bounce(approximation, steps, 1.0, params) - e
+    while f_hi > 0.0:
+        lo, f_lo = hi, f_hi
+        hi *= 4.0
+        f_hi = _unit_bounce(approximation, steps, hi, params) - e
+    if abs(f_hi) < CALIBRATION_TOLERANCE:
+        return hi, f_hi + e
+    kept = 0  # +1 when lo stayed last time, -1 when hi did
+    mid, bounce = hi, f_hi + e
+    for _ in range(60):
+        mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        if not lo < mid < hi:
+            mid = 0.5 * (lo + hi)
         bounce = _unit_bounce(approximation, steps, mid, params)
-        if abs(bounce - e) < 1e-4:
+        f = bounce - e
+        if abs(f) < CALIBRATION_TOLERANCE:
             return mid, bounce
-        lo, hi = (mid, hi) if bounce > e else (lo, mid)
+        if f > 0.0:
+            lo, f_lo = mid, f
+            f_hi = f_hi / 2 if kept == -1 else f_hi
+            kept = -1
+        else:
+            hi, f_hi = mid, f
+            f_lo = f_lo / 2 if kept == 1 else f_lo
+            kept = 1
     return mid, bounce
 
 
@@ -390,7 +419,7 @@ def calibrated_law(
     approximation = str(params["approximation"])
     value, reached = calibration(approximation, steps, float(e), params)
     notes = [f"e calibrated for {approximation}, {steps} steps per contact: k = {k:.3g} N/m"]
-    if reached < e - 1e-4:
+    if reached < e - CALIBRATION_TOLERANCE:
         notes.append(
             f"{approximation} with {steps} steps per contact bounces at most {reached:.3g}: e = {e} not reached"
         )
