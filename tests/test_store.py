@@ -196,8 +196,9 @@ def test_statuses_are_the_engines_categories():
 
 # -- schema version 2: 3-D rows, probes, and the migration of version-1 stores ----------
 
-BASELINE_V1 = Path(__file__).resolve().parents[1] / "benchmarks" / "baseline" / "results.sqlite"
-"""A real store of schema version 1 (written by `bash benchmarks/baseline/gate.sh --refresh` before 3-D rows)."""
+BASELINE_V1 = Path(__file__).resolve().parent / "data" / "store-v1.sqlite"
+"""A real store of schema version 1: the gate's baseline as `bash benchmarks/baseline/gate.sh --refresh`
+wrote it before the store had 3-D rows, kept here when the baseline moved on."""
 
 
 def _layout(db: sqlite3.Connection) -> dict[str, list[tuple[object, ...]]]:
