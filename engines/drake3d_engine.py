@@ -49,7 +49,7 @@ from impactbench.engine3d import Spatial, Trace3D
 from impactbench.engine_api import EngineError, Settings
 
 from ._spatial_loop import World3D, run_spatial, start_bodies
-from .drake_engine import SCHEMA, DrakeEngine, calibrated_law, config, ignored_law, properties
+from .drake_engine import SCHEMA, DrakeEngine, advance, calibrated_law, config, ignored_law, properties
 
 __all__ = ["Drake3DEngine", "contact_law3d"]
 
@@ -129,10 +129,7 @@ class _World:
             self.simulator.Initialize()
 
     def step(self) -> None:
-        if self.simulator is not None:
-            self.simulator.AdvanceTo(self.root.get_time() + self.dt)
-        else:
-            self.plant.ExecuteForcedEvents(self.context, publish=False)
+        advance(self.simulator, self.root, self.plant, self.context, self.dt)
 
     def velocities(self) -> list[s3.State3D]:
         out = []

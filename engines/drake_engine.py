@@ -209,6 +209,22 @@ class _Plant:
         """The context of the replay in progress."""
 
 
+def advance(simulator: Any, root: Any, plant: Any, context: Any, dt: float) -> None:
+    """One time step of ``dt`` s: the simulator's (continuous plant) or one discrete update.
+
+    A solver that gives up (Drake raises ``RuntimeError``, "failed to converge")
+    is an :class:`EngineError` of category ``diverged``, with Drake's first sentence.
+    """
+    try:
+        if simulator is not None:
+            simulator.AdvanceTo(root.get_time() + dt)
+        else:
+            plant.ExecuteForcedEvents(context, publish=False)
+    except RuntimeError as error:
+        first = str(error).split(". ")[0].strip()
+        raise EngineError(f"Drake: {first}", category="diverged") from None
+
+
 class _World:
     """One replay's context on a plant: place, step, read."""
 
@@ -237,10 +253,7 @@ class _World:
             self.simulator.Initialize()
 
     def step(self) -> None:
-        if self.simulator is not None:
-            self.simulator.AdvanceTo(self.root.get_time() + self.dt)
-        else:
-            self.p.plant.ExecuteForcedEvents(self.context, publish=False)
+        advance(self.simulator, self.root, self.p.plant, self.context, self.dt)
 
     def states(self) -> list[State]:
         qv = self.p.plant.GetPositionsAndVelocities(self.context)
@@ -326,6 +339,13 @@ CALIBRATION_TOLERANCE = 1e-6
 
 
 @functools.lru_cache(maxsize=256)
+def _ladder_bounce(approximation: str, steps: int, dissipation: float, near_rigid: float, accuracy: float) -> float:
+    """:func:`_unit_bounce` at the bracket's rungs (0, 1, 4, 16, ...), which every e of a plant shares."""
+    params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
+    return _unit_bounce(approximation, steps, dissipation, params)
+
+
+@functools.lru_cache(maxsize=256)
 def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accuracy: float) -> tuple[float, float]:
     """(dimensionless dissipation, the bounce it gives), to :data:`CALIBRATION_TOLERANCE` in e.
 
@@ -336,15 +356,15 @@ def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accu
     answer depends on the arguments alone.
     """
     params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
-    hi_e = _unit_bounce(approximation, steps, 0.0, params)
+    hi_e = _ladder_bounce(approximation, steps, 0.0, near_rigid, accuracy)
     if e >= hi_e:
         return 0.0, hi_e
     lo, f_lo = 0.0, hi_e - e
-    hi, f_hi = 1.0, _unit_bounce(approximation, steps, 1.0, params) - e
+    hi, f_hi = 1.0, _ladder_bounce(approximation, steps, 1.0, near_rigid, accuracy) - e
     while f_hi > 0.0:
         lo, f_lo = hi, f_hi
         hi *= 4.0
-        f_hi = _unit_bounce(approximation, steps, hi, params) - e
+        f_hi = _ladder_bounce(approximation, steps, hi, near_rigid, accuracy) - e
     if abs(f_hi) < CALIBRATION_TOLERANCE:
         return hi, f_hi + e
     kept = 0  # +1 when lo stayed last time, -1 when hi did

@@ -145,3 +145,51 @@ def test_dask_enforces_the_timeout_and_records_a_crash(fake_engines: None) -> No
     assert [results[i].status for i in range(5)] == ["ok", "timeout", "ok", "crashed", "ok"]
     assert "killed after 5 s" in results[1].reason
     assert "SIGABRT" in results[3].reason and LAST_WORDS in results[3].reason, results[3].reason
+
+
+class Whoami(_Fake):
+    """Refuses every scene, naming its worker's process after a short wait (a row of status unsupported)."""
+
+    name = "whoami"
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        time.sleep(1.0)  # six of these outlast a second worker's start (engine imports, 1-3 s)
+        raise ValueError(f"pid {os.getpid()}")
+
+
+def test_a_group_shares_one_queue_and_ungrouped_jobs_take_turns() -> None:
+    from dataclasses import replace
+
+    from impactbench.runner import share
+
+    jobs = [replace(job, group=g) for job, g in zip(_jobs(["pymunk"] * 7), (4, 1, None, 7, 2, None, 4), strict=True)]
+    queues = share(jobs, 3)
+    # groups 4, 1, 7 -> queues 1, 1, 1; 2 -> 2; ungrouped jobs 2 and 5 by position -> 2, 2
+    assert [[job.index for job in q] for q in queues] == [[], [0, 1, 3, 6], [2, 4, 5]]
+
+
+def test_an_idle_worker_takes_jobs_from_another_queue(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Six jobs of one group on two workers: the second worker, its own queue empty, runs some of them."""
+    from dataclasses import replace
+
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "whoami=tests.test_runner:Whoami")
+    jobs = [replace(job, group=0) for job in _jobs(["whoami"] * 6)]
+    results = _run(LocalPool(2, timeout=30.0), jobs)
+    assert sorted(results) == list(range(6)) and {r.status for r in results.values()} == {"unsupported"}
+    assert len({r.reason for r in results.values()}) == 2, "both workers ran jobs"
+
+
+class Raiser(_Fake):
+    """An adapter's bug: an exception that is not an EngineError."""
+
+    name = "raiser"
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        raise KeyError("a bug in the adapter")
+
+
+def test_an_adapters_exception_is_crashed_and_its_worker_carries_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "whoami=tests.test_runner:Whoami,raiser=tests.test_runner:Raiser")
+    results = _run(LocalPool(1, timeout=30.0), _jobs(["whoami", "raiser", "whoami"]))
+    assert results[1].status == "crashed" and "a bug in the adapter" in results[1].reason
+    assert results[0].reason == results[2].reason, "the same worker ran the jobs before and after"

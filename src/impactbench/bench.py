@@ -139,7 +139,7 @@ class Plan:
 
         scenes = [scene_dict(s.scene) for s in self.samples]
         return [
-            Job(index, scenes[i], engine, settings.to_dict() if settings is not None else {}, repeats)
+            Job(index, scenes[i], engine, settings.to_dict() if settings is not None else {}, repeats, group=i)
             for index, (i, engine, settings) in enumerate(self.order())
         ]
 

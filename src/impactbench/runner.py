@@ -68,6 +68,9 @@ class Job:
     settings: Mapping[str, Any]
     """``Settings.to_dict()``."""
     repeats: int = 3
+    group: int | None = None
+    """Jobs of one group go to one local worker while it has work (they share
+    per-scene work such as a calibration of restitution); ``None``: any worker."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -340,25 +343,32 @@ class LocalPool:
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
         if self._folder is not None:
-            self._loop(deque(jobs), on_result)
+            self._loop(share(jobs, len(self._workers)), on_result)
             return
         with self:
-            self._loop(deque(jobs), on_result)
+            self._loop(share(jobs, len(self._workers)), on_result)
 
-    def _loop(self, pending: deque[Job], on_result: Callable[[JobResult], None]) -> None:
-        """Hand out ``pending`` (jobs given back by a replaced worker go first) until all are answered."""
+    def _loop(self, pending: list[deque[Job]], on_result: Callable[[JobResult], None]) -> None:
+        """Hand out each worker's queue in ``pending`` until all are answered.
+
+        A worker whose queue is empty takes the last job of the longest other
+        queue (the work its owner would reach last); jobs given back by a
+        replaced worker go first in its replacement's queue.
+        """
         while True:
+            left = sum(len(q) for q in pending)
             # Near the end no job waits behind another: an idle worker could have run it.
-            depth = PREFETCH if len(pending) > PREFETCH * len(self._workers) else 1
-            for worker in self._workers:
-                while worker.ready and len(worker.queue) < depth and pending:
-                    job = pending.popleft()
+            depth = PREFETCH if left > PREFETCH * len(self._workers) else 1
+            for worker, own in zip(self._workers, pending):
+                while worker.ready and len(worker.queue) < depth and left:
+                    job = own.popleft() if own else max(pending, key=len).pop()
+                    left -= 1
                     if not worker.queue:
                         worker.deadline = time.monotonic() + self.timeout
                     worker.queue.append(job)
                     worker.conn.send(job)
             busy = [w for w in self._workers if w.queue]
-            if not busy and not pending:
+            if not busy and not left:
                 return
             watched = [w.conn for w in self._workers if w.queue or not w.ready]
             soonest = min((w.deadline for w in busy), default=time.monotonic() + 60.0)
@@ -368,8 +378,8 @@ class LocalPool:
                 if result is None:
                     continue
                 on_result(result)
-                if not worker.process.is_alive() or result.status in ("timeout", "crashed"):
-                    pending.extendleft(reversed(worker.queue))  # sent, not started: they run elsewhere
+                if not worker.process.is_alive() or result.status == "timeout":  # an adapter's exception leaves it alive
+                    pending[i].extendleft(reversed(worker.queue))  # sent, not started: the replacement runs them
                     worker.queue.clear()
                     _stop(worker)
                     self._workers[i] = self._spawn()
@@ -404,6 +414,14 @@ class LocalPool:
                 job.index, "unknown", "timeout", reason=f"killed after {self.timeout:g} s without an answer"
             )
         return None
+
+
+def share(jobs: Iterable[Job], workers: int) -> list[deque[Job]]:
+    """One queue per worker, each in the jobs' order: a group's jobs in one queue, jobs of no group in turn."""
+    queues: list[deque[Job]] = [deque() for _ in range(workers)]
+    for i, job in enumerate(jobs):
+        queues[(i if job.group is None else job.group) % workers].append(job)
+    return queues
 
 
 def _last_words(worker: _Worker) -> str:

@@ -134,3 +134,23 @@ def test_the_default_preset_ignores_e() -> None:
 def test_unknown_params_are_rejected_by_name() -> None:
     with pytest.raises(ValueError, match="restitution_coefficient"):
         ENGINE.replay(drop(2.0), replace(DEFAULT, params={"restitution_coefficient": 0.5}))
+
+
+def test_a_solver_that_gives_up_is_diverged_not_a_crash() -> None:
+    """TAMSI at 1/60 s fails to converge on a sampled box corner of the quick suite (box-ground/0/5, found
+    by replaying the suite): a row of status ``diverged`` naming Drake's words, not an exception."""
+    from impactbench.bench import QUICK_N, Selection, plan
+    from impactbench.runner import run_job
+
+    chosen = plan(Selection(engines=("drake",), families=("box-ground",), n=QUICK_N, mode="quick", sweep="short"))
+    jobs = [
+        job
+        for job in chosen.jobs(1)
+        if job.scene["name"] == "box-ground/0/5"
+        and job.settings["dt"] == 1 / 60
+        and job.settings["params"]["approximation"] == "tamsi"
+    ]
+    assert jobs, "the quick suite still holds the scene and the rung"
+    result = run_job(jobs[0])
+    assert result.status == "diverged", result
+    assert "failed to converge" in result.reason
