@@ -231,8 +231,10 @@ def _worker_main(fd: int) -> None:
             job = conn.recv()
         except EOFError:
             return
-        if job is None:
-            return
+        if job is None:  # leave at once: the results are sent, and the engines need no tear-down
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0)
         last = time.monotonic()
         try:
             result = run_job(job, tick)
@@ -327,8 +329,7 @@ class LocalPool:
 
     def close(self) -> None:
         """Stop the workers and remove their log files."""
-        for worker in self._workers:
-            _stop(worker)
+        _stop(*self._workers)
         self._workers = []
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
@@ -431,16 +432,22 @@ def _last_words(worker: _Worker) -> str:
     return f"worker died ({how}); last stderr lines:\n{tail}" if tail else f"worker died ({how}); no stderr output"
 
 
-def _stop(worker: _Worker) -> None:
-    """Stop a worker: ask an idle one to leave, kill it if it does not (and a busy one at once)."""
-    with contextlib.suppress(OSError, ValueError):
-        if worker.process.is_alive() and not worker.queue:
-            worker.conn.send(None)
-            worker.process.join(2.0)
-    if worker.process.is_alive():
-        worker.process.kill()
-        worker.process.join(5.0)
-    worker.conn.close()
+def _stop(*workers: _Worker) -> None:
+    """Stop workers: ask the idle ones to leave (all at once), kill those that do not (and busy ones at once)."""
+    asked = []
+    for worker in workers:
+        with contextlib.suppress(OSError, ValueError):
+            if worker.process.is_alive() and not worker.queue:
+                worker.conn.send(None)
+                asked.append(worker)
+    deadline = time.monotonic() + 2.0
+    for worker in asked:
+        worker.process.join(max(deadline - time.monotonic(), 0.0))
+    for worker in workers:
+        if worker.process.is_alive():
+            worker.process.kill()
+            worker.process.join(5.0)
+        worker.conn.close()
 
 
 # ---------------------------------------------------------------------------
