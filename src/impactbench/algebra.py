@@ -420,11 +420,12 @@ def _solve_unit(
     gain = False
     if loss < 0:  # the energy scale (two divisions) only matters when energy was gained
         gain = -loss > ENERGY_GAIN_TOLERANCE * (0.5 * (S0 * S0 / a + C0 * C0 / b))
-    T1, T2 = torques(p, a, im1 + im2, im1 / (k1 * k1), im2 / (k2 * k2), x1, y1, x2, y2)
+    p1, p2 = im1 / (k1 * k1), im2 / (k2 * k2)  # 1/(M k**2), as in eq. (13)
+    T1, T2 = torques(p, a, im1 + im2, p1, p2, x1, y1, x2, y2)
     return p[:15] + (
         a, b, c,
-        -I_F * im1, I_N * im1, T1 * im1 / (k1 * k1),
-        I_F * im2, -I_N * im2, T2 * im2 / (k2 * k2),
+        -I_F * im1, I_N * im1, T1 * p1,  # multiplied, not divided, at the end of the path
+        I_F * im2, -I_N * im2, T2 * p2,
         gain, det,
     )  # fmt: skip
 
