@@ -379,9 +379,8 @@ class LocalPool:
                 if result is None:
                     continue
                 on_result(result)
-                if (
-                    not worker.process.is_alive() or result.status == "timeout"
-                ):  # an adapter's exception leaves it alive
+                # A dead worker is replaced; an adapter's exception leaves its worker alive.
+                if not worker.process.is_alive() or result.status == "timeout":
                     pending[i].extendleft(reversed(worker.queue))  # sent, not started: the replacement runs them
                     worker.queue.clear()
                     _stop(worker)
