@@ -245,10 +245,10 @@ def _compiled_algebra(jit: Any) -> Any:
         if isinstance(fn, types.FunctionType) and fn.__module__ == algebra.__name__:
             clone = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
             clone.__qualname__ = fn.__qualname__
-            # Everything is inlined into solve_row, which is compiled once and called
-            # row by row by the serial kernel: inlining it there too makes compiling
-            # about 3x slower and the kernel no faster.
-            namespace[name] = jit(clone, inline="never" if name == "solve_row" else "always")
+            # Everything is inlined, solve_row too, into the serial kernel: its 27
+            # results then stay in registers rather than going through memory (about
+            # 5 % of a row's time on one thread, for a cold compile some seconds longer).
+            namespace[name] = jit(clone, inline="always")
     return types.SimpleNamespace(**namespace)
 
 
