@@ -24,20 +24,17 @@ before use).
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from .scene import FLAT_TOLERANCE, GAP_TOLERANCE, OVERLAP_TOLERANCE
-from .scene_io import check_material, finite_number, is_real, positive_number
+from .scene_io import check_material, finite_number, is_real, load_document, positive_number
 from .scene_model import BodyBase, Ground, SceneBase
 
 __all__ = [
@@ -551,25 +548,7 @@ def load_scene(source: str | os.PathLike[str]) -> Scene3D:
     Errors (unreadable file, syntax, invalid field) are ValueError starting
     with the file name.
     """
-    path = Path(source)
-    suffix = path.suffix.lower()
-    if suffix not in (".toml", ".json"):
-        raise ValueError(f"{path}: a scene file must end in .toml or .json")
-    try:
-        if suffix == ".toml":
-            with path.open("rb") as handle:
-                data: Any = tomllib.load(handle)
-        else:
-            with path.open("r", encoding="utf-8") as handle:
-                data = json.load(handle)
-    except OSError as error:
-        raise ValueError(f"{path}: cannot read the scene: {error.strerror or error}") from error
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
-        raise ValueError(f"{path}: not valid {suffix[1:].upper()}: {error}") from error
-    try:
-        return scene_from_dict(data)
-    except ValueError as error:
-        raise ValueError(f"{path}: {error}") from error
+    return load_document(source, scene_from_dict)
 
 
 # ---------------------------------------------------------------------------

@@ -12,11 +12,13 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .scene_model import Box, Disk, Ground, Rod, Scene, SceneBody, Shape
+
+T = TypeVar("T")
 
 __all__ = ["load_scene", "scene_from_dict", "scene_to_dict", "validate_scene"]
 
@@ -294,6 +296,15 @@ def load_scene(source: str | os.PathLike[str]) -> Scene:
     Errors (unreadable file, syntax, invalid field) are ValueError starting
     with the file name. A TOML file holds the scene's keys at its top level.
     """
+    return load_document(source, scene_from_dict)
+
+
+def load_document(source: str | os.PathLike[str], parse: Callable[[Any], T]) -> T:
+    """``parse`` of a ``.toml`` or ``.json`` file's content (by suffix), planar or 3-D.
+
+    Every error (unreadable file, syntax, a ValueError of ``parse``) is a
+    ValueError starting with the file name.
+    """
     path = Path(source)
     suffix = path.suffix.lower()
     if suffix not in (".toml", ".json"):
@@ -310,6 +321,6 @@ def load_scene(source: str | os.PathLike[str]) -> Scene:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
         raise ValueError(f"{path}: not valid {suffix[1:].upper()}: {error}") from error
     try:
-        return scene_from_dict(data)
+        return parse(data)
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
