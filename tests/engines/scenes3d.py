@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+
+import numpy as np
 
 from impactbench import scene3d as s3
 
@@ -68,3 +71,24 @@ def two_spheres() -> s3.Scene3D:
         s3.Sphere(0.1), mass=2.0, position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.5), omega=(0.0, 0.0, 3.0)
     )
     return s3.Scene3D(name="two-spheres", bodies=(upper, lower), e=0.5, mu=0.3)
+
+
+def tilted(shape: s3.Shape3D) -> s3.Scene3D:
+    """``shape`` (1 kg) tilted 30 degrees about y, resting on the ground and moving at (0.5, 0.2, -1) m/s."""
+    half = math.radians(30.0) / 2
+    body = s3.Body3D(shape, mass=1.0, orientation=(math.cos(half), 0.0, math.sin(half), 0.0), velocity=(0.5, 0.2, -1.0))
+    return s3.Scene3D("tilted", (s3.placed_on_ground(body), s3.Body3D(s3.Ground())), e=0.5, mu=0.3)
+
+
+def angular_momentum_about_contact(scene: s3.Scene3D, states: Sequence[s3.State3D]) -> np.ndarray:
+    """The free bodies' angular momentum about the scene's contact point (world frame, N m s), at the scene's poses."""
+    point = np.asarray(s3.contact(scene).point)
+    total = np.zeros(3)
+    for body, state in zip(scene.bodies, states):
+        if body.is_ground:
+            continue
+        rotation = s3.rotation_matrix(body.orientation)
+        inertia = (rotation * np.asarray(s3.principal_inertia(body))) @ rotation.T
+        total += inertia @ np.asarray(state.omega)
+        total += np.cross(np.asarray(body.position) - point, body.mass * np.asarray(state.velocity))
+    return total

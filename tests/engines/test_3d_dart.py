@@ -13,7 +13,15 @@ from impactbench.engine3d import spatial_engine
 from impactbench.engine_api import EngineError
 from impactbench.probe import probe
 
-from .scenes3d import SPHERE_MASS, SPHERE_RADIUS, box_corner, sliding_sphere, two_spheres
+from .scenes3d import (
+    SPHERE_MASS,
+    SPHERE_RADIUS,
+    angular_momentum_about_contact,
+    box_corner,
+    sliding_sphere,
+    tilted,
+    two_spheres,
+)
 
 pytest.importorskip("dartpy")
 
@@ -124,19 +132,6 @@ def test_probe_spread_of_the_box_is_the_stopped_slip(dart3d):
         assert result.engines[f"dart:{preset}"].spread < 1e-7
 
 
-def _angular_momentum_about_contact(scene: s3.Scene3D, states) -> np.ndarray:
-    point = np.asarray(s3.contact(scene).point)
-    total = np.zeros(3)
-    for body, state in zip(scene.bodies, states):
-        if body.is_ground:
-            continue
-        rotation = s3.rotation_matrix(body.orientation)
-        inertia = (rotation * np.asarray(s3.principal_inertia(body))) @ rotation.T
-        total += inertia @ np.asarray(state.omega)
-        total += np.cross(np.asarray(body.position) - point, body.mass * np.asarray(state.velocity))
-    return total
-
-
 @pytest.mark.parametrize("preset", [*BOX_PRESETS, *COULOMB_PRESETS, "accurate-associated"])
 def test_momentum_and_energy(dart3d, preset):
     """Two free spheres: linear momentum conserved to 1e-13 N s (measured 3.6e-14);
@@ -148,8 +143,8 @@ def test_momentum_and_energy(dart3d, preset):
     change = sum(b.mass * np.subtract(s.velocity, b.velocity) for b, s in zip(spheres.bodies, replay.bodies))
     assert np.abs(change).max() < 1e-13
     sphere = sliding_sphere()
-    before = _angular_momentum_about_contact(sphere, [s3.State3D(b.velocity, b.omega) for b in sphere.bodies])
-    after = _angular_momentum_about_contact(sphere, dart3d.replay3d(sphere, preset).bodies)
+    before = angular_momentum_about_contact(sphere, [s3.State3D(b.velocity, b.omega) for b in sphere.bodies])
+    after = angular_momentum_about_contact(sphere, dart3d.replay3d(sphere, preset).bodies)
     assert np.abs(after - before).max() < 1e-9
     corner = box_corner()
     assert s3.kinetic_energy(corner, dart3d.replay3d(corner, preset).bodies) < s3.kinetic_energy(corner)
@@ -164,12 +159,6 @@ def test_dantzig_answers_in_3d(dart3d):
     assert len(answers) == 1
 
 
-def _tilted(shape: s3.Shape3D) -> s3.Scene3D:
-    half = math.radians(30.0) / 2
-    body = s3.Body3D(shape, mass=1.0, orientation=(math.cos(half), 0.0, math.sin(half), 0.0), velocity=(0.5, 0.2, -1.0))
-    return s3.Scene3D("tilted", (s3.placed_on_ground(body), s3.Body3D(s3.Ground())), e=0.5, mu=0.3)
-
-
 @pytest.mark.parametrize("shape", [s3.Capsule(0.4, 0.05), s3.Cylinder(0.4, 0.05)])
 def test_capsule_and_cylinder_along_local_x(dart3d, shape):
     """A capsule or cylinder tilted 30 degrees about y lands on its lower end (cap or rim
@@ -178,7 +167,7 @@ def test_capsule_and_cylinder_along_local_x(dart3d, shape):
     measured 1e-4 m deep when first seen)."""
     accurate = dart3d.presets()["accurate"]
     settings = replace(accurate, params={**accurate.params, "collision_detector": "ode"})
-    replay = dart3d.replay3d(_tilted(shape), settings)
+    replay = dart3d.replay3d(tilted(shape), settings)
     assert replay.max_penetration < 1e-3 * shape.radius
     assert replay.impulse[2] > 0.0
 
@@ -188,7 +177,7 @@ def test_a_cylinder_the_detector_cannot_collide_is_unsupported(dart3d, detector)
     base = dart3d.presets()["accurate"]
     settings = replace(base, params={**base.params, "collision_detector": detector})
     with pytest.raises(EngineError, match=r"bodies\[0\]\.shape") as refused:
-        dart3d.replay3d(_tilted(s3.Cylinder(0.4, 0.05)), settings)
+        dart3d.replay3d(tilted(s3.Cylinder(0.4, 0.05)), settings)
     assert refused.value.category == "unsupported"
 
 

@@ -17,7 +17,15 @@ from impactbench.engine_api import EngineError
 from impactbench.probe import probe
 from impactbench.scene import Disk, Ground, Scene, SceneBody
 
-from .scenes3d import SPHERE_MASS, SPHERE_RADIUS, box_corner, sliding_sphere, two_spheres
+from .scenes3d import (
+    SPHERE_MASS,
+    SPHERE_RADIUS,
+    angular_momentum_about_contact,
+    box_corner,
+    sliding_sphere,
+    tilted,
+    two_spheres,
+)
 
 pytest.importorskip("pydrake")
 
@@ -114,19 +122,6 @@ def test_the_calibration_is_the_planar_adapters(drake3d):
         assert notes3d == notes2d
 
 
-def _angular_momentum_about_contact(scene: s3.Scene3D, states) -> np.ndarray:
-    point = np.asarray(s3.contact(scene).point)
-    total = np.zeros(3)
-    for body, state in zip(scene.bodies, states):
-        if body.is_ground:
-            continue
-        rotation = s3.rotation_matrix(body.orientation)
-        inertia = (rotation * np.asarray(s3.principal_inertia(body))) @ rotation.T
-        total += inertia @ np.asarray(state.omega)
-        total += np.cross(np.asarray(body.position) - point, body.mass * np.asarray(state.velocity))
-    return total
-
-
 @pytest.mark.parametrize("preset", PRESETS)
 def test_momentum_and_energy(drake3d, preset):
     """Two free spheres: linear momentum conserved to 1e-13 N s (measured <= 2.9e-15);
@@ -138,21 +133,15 @@ def test_momentum_and_energy(drake3d, preset):
     change = sum(b.mass * np.subtract(s.velocity, b.velocity) for b, s in zip(spheres.bodies, replay.bodies))
     assert np.abs(change).max() < 1e-13
     sphere = sliding_sphere()
-    before = _angular_momentum_about_contact(sphere, [s3.State3D(b.velocity, b.omega) for b in sphere.bodies])
-    after = _angular_momentum_about_contact(sphere, drake3d.replay3d(sphere, preset).bodies)
+    before = angular_momentum_about_contact(sphere, [s3.State3D(b.velocity, b.omega) for b in sphere.bodies])
+    after = angular_momentum_about_contact(sphere, drake3d.replay3d(sphere, preset).bodies)
     assert np.abs(after - before).max() < 1e-4
     corner = box_corner()
     assert s3.kinetic_energy(corner, drake3d.replay3d(corner, preset).bodies) < s3.kinetic_energy(corner)
 
 
-def _tilted(shape: s3.Shape3D) -> s3.Scene3D:
-    half = math.radians(30.0) / 2
-    body = s3.Body3D(shape, mass=1.0, orientation=(math.cos(half), 0.0, math.sin(half), 0.0), velocity=(0.5, 0.2, -1.0))
-    return s3.Scene3D("tilted", (s3.placed_on_ground(body), s3.Body3D(s3.Ground())), e=0.5, mu=0.3)
-
-
 @pytest.mark.parametrize(
-    "scene", [_tilted(s3.Capsule(0.4, 0.05)), _tilted(s3.Cylinder(0.4, 0.05)), box_corner()], ids=str
+    "scene", [tilted(s3.Capsule(0.4, 0.05)), tilted(s3.Cylinder(0.4, 0.05)), box_corner()], ids=str
 )
 def test_every_shape_lands_on_the_half_space(drake3d, scene):
     """Capsule (end cap), cylinder (rim point) and box (corner) on Drake's half-space:
