@@ -16,7 +16,11 @@ stored ``time_per_impact_s x repeats`` summed over rows, over the workers'
 wall or CPU time), and the CPU seconds per replay of workers and parent
 together, a figure other load on the machine hardly moves. Their ratio
 gives the speed-up two idle cores would show; the wall ratio is the one
-this machine gave, with the load averages printed beside it.
+this machine gave, with the load averages printed beside it. Before each
+round and after the last, a fixed pure-Python loop runs alone and then in
+two processes at once: their ratio is the machine's own two-process
+speed-up at that time (two vCPUs on one physical core, or other work on the
+host, keep it below 2), the ceiling against which the runner's is printed.
 
 ``--project K`` replays every K-th scene of the full suite (every engine,
 every settings rung) here in this process, times each job's CPU, and scales
@@ -32,6 +36,7 @@ import argparse
 import os
 import resource
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -109,6 +114,25 @@ def measure(selection: Selection, jobs: int) -> Measurement:
     )
 
 
+FIXED_LOOP = "from impactbench.context import calibrate; calibrate(repeats=100)"
+"""About 1 s of one core in a pure-Python loop, in a process of its own."""
+
+
+def machine_scaling() -> float:
+    """The machine's own speed-up of two processes over one, now: the fixed loop alone, then two
+    copies at once (2 x one's wall over both's wall). Two vCPUs that share a physical core, or
+    work elsewhere on the host, keep it below 2; the runner cannot beat it."""
+
+    def wall(copies: int) -> float:
+        start = time.perf_counter()
+        running = [subprocess.Popen([sys.executable, "-c", FIXED_LOOP]) for _ in range(copies)]
+        for process in running:
+            process.wait()
+        return time.perf_counter() - start
+
+    return 2 * wall(1) / wall(2)
+
+
 def report(label: str, rounds: Sequence[Measurement]) -> None:
     def med(values: object) -> float:
         return statistics.median(values)  # type: ignore[arg-type]
@@ -130,15 +154,23 @@ def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
     selection = Selection(n=QUICK_N, mode="quick", sweep="short")
     one: list[Measurement] = []
     two: list[Measurement] = []
+    ceiling: list[float] = []
     for _ in range(rounds):
+        ceiling.append(machine_scaling())
         one.append(measure(selection, 1))
         two.append(measure(selection, 2))
+    ceiling.append(machine_scaling())
     report("quick", one)
     report("quick", two)
     wall = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
     per_round = statistics.median(a.wall_s / b.wall_s for a, b in zip(one, two))
     print(
         f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {wall:.2f}x wall (round by round {per_round:.2f}x; goal >= 1.7x)"
+    )
+    machine = statistics.median(ceiling)
+    print(
+        f"the machine's own speed-up of two processes over one (a fixed loop, before and after each round): "
+        f"{machine:.2f}x (rounds: {', '.join(f'{c:.2f}' for c in ceiling)}); the runner reaches {wall / machine:.0%} of it"
     )
     cpu = statistics.median(a.cpu_per_replay_ms for a in one) / statistics.median(b.cpu_per_replay_ms for b in two)
     print(
