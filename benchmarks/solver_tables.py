@@ -24,6 +24,7 @@ SUMMARY = (
     ("solve", "`ib.solve`, per call (6-case mix)", "<= 10 us"),
     ("solve_over_bare", "`ib.solve` / a bare-float closed form of the same algebra", "<= 10x"),
     ("batch", "`ib.solve_batch`, Poisson, all threads", ""),
+    ("parallel_speedup", "  two threads over one (about 1x while another process holds the second core)", ""),
     ("batch_over_numpy", "`solve_batch` / plain numpy `np.where` form", ">= 4x"),
     ("serial_over_numpy", "  the same on one thread", ""),
     ("bandwidth_fraction", "`solve_batch` bytes moved / numpy copy bandwidth", ">= 40 %"),
