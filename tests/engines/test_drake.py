@@ -70,11 +70,26 @@ def test_the_pair_gets_the_stiffness_the_adapter_sets() -> None:
 def test_the_calibration_gives_the_scene_e(approximation: str) -> None:
     """Frictionless central drops of two spheres of different mass and speed
     (0.2 kg at 2 m/s, 3 kg at 0.5 m/s), e = 0.7, 1e-4 s steps, 20 steps per
-    contact: each bounces at e C0 to 1e-3 (the bisection stops within 1e-4 of e
+    contact: each bounces at e C0 to 1e-3 (the calibration stops within 1e-6 of e
     on the unit plant; the rest is the lead-in's 1e-9 m)."""
     for mass, c0 in ((0.2, 2.0), (3.0, 0.5)):
         replay = ENGINE.replay(drop(c0, mass=mass, e=0.7), calibrated(approximation))
         assert replay.bodies[0].v / c0 == pytest.approx(0.7, abs=1e-3)
+
+
+@pytest.mark.parametrize("approximation", ["tamsi", "sap"])
+def test_the_calibration_reaches_e_within_its_tolerance(approximation: str) -> None:
+    """On the unit plant the bounce found is within CALIBRATION_TOLERANCE of e, from e = 0.02
+    (a bracket grown to 64) to near the solver's ceiling, and more dissipation gives less bounce."""
+    from impactbench.engines.drake_engine import CALIBRATION_TOLERANCE
+
+    ceiling = calibration(approximation, 20, 1.0)[1]
+    targets = [0.02, 0.2, 0.45, 0.7 * ceiling, ceiling - 0.01]
+    found = [calibration(approximation, 20, e) for e in targets]
+    for e, (_, bounce) in zip(targets, found, strict=True):
+        assert abs(bounce - e) < CALIBRATION_TOLERANCE, (e, bounce)
+    dissipations = [d for d, _ in found]
+    assert dissipations == sorted(dissipations, reverse=True)
 
 
 def test_the_calibration_depends_on_solver_and_steps() -> None:
