@@ -181,16 +181,6 @@ def test_a_cylinder_the_detector_cannot_collide_is_unsupported(dart3d, detector)
     assert refused.value.category == "unsupported"
 
 
-def test_failure_categories_are_the_harness_ones(dart3d):
-    with pytest.raises(EngineError) as missed:
-        dart3d.replay3d(sliding_sphere(vz=1.0), "accurate")
-    assert missed.value.category == "no-contact"
-    budget = replace(dart3d.presets()["default"], max_steps=1)
-    with pytest.raises(EngineError) as stuck:
-        dart3d.replay3d(sliding_sphere(), budget)
-    assert stuck.value.category == "no-separation"
-
-
 def test_below_the_bounce_threshold_is_noted(dart3d):
     """DART's bounce threshold 0.1 m/s (engines/dart_engine.py): e C0 = 0.05 m/s does not bounce."""
     replay = dart3d.replay3d(sliding_sphere(vz=-0.1), "default")

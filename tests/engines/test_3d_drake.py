@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,6 @@ import pytest
 from impactbench import scene3d as s3
 from impactbench.compare3d import velocity_error3d
 from impactbench.engine3d import spatial_engine
-from impactbench.engine_api import EngineError
 from impactbench.probe import probe
 from impactbench.scene import Disk, Ground, Scene, SceneBody
 
@@ -151,16 +149,6 @@ def test_every_shape_lands_on_the_half_space(drake3d, scene):
     replay = drake3d.replay3d(scene, "accurate")
     assert replay.impulse[2] > 0.0
     assert 0.0 < replay.max_penetration < 1e-4
-
-
-def test_failure_categories_are_the_harness_ones(drake3d):
-    with pytest.raises(EngineError) as missed:
-        drake3d.replay3d(sliding_sphere(vz=1.0), "accurate")
-    assert missed.value.category == "no-contact"
-    budget = replace(drake3d.presets()["accurate"], max_steps=5)
-    with pytest.raises(EngineError) as stuck:
-        drake3d.replay3d(sliding_sphere(), budget)
-    assert stuck.value.category == "no-separation"
 
 
 def test_presets_are_the_planar_adapters_plus_the_solvers(drake3d):

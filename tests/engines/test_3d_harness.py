@@ -231,3 +231,28 @@ def test_a_failed_3d_replay_leaves_no_cache(name):
     assert type(adapter).cached_families() == ()
     adapter.replay3d(sliding_sphere())
     assert len(type(adapter).cached_families()) == 1
+
+
+FAILING = {
+    # engine: (preset of the sphere moving away, preset cut to the budget, the budget in steps)
+    "mujoco": ("default", "accurate", 1),
+    "pybullet": ("accurate", "default", 1),
+    "dart": ("accurate", "default", 1),
+    "drake": ("accurate", "accurate", 5),
+}
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_failure_categories_are_the_harness_ones(name):
+    """A sphere moving away never loads the contact (no-contact); a budget of a step or a few
+    ends in contact (no-separation)."""
+    adapter = spatial_engine(name)
+    assert adapter is not None and name in FAILING, f"{name}: add its case to FAILING"
+    moving, cut, steps = FAILING[name]
+    with pytest.raises(EngineError) as missed:
+        adapter.replay3d(sliding_sphere(vz=1.0), moving)
+    assert missed.value.category == "no-contact"
+    budget = replace(adapter.presets()[cut], max_steps=steps)
+    with pytest.raises(EngineError) as stuck:
+        adapter.replay3d(sliding_sphere(), budget)
+    assert stuck.value.category == "no-separation"

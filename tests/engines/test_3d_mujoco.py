@@ -10,7 +10,6 @@ import pytest
 
 from impactbench import scene3d as s3
 from impactbench.engine3d import spatial_engine
-from impactbench.engine_api import EngineError
 
 from .scenes3d import sliding_sphere
 
@@ -68,18 +67,6 @@ def test_momentum_change_is_the_reported_impulse(mujoco3d):
     replay = mujoco3d.replay3d(scene, "default")
     change = np.subtract(replay.bodies[0].velocity, scene.bodies[0].velocity) * scene.bodies[0].mass
     assert replay.impulse == pytest.approx(tuple(change), abs=1e-12)
-
-
-def test_failure_categories_are_the_harness_ones(mujoco3d):
-    """A sphere moving away never loads the contact (no-contact); a budget of one
-    step ends in contact (no-separation)."""
-    with pytest.raises(EngineError) as missed:
-        mujoco3d.replay3d(sliding_sphere(vz=1.0), "default")
-    assert missed.value.category == "no-contact"
-    budget = replace(mujoco3d.presets()["accurate"], max_steps=1)
-    with pytest.raises(EngineError) as stuck:
-        mujoco3d.replay3d(sliding_sphere(), budget)
-    assert stuck.value.category == "no-separation"
 
 
 def test_presets_are_the_planar_adapters_plus_the_cone_variants(mujoco3d):

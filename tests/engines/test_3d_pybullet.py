@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import pytest
 
 from impactbench import scene3d as s3
 from impactbench.engine3d import spatial_engine
-from impactbench.engine_api import EngineError
 
 from .scenes3d import SPHERE_MASS, SPHERE_RADIUS, sliding_sphere
 
@@ -84,16 +82,6 @@ def test_capsule_along_local_x(bullet3d):
     replay = bullet3d.replay3d(scene, "accurate-cone-friction")
     assert replay.max_penetration < 1e-3 * radius
     assert replay.impulse[2] > 0.0
-
-
-def test_failure_categories_are_the_harness_ones(bullet3d):
-    with pytest.raises(EngineError) as missed:
-        bullet3d.replay3d(sliding_sphere(vz=1.0), "accurate")
-    assert missed.value.category == "no-contact"
-    budget = replace(bullet3d.presets()["default"], max_steps=1)
-    with pytest.raises(EngineError) as stuck:
-        bullet3d.replay3d(sliding_sphere(), budget)
-    assert stuck.value.category == "no-separation"
 
 
 def test_presets_are_the_planar_adapters_plus_cone_friction(bullet3d):
