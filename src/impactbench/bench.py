@@ -478,12 +478,12 @@ def coverage(records: Iterable[Any]) -> dict[str, dict[str, int]]:
 COVERAGE_COLUMNS = ("samples", "sliding", "sticking", "reversal", "4a", "4b", "4c", "4d")
 
 
-def format_coverage(table: Mapping[str, Mapping[str, int]]) -> str:
-    """The coverage as a text table."""
-    head = f"{'family':<12}" + "".join(f"{c:>10}" for c in COVERAGE_COLUMNS)
+def format_coverage(table: Mapping[str, Mapping[str, int]], columns: Sequence[str] = COVERAGE_COLUMNS) -> str:
+    """The coverage as a text table (planar columns by default; ``bench3d.COVERAGE3D_COLUMNS`` for 3-D)."""
+    head = f"{'family':<12}" + "".join(f"{c:>10}" for c in columns)
     lines = [head, "-" * len(head)]
     for family, counts in table.items():
-        lines.append(f"{family:<12}" + "".join(f"{counts.get(c, 0):>10}" for c in COVERAGE_COLUMNS))
+        lines.append(f"{family:<12}" + "".join(f"{counts.get(c, 0):>10}" for c in columns))
     return "\n".join(lines) + "\n"
 
 
@@ -582,7 +582,7 @@ def _write_report(store_path: Path, out: Path, records: Sequence[ReplayRecord]) 
 
 def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) -> str:
     """The 3-D part of the printed summary (empty when the run has no 3-D rows)."""
-    from .bench3d import coverage3d, format_coverage3d, format_probes, format_summary3d, unsolved_of
+    from .bench3d import COVERAGE3D_COLUMNS, coverage3d, format_probes, format_summary3d, unsolved_of
 
     spatial = [r for r in records if r.dimension == 3]
     probes = store.probes(run_id)
@@ -593,7 +593,7 @@ def _spatial_text(store: Store, run_id: int, records: Sequence[ReplayRecord]) ->
     skipped = ", ".join(f"{e} ({why})" for e, why in dict(run.options.get("planar_only", {})).items())
     return (
         "\n3-D samples per regime and solver tier (spatial solver, Poisson)\n"
-        + format_coverage3d(coverage3d([*scenes.values(), *unsolved_of(run.options)]))
+        + format_coverage(coverage3d([*scenes.values(), *unsolved_of(run.options)]), COVERAGE3D_COLUMNS)
         + ("\n" + f"not replayed on 3-D families: {skipped}\n" if skipped else "")
         + "\n3-D velocity error over C0 vs the spatial solver\n"
         + format_summary3d(spatial)

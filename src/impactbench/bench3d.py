@@ -54,7 +54,6 @@ if TYPE_CHECKING:
 __all__ = [
     "PROBE_ANGLES",
     "Spatial3DSettings",
-    "format_coverage3d",
     "format_probes",
     "format_summary3d",
     "metrics3d",
@@ -426,15 +425,6 @@ def coverage3d(samples: Iterable[Any]) -> dict[str, dict[str, int]]:
             table[family]["samples"] += 1
     order = sorted(f for f in table if f != "all") + ["all"] * ("all" in table)
     return {family: dict(table[family]) for family in order}
-
-
-def format_coverage3d(table: Mapping[str, Mapping[str, int]]) -> str:
-    """The 3-D coverage as a text table."""
-    head = f"{'family':<12}" + "".join(f"{c:>10}" for c in COVERAGE3D_COLUMNS)
-    lines = [head, "-" * len(head)]
-    for family, counts in table.items():
-        lines.append(f"{family:<12}" + "".join(f"{counts.get(c, 0):>10}" for c in COVERAGE3D_COLUMNS))
-    return "\n".join(lines) + "\n"
 
 
 def format_summary3d(records: Sequence[Any]) -> str:
