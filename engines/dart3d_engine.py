@@ -34,7 +34,6 @@ extent along z) has nothing to act on in 3-D.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from types import MappingProxyType
 from typing import Any
 
@@ -43,7 +42,7 @@ import numpy as np
 
 from impactbench import scene3d as s3
 from impactbench.compare3d import approach_speed
-from impactbench.engine3d import Spatial, Trace3D
+from impactbench.engine3d import Spatial, Trace3D, with_variants
 from impactbench.engine_api import EngineError, Param, Settings, choice
 
 from ._spatial_loop import World3D, free_indices, run_spatial, start_bodies
@@ -207,16 +206,15 @@ class Dart3DEngine(Spatial):
     def presets(self) -> Mapping[str, Settings]:
         """The planar adapter's presets plus ``default-coulomb``, ``accurate-coulomb``,
         ``accurate-associated`` and ``accurate-fbf`` (the same with that ``lcp_solver``)."""
-        presets = dict(self._planar.presets())
-        for base, solver, name in (
-            ("default", "nsgs-coulomb", "default-coulomb"),
-            ("accurate", "nsgs-coulomb", "accurate-coulomb"),
-            ("accurate", "nsgs-associated", "accurate-associated"),
-            ("accurate", "fbf", "accurate-fbf"),
-        ):
-            settings = presets[base]
-            presets[name] = replace(settings, params={**settings.params, "lcp_solver": solver}, preset=name)
-        return presets
+        return with_variants(
+            self._planar.presets(),
+            [
+                ("default", "default-coulomb", {"lcp_solver": "nsgs-coulomb"}),
+                ("accurate", "accurate-coulomb", {"lcp_solver": "nsgs-coulomb"}),
+                ("accurate", "accurate-associated", {"lcp_solver": "nsgs-associated"}),
+                ("accurate", "accurate-fbf", {"lcp_solver": "fbf"}),
+            ],
+        )
 
     def build(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> World3D:
         return _World(scene, settings, params)

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -45,7 +44,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from impactbench import scene3d as s3
 from impactbench.compare3d import approach_speed
-from impactbench.engine3d import Spatial, Trace3D
+from impactbench.engine3d import Spatial, Trace3D, with_variants
 from impactbench.engine_api import EngineError, Settings
 
 from ._spatial_loop import World3D, run_spatial, start_bodies
@@ -171,12 +170,10 @@ class Drake3DEngine(Spatial):
     def presets(self) -> Mapping[str, Settings]:
         """The planar adapter's presets plus ``accurate-sap``, ``accurate-lagged`` and
         ``accurate-continuous``."""
-        presets = dict(self._planar.presets())
-        accurate = presets["accurate"]
-        for approximation in ("sap", "lagged", "continuous"):
-            name = f"accurate-{approximation}"
-            presets[name] = replace(accurate, params={**accurate.params, "approximation": approximation}, preset=name)
-        return presets
+        return with_variants(
+            self._planar.presets(),
+            [("accurate", f"accurate-{a}", {"approximation": a}) for a in ("sap", "lagged", "continuous")],
+        )
 
     def build(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> World3D:
         return _World(scene, settings, params)

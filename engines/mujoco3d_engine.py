@@ -22,14 +22,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, cast
 
 import mujoco
 import numpy as np
 
 from impactbench import scene3d as s3
-from impactbench.engine3d import Spatial, Trace3D
+from impactbench.engine3d import Spatial, Trace3D, with_variants
 from impactbench.engine_api import SEPARATED_STEPS, EngineError, Settings
 
 from .mujoco_engine import _VERSION, GROUND_HALF, SCHEMA, MujocoEngine, _Options, _options, mjcf_head
@@ -127,15 +127,13 @@ class Mujoco3DEngine(Spatial):
 
     def presets(self) -> Mapping[str, Settings]:
         """The planar adapter's presets plus ``default-elliptic`` and ``accurate-pyramidal``."""
-        planar = dict(MujocoEngine().presets())
-        default, accurate = planar["default"], planar["accurate"]
-        planar["default-elliptic"] = replace(
-            default, params={**default.params, "cone": "elliptic"}, preset="default-elliptic"
+        return with_variants(
+            MujocoEngine().presets(),
+            [
+                ("default", "default-elliptic", {"cone": "elliptic"}),
+                ("accurate", "accurate-pyramidal", {"cone": "pyramidal"}),
+            ],
         )
-        planar["accurate-pyramidal"] = replace(
-            accurate, params={**accurate.params, "cone": "pyramidal"}, preset="accurate-pyramidal"
-        )
-        return planar
 
     def build(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> _World:
         """Compile the model, pose the bodies and set their velocities (the model depends

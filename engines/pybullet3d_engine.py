@@ -27,14 +27,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pybullet
 
 from impactbench import scene3d as s3
-from impactbench.engine3d import Spatial, Trace3D
+from impactbench.engine3d import Spatial, Trace3D, with_variants
 from impactbench.engine_api import SEPARATED_STEPS, EngineError, Settings
 
 from .pybullet_engine import BODY_PARAMS, ENGINE_PARAMS, MAX_COMBINED_FRICTION, SCHEMA, PybulletEngine
@@ -141,13 +141,10 @@ class Pybullet3DEngine(Spatial):
 
     def presets(self) -> Mapping[str, Settings]:
         """The planar adapter's presets plus ``default-cone-friction`` and ``accurate-cone-friction``."""
-        presets = dict(self._planar.presets())
-        for name in ("default", "accurate"):
-            base = presets[name]
-            presets[f"{name}-cone-friction"] = replace(
-                base, params={**base.params, "enableConeFriction": 1}, preset=f"{name}-cone-friction"
-            )
-        return presets
+        return with_variants(
+            self._planar.presets(),
+            [(name, f"{name}-cone-friction", {"enableConeFriction": 1}) for name in ("default", "accurate")],
+        )
 
     def build(self, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> _World:
         """A DIRECT connection with the parameters, the two bodies posed and moving."""

@@ -36,7 +36,7 @@ import abc
 import importlib
 import math
 from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -66,6 +66,7 @@ __all__ = [
     "spatial_engine",
     "spins_at_impact",
     "tunnel_depth3d",
+    "with_variants",
 ]
 
 PLANAR = "planar engine"
@@ -212,6 +213,18 @@ def check_trace3d(scene: s3.Scene3D, settings: Settings, trace: Trace3D, facts: 
         gravity=scene.gravity,
         energies=energies,
     )
+
+
+def with_variants(
+    presets: Mapping[str, Settings], variants: Sequence[tuple[str, str, Mapping[str, Any]]]
+) -> dict[str, Settings]:
+    """``presets`` plus, for each ``(base, name, params)``, preset ``base`` with ``params``
+    laid over its own, named ``name``: how a 3-D adapter adds its variants to the planar presets."""
+    out = dict(presets)
+    for base, name, params in variants:
+        settings = presets[base]
+        out[name] = replace(settings, params={**settings.params, **params}, preset=name)
+    return out
 
 
 class Spatial(Harness[s3.Scene3D, Trace3D, Any, Replay3D]):
