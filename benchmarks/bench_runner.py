@@ -45,10 +45,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from impactbench.bench import QUICK_N, Plan, Selection, execute, plan
+from impactbench.bench import QUICK_N, Plan, Selection, _record, execute, plan
 from impactbench.pareto import fronts
-from impactbench.runner import Job, JobResult, LocalPool, run_job
-from impactbench.sampling import Sample
+from impactbench.runner import JobResult, LocalPool, run_job
 from impactbench.store import STORE_NAME, ReplayRecord, Store, canonical_json
 
 CORES = 2
@@ -188,17 +187,24 @@ def project(every: int, parent_ms: float) -> None:
     """The full suite's CPU time from every ``every``-th scene, per engine and per rung."""
     full = _full_plan()
     chosen = set(range(0, len(full.samples), every))
-    rung_of = {e: {canonical_json(s.to_dict()): i for i, s in enumerate(ladder)} for e, ladder in full.settings.items()}
+    rung_of = {  # (dimension, engine) -> settings JSON -> rung: the planar and the 3-D ladders
+        (d, e): {canonical_json(s.to_dict()): i for i, s in enumerate(ladder)}
+        for d in (2, 3)
+        for e, ladder in full.ladders(d).items()
+    }
     counts: dict[str, int] = defaultdict(int)
     for s in full.samples:
         counts[s.family] += 1
     sampled: dict[str, int] = defaultdict(int)
     for i in chosen:
         sampled[full.samples[i].family] += 1
-    cpu: dict[tuple[str, str, int], float] = defaultdict(float)
+    cpu: dict[tuple[str, int, str, int], float] = defaultdict(float)
     records: list[ReplayRecord] = []
     jobs = full.jobs(3)
     order = full.order()
+    per_engine: dict[str, int] = defaultdict(int)  # the full suite's jobs of each engine
+    for _, engine, _ in order:
+        per_engine[engine] += 1
     start = time.process_time()
     for job, (i, engine, _) in zip(jobs, order):
         if i not in chosen:
@@ -209,13 +215,14 @@ def project(every: int, parent_ms: float) -> None:
         except Exception as error:  # a worker records these as crashed; the time still counts
             result = JobResult(job.index, "unknown", "crashed", reason=str(error))
         sample = full.samples[i]
-        cpu[(sample.family, engine, rung_of[engine][canonical_json(dict(job.settings))])] += time.process_time() - t0
-        records.append(_row(sample, job, result))
+        rung = rung_of[(sample.dimension, engine)][canonical_json(dict(job.settings))]
+        cpu[(sample.family, sample.dimension, engine, rung)] += time.process_time() - t0
+        records.append(_record(0, sample, "", job, result, result.engine_version))  # the rows the fronts read
     spent = time.process_time() - start
     scale = {f: counts[f] / sampled[f] for f in sampled}
-    per_rung: dict[tuple[str, int], float] = defaultdict(float)
-    for (family, engine, rung), seconds in cpu.items():
-        per_rung[(engine, rung)] += seconds * scale[family]
+    per_rung: dict[tuple[int, str, int], float] = defaultdict(float)
+    for (family, dimension, engine, rung), seconds in cpu.items():
+        per_rung[(dimension, engine, rung)] += seconds * scale[family]
     replays = len(jobs)
     total = sum(per_rung.values()) + parent_ms * 1e-3 * replays
     print(
@@ -224,46 +231,24 @@ def project(every: int, parent_ms: float) -> None:
         f"{total / CORES / 60:.1f} min on {CORES} idle cores (goal {GOAL_S / 60:.0f} min)"
     )
     engines: dict[str, float] = defaultdict(float)
-    for (engine, _), seconds in per_rung.items():
+    for (_, engine, _), seconds in per_rung.items():
         engines[engine] += seconds
     for engine, seconds in sorted(engines.items(), key=lambda kv: -kv[1]):
-        rungs = len(full.settings[engine])
+        rungs = sum(len(full.ladders(d).get(engine, ())) for d in (2, 3))
         print(
-            f"  {engine:<10} {seconds:8.0f} CPU-s  {1e3 * seconds / (rungs * len(full.samples)):8.2f} ms/replay  "
-            f"({rungs} settings)"
+            f"  {engine:<10} {seconds:8.0f} CPU-s  {1e3 * seconds / per_engine[engine]:8.2f} ms/replay  "
+            f"({rungs} settings, planar and 3-D ladders together)"
         )
     on_front = _on_fronts(records)
     print("  the costliest settings (projected CPU-s, ms per replay, on a Pareto front of the sample, settings):")
-    for (engine, rung), seconds in sorted(per_rung.items(), key=lambda kv: -kv[1])[:16]:
-        settings = full.settings[engine][rung]
+    for (dimension, engine, rung), seconds in sorted(per_rung.items(), key=lambda kv: -kv[1])[:16]:
+        settings = full.ladders(dimension)[engine][rung]
+        scenes = sum(1 for s in full.samples if s.dimension == dimension)
         fronts_of = ",".join(sorted(on_front.get(canonical_json(settings.to_dict()), ()))) or "none"
         print(
-            f"  {seconds:8.0f} {1e3 * seconds / len(full.samples):8.2f}  {fronts_of:<40} {engine} #{rung} "
+            f"  {seconds:8.0f} {1e3 * seconds / scenes:8.2f}  {fronts_of:<40} {engine} {dimension}-D #{rung} "
             f"{settings.preset} dt {settings.dt:.3g} {canonical_json(dict(settings.params))[:80]}"
         )
-
-
-def _row(sample: Sample, job: Job, result: JobResult) -> ReplayRecord:
-    """The fields of a store row that the Pareto fronts read."""
-    return ReplayRecord(
-        run_id=0,
-        family=sample.family,
-        sample=sample.index,
-        params=sample.params,
-        scene_hash="",
-        scene_name=sample.scene.name,
-        regime=sample.regime,
-        diagram=sample.diagram,
-        model_regime=sample.model_regime,
-        engine=job.engine,
-        engine_version=result.engine_version,
-        preset=str(job.settings.get("preset", "")),
-        settings=canonical_json(dict(job.settings)),
-        status=result.status,
-        metrics=result.metrics,
-        time_per_impact_s=result.time_per_impact_s,
-        repeats=result.repeats,
-    )
 
 
 def _on_fronts(records: Sequence[ReplayRecord]) -> dict[str, set[str]]:
