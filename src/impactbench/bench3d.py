@@ -33,7 +33,6 @@ import functools
 import json
 import math
 import statistics
-import threading
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -144,18 +143,6 @@ def spatial_settings(
 # Jobs (in the worker)
 # ---------------------------------------------------------------------------
 
-_local = threading.local()
-
-
-def _adapter(name: str) -> Any:
-    """This thread's 3-D adapter of engine ``name`` (None for a planar engine)."""
-    cache = _local.__dict__.setdefault("adapters", {})
-    if name not in cache:
-        from .engine3d import spatial_engine
-
-        cache[name] = spatial_engine(name)
-    return cache[name]
-
 
 @functools.lru_cache(maxsize=TRUTH_CACHE)
 def _truth(scene_json: str) -> tuple[s3.Scene3D, Any]:
@@ -164,14 +151,6 @@ def _truth(scene_json: str) -> tuple[s3.Scene3D, Any]:
 
     scene = s3.scene_from_dict(json.loads(scene_json))
     return scene, solve_scene(scene)
-
-
-@functools.lru_cache(maxsize=256)
-def _settings(settings_json: str) -> Settings:
-    """The Settings of a canonical settings JSON (one object per text, as the planar jobs have)."""
-    from impactbench.engines import Settings
-
-    return Settings(**json.loads(settings_json))
 
 
 def _moved(scene: s3.Scene3D, states: Sequence[s3.State3D]) -> s3.Scene3D:
@@ -236,10 +215,10 @@ def run_job3d(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     from impactbench.engines import EngineError
 
     from .engine3d import PLANAR
-    from .runner import JobResult
+    from .runner import JobResult, _adapter, _settings
 
     try:
-        adapter = _adapter(job.engine)
+        adapter = _adapter(job.engine, 3)
     except (EngineError, ImportError) as error:
         return _failure(job, "unavailable", error, getattr(error, "category", "unsupported"))
     if adapter is None:

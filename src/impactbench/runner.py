@@ -95,14 +95,17 @@ class JobResult:
 _local = threading.local()
 
 
-def _adapter(name: str) -> Any:
-    """This thread's adapter for engine ``name`` (made once per thread)."""
+def _adapter(name: str, dimension: int = 2) -> Any:
+    """This thread's adapter for engine ``name``, planar or 3-D (made once per thread;
+    None for the 3-D adapter of a planar engine)."""
     cache = _local.__dict__.setdefault("adapters", {})
-    if name not in cache:
+    if (dimension, name) not in cache:
         from impactbench.engines import get_engine
 
-        cache[name] = get_engine(name)
-    return cache[name]
+        from .engine3d import spatial_engine
+
+        cache[(dimension, name)] = spatial_engine(name) if dimension == 3 else get_engine(name)
+    return cache[(dimension, name)]
 
 
 @functools.lru_cache(maxsize=64)
