@@ -188,34 +188,13 @@ def metrics3d(
     }
 
 
-def _failure(job: Job, version: str, error: BaseException, category: str) -> JobResult:
-    from .runner import JobResult
-
-    return JobResult(job.index, version, category, reason=f"{type(error).__name__}: {error}"[:2000])
-
-
-def _replay(adapter: Any, scene: s3.Scene3D, settings: Settings) -> Any:
-    """One replay, or the (category, error) of its failure."""
-    from impactbench.engines import EngineError
-
-    from .store import FAILURE_CATEGORIES
-
-    try:
-        return adapter.replay3d(scene, settings)
-    except EngineError as error:
-        category = getattr(error, "category", "diverged")
-        return (category if category in FAILURE_CATEGORIES else "diverged", error)
-    except ValueError as error:  # a scene or settings the adapter cannot represent
-        return ("unsupported", error)
-
-
 def run_job3d(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     """A 3-D job: replay the scene ``job.repeats`` times (score the first, time them all), or,
     for a probe job (``job.scene`` = ``{"dimension": 3, "probe": angles, "scene": ...}``), the probe."""
     from impactbench.engines import EngineError
 
     from .engine3d import PLANAR
-    from .runner import JobResult, _adapter, _settings
+    from .runner import JobResult, _adapter, _attempt, _failure, _settings
 
     try:
         adapter = _adapter(job.engine, 3)
@@ -231,9 +210,9 @@ def run_job3d(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     scene, truth = _truth(canonical_json(dict(job.scene)))
     replays = []
     for _ in range(max(job.repeats, 1)):
-        outcome = _replay(adapter, scene, settings)
-        if isinstance(outcome, tuple):
-            return _failure(job, str(adapter.version), outcome[1], outcome[0])
+        outcome = _attempt(job, str(adapter.version), lambda: adapter.replay3d(scene, settings))
+        if isinstance(outcome, JobResult):
+            return outcome
         replays.append(outcome)
         if tick is not None:
             tick()
@@ -256,16 +235,16 @@ def _probe_job(job: Job, adapter: Any, settings: Settings, tick: Callable[[], No
     keys ``angle:<degrees>``, plus ``spread`` and ``truth_spread``)."""
     from .compare3d import exact
     from .probe import spread_of
-    from .runner import JobResult
+    from .runner import JobResult, _attempt
 
     angles = [float(a) for a in job.scene["probe"]]
     scene = s3.scene_from_dict(job.scene["scene"])
     turned = [s3.rotated_about_normal(scene, math.radians(a)) for a in angles]
     answers, walls = [], []
     for each in turned:
-        outcome = _replay(adapter, each, settings)
-        if isinstance(outcome, tuple):
-            return _failure(job, str(adapter.version), outcome[1], outcome[0])
+        outcome = _attempt(job, str(adapter.version), functools.partial(adapter.replay3d, each, settings))
+        if isinstance(outcome, JobResult):
+            return outcome
         answers.append(outcome.bodies)
         walls.append(outcome.wall_s)
         if tick is not None:

@@ -134,6 +134,23 @@ def _failure(job: Job, version: str, error: BaseException, category: str) -> Job
     return JobResult(job.index, version, category, reason=f"{type(error).__name__}: {error}"[:2000])
 
 
+def _attempt(job: Job, version: str, play: Callable[[], Any]) -> Any:
+    """``play()``'s replay, or the job's failure row (a :class:`JobResult`) when the adapter raises:
+    an EngineError gives its category, a ValueError (a scene or settings the adapter cannot
+    represent) ``unsupported``."""
+    from impactbench.engines import EngineError
+
+    from .store import FAILURE_CATEGORIES
+
+    try:
+        return play()
+    except EngineError as error:
+        category = getattr(error, "category", "diverged")
+        return _failure(job, version, error, category if category in FAILURE_CATEGORIES else "diverged")
+    except ValueError as error:
+        return _failure(job, version, error, "unsupported")
+
+
 def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     """Replay ``job.scene`` ``job.repeats`` times; score the first, time them all.
 
@@ -147,7 +164,7 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     from impactbench.engines import EngineError
 
     from .metrics import errors, replay_metrics
-    from .store import FAILURE_CATEGORIES, canonical_json
+    from .store import canonical_json
 
     try:
         adapter = _adapter(job.engine)
@@ -160,13 +177,10 @@ def run_job(job: Job, tick: Callable[[], None] | None = None) -> JobResult:
     settings = _settings(canonical_json(dict(job.settings)))
     replays = []
     for _ in range(max(job.repeats, 1)):
-        try:
-            replays.append(adapter.replay(scene, settings))
-        except EngineError as error:
-            category = getattr(error, "category", "diverged")
-            return _failure(job, version, error, category if category in FAILURE_CATEGORIES else "diverged")
-        except ValueError as error:  # the adapter refuses a scene or settings it cannot represent
-            return _failure(job, version, error, "unsupported")
+        outcome = _attempt(job, version, lambda: adapter.replay(scene, settings))
+        if isinstance(outcome, JobResult):
+            return outcome
+        replays.append(outcome)
         if tick is not None:
             tick()
     first = replays[0]
