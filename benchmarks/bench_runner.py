@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from impactbench.bench import QUICK_N, Plan, Selection, _record, execute, plan
+from impactbench.engines import engine_names
 from impactbench.pareto import fronts
 from impactbench.runner import JobResult, LocalPool, run_job
 from impactbench.store import STORE_NAME, ReplayRecord, Store, canonical_json
@@ -102,7 +103,7 @@ def measure(selection: Selection, jobs: int) -> Measurement:
     children, parent = _cpu(resource.RUSAGE_CHILDREN), _cpu(resource.RUSAGE_SELF)
     with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
         start = time.perf_counter()
-        with LocalPool(jobs, timeout=30.0) as pool:
+        with LocalPool(jobs, timeout=30.0, preload=engine_names()) as pool:
             run_id = execute(store, selection, pool)
         wall = time.perf_counter() - start
         rows = store.replays(run_id)

@@ -193,3 +193,32 @@ def test_an_adapters_exception_is_crashed_and_its_worker_carries_on(monkeypatch:
     results = _run(LocalPool(1, timeout=30.0), _jobs(["whoami", "raiser", "whoami"]))
     assert results[1].status == "crashed" and "a bug in the adapter" in results[1].reason
     assert results[0].reason == results[2].reason, "the same worker ran the jobs before and after"
+
+
+class Stamp(_Fake):
+    """Says when it was made and when it replayed (the wall clock of its worker, s)."""
+
+    name = "stamp"
+
+    def __init__(self) -> None:
+        self.made = time.time()
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        raise ValueError(f"made {self.made!r} replayed {time.time()!r}")
+
+
+def _stamps(result: JobResult) -> tuple[float, float]:
+    _, made, _, replayed = result.reason.split(": ", 1)[1].split()
+    return float(made), float(replayed)
+
+
+@pytest.mark.parametrize("preload", [True, False])
+def test_preloaded_engines_are_made_before_the_first_job(monkeypatch: pytest.MonkeyPatch, preload: bool) -> None:
+    """With ``preload``, a worker makes the adapters before it says it is ready (an unknown name is
+    skipped): the second engine exists before the first engine's job ran; without, only at its own job."""
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "first=tests.test_runner:Stamp,second=tests.test_runner:Stamp")
+    names = ("second", "no-such-engine", "first") if preload else ()
+    results = _run(LocalPool(1, timeout=30.0, preload=names), _jobs(["first", "second"]))
+    assert {r.status for r in results.values()} == {"unsupported"}
+    (_, first_replayed), (second_made, _) = _stamps(results[0]), _stamps(results[1])
+    assert (second_made < first_replayed) is preload

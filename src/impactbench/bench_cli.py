@@ -47,13 +47,16 @@ def _selection(args: argparse.Namespace) -> Any:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from impactbench.engines import engine_names
+
     from .bench import run
     from .runner import DaskPool, LocalPool
 
     selection = _selection(args)
-    local = None if args.dask else LocalPool(args.jobs, timeout=args.timeout)
+    preload = selection.engines or engine_names()
+    local = None if args.dask else LocalPool(args.jobs, timeout=args.timeout, preload=preload)
     executor = local or DaskPool(args.dask, timeout=args.timeout)
-    # Local workers start now and load the engines while the run is planned.
+    # Local workers start now and load the chosen engines while the run is planned.
     started = local or contextlib.nullcontext()
     options = {
         "engines": list(selection.engines),

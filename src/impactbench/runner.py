@@ -218,13 +218,14 @@ def stderr_tail(path: Path, lines: int = TAIL_LINES) -> str:
 
 _BOOT = (
     "import json, sys; sys.path[:] = json.loads(sys.argv[2]); "
-    "from impactbench.runner import _worker_main; _worker_main(int(sys.argv[1]))"
+    "from impactbench.runner import _worker_main; _worker_main(int(sys.argv[1]), json.loads(sys.argv[3]))"
 )
 """A worker's program: the parent's import path, then :func:`_worker_main` on the inherited socket."""
 
 
-def _worker_main(fd: int) -> None:
-    """A worker: run the jobs that arrive on the socket ``fd`` until told to stop (or the parent is gone).
+def _worker_main(fd: int, preload: Sequence[str] = ()) -> None:
+    """A worker: load the engines named in ``preload``, then run the jobs that arrive on the
+    socket ``fd`` until told to stop (or the parent is gone).
 
     Its stdout and stderr (C level too) are its log file, opened by the parent.
     """
@@ -233,6 +234,7 @@ def _worker_main(fd: int) -> None:
     import impactbench.engines
     import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
 
+    _preload(preload)
     conn.send(("ready", None))
     last = time.monotonic()
 
@@ -263,15 +265,29 @@ def _worker_main(fd: int) -> None:
         conn.send(("done", result))
 
 
+def _preload(engines: Sequence[str]) -> None:
+    """Make this process's planar and 3-D adapters of ``engines`` and import the code that scores
+    replays, so that a worker does it while the parent plans, not in its first jobs. An engine
+    that cannot be loaded is skipped here: its jobs record why."""
+    from . import compare, scene  # noqa: F401
+
+    for name in engines:
+        with contextlib.suppress(Exception):
+            _adapter(name)
+            if _adapter(name, 3) is not None:
+                from . import bench3d  # noqa: F401
+
+
 class _Process:
     """A worker process started by :mod:`subprocess` (a daemonic process, such as a
-    Dask worker, may start these), talking over a socket pair."""
+    Dask worker, may start these), talking over a socket pair; it loads ``preload``'s
+    engines before it says it is ready."""
 
-    def __init__(self, log: Path) -> None:
+    def __init__(self, log: Path, preload: Sequence[str] = ()) -> None:
         ours, theirs = socket.socketpair()
         with theirs, log.open("ab") as out:
             self._popen = subprocess.Popen(
-                [sys.executable, "-c", _BOOT, str(theirs.fileno()), json.dumps(sys.path)],
+                [sys.executable, "-c", _BOOT, str(theirs.fileno()), json.dumps(sys.path), json.dumps(list(preload))],
                 pass_fds=(theirs.fileno(),),
                 stdin=subprocess.DEVNULL,
                 stdout=out,
@@ -317,16 +333,18 @@ class LocalPool:
     Each worker holds up to :data:`PREFETCH` jobs, so that it starts the next
     as soon as one is done. Used as a context manager, the workers live across
     :meth:`run` calls (and start loading while the caller prepares its jobs);
-    otherwise each :meth:`run` starts and stops its own.
+    otherwise each :meth:`run` starts and stops its own. ``preload`` names the
+    engines a worker loads before its first job (a replacement worker too).
     """
 
-    def __init__(self, jobs: int | None = None, *, timeout: float = 30.0) -> None:
+    def __init__(self, jobs: int | None = None, *, timeout: float = 30.0, preload: Sequence[str] = ()) -> None:
         if jobs is not None and jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {jobs}")
         if not timeout > 0:
             raise ValueError(f"--timeout must be positive, got {timeout}")
         self.jobs = jobs or os.cpu_count() or 1
         self.timeout = timeout
+        self.preload = tuple(preload)
         self._folder: Path | None = None
         self._workers: list[_Worker] = []
         self._spawned = 0
@@ -356,7 +374,7 @@ class LocalPool:
         assert self._folder is not None
         stderr = self._folder / f"worker-{self._spawned}.log"
         self._spawned += 1
-        return _Worker(_Process(stderr), stderr)
+        return _Worker(_Process(stderr, self.preload), stderr)
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
