@@ -631,7 +631,7 @@ class MujocoEngine(EngineBase[_Built]):
                     con = data.contact[0]
                     frame = con.frame
                     sign = 1.0 if int(con.geom[1]) == world.gid1 else -1.0
-                    normal = (sign * float(frame[0]), sign * float(frame[2]))  # into body 1
+                    normal = _in_plane(sign * float(frame[0]), sign * float(frame[2]), step)  # into body 1
                 append(step)
                 last = step
             elif last and step - last >= SEPARATED_STEPS:
@@ -664,6 +664,18 @@ class MujocoEngine(EngineBase[_Built]):
         return notes
 
 
+def _in_plane(nx: float, nz: float, step: int) -> tuple[float, float]:
+    """The first contact's normal (x, z) as a unit vector; EngineError ``unsupported`` when it
+    leaves the x-z plane (deep overlap of two boxes in one step), where no planar impulse acts."""
+    norm = math.hypot(nx, nz)
+    if not norm > 0.5:
+        raise EngineError(
+            f"MuJoCo's contact normal at step {step} leaves the x-z plane (in-plane part {norm:.3g} of 1)",
+            category="unsupported",
+        )
+    return nx / norm, nz / norm
+
+
 def _restitution_note(world: _Built, scene: Scene, now: Any, after: Any, n: tuple[float, float]) -> list[str]:
     """The replay's miss of Newton's C_end = -e*C0, measured at the first and last
     contact steps' contact points: MuJoCo's own restitution (solref ignores e),
@@ -687,7 +699,7 @@ def _restitution_note(world: _Built, scene: Scene, now: Any, after: Any, n: tupl
     if o.restitution == "engine" and not o.solref_given:
         return [
             f"MuJoCo has no restitution coefficient: solref {o.solref} ignores e = {scene.e:g}; "
-            f"the contact separated at -C_end/C0 = {-c_end / c0:.3g}"
+            f"the contact separated at {_separation(c0, c_end)}"
         ]
     scale = max(abs(c0), *(math.hypot(*b.velocity) for b in scene.bodies), 1e-12)
     if abs(c_end + scene.e * c0) <= 1e-4 * scale:
@@ -696,6 +708,11 @@ def _restitution_note(world: _Built, scene: Scene, now: Any, after: Any, n: tupl
         f"the contact separates at {-c_end:.4g} m/s where Newton's e*C0 is {scene.e * c0:.4g} m/s "
         "(the convex soft contact floats while sliding)"
     ]
+
+
+def _separation(c0: float, c_end: float) -> str:
+    """The contact's separating speed, as a fraction of C0 when C0 (the approach) is positive."""
+    return f"-C_end/C0 = {-c_end / c0:.3g}" if c0 > 0 else f"C_end = {c_end:.3g} m/s after C0 = {c0:.3g} m/s"
 
 
 def _read_rows(

@@ -711,3 +711,25 @@ def test_penetration_is_the_deepest_of_several_contacts() -> None:
     assert deepest > 1.2 * first_contact  # the case is the one it claims to be
     assert rep.max_penetration == pytest.approx(deepest, rel=1e-12)
     assert any("4 coincident contacts" in n for n in rep.notes)
+
+
+def test_a_contact_normal_out_of_the_plane_is_unsupported_not_a_crash() -> None:
+    """Two thin rods (boxes in MuJoCo) crossing at 1/60 s overlap deeply in one step; box-box
+    collision then gives a normal along y, out of the x-z plane, where the planar joints take no
+    impulse. The scene is the quick suite's ``disk-disk/0/4`` (a rod-rod sample), whose note
+    once divided by the zero approach speed along that normal."""
+    rod = Rod(length=1.0, thickness=0.02)
+    scene = Scene(
+        name="crossing thin rods",
+        bodies=(
+            SceneBody(rod, 0.1, (0.01956443321221804, 0.5083630884164585), 1.5226933635805282,
+                      (2.1474868494630193, -2.137576154231965)),
+            SceneBody(rod, 1.0, (-0.1242303830574052, -0.07339699219609173), 0.46427806479612277),
+        ),
+        e=0.41179256548548165, mu=0.3718384584893585, gravity=0.0,
+    )  # fmt: skip
+    with pytest.raises(EngineError, match="leaves the x-z plane") as info:
+        get_engine("mujoco").replay(scene, Settings(dt=1 / 60, iterations=100, max_steps=2000, preset="sweep"))
+    assert info.value.category == "unsupported"
+    finer = get_engine("mujoco").replay(scene, Settings(dt=1e-4, iterations=100, max_steps=20000, preset="sweep"))
+    assert finer.impulse_normal is not None and finer.impulse_normal > 0, "a finer step finds the in-plane contact"
