@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sqlite3
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -38,6 +39,8 @@ def test_bench_writes_the_store_and_a_second_run_appends(tmp_path: Path, capsys:
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "samples per regime and Fig. 4 type" in text and "pymunk" in text
+    (cpu,) = re.findall(r"local workers' CPU time ([0-9.]+) s", text)
+    assert float(cpu) > 0, "the workers have ended when their CPU time is printed"
     assert metrics_legend() in text and "impulse" in text and "penetration" in text
     assert (tmp_path / "index.html").exists()
     with Store.open(tmp_path, create=False) as store:

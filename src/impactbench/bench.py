@@ -635,7 +635,13 @@ def run(
     options: Mapping[str, Any] | None = None,
     resume: bool = False,
 ) -> int:
-    """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard."""
+    """``impactbench bench``: run into ``out/results.sqlite``, print coverage and summary, write the dashboard.
+
+    A :class:`~impactbench.runner.LocalPool` executor is closed once its jobs are done, so that
+    its workers' CPU time (counted when they have ended) is printed.
+    """
+    from .runner import LocalPool
+
     out.mkdir(parents=True, exist_ok=True)
     start, children = time.perf_counter(), _children_cpu_s()
     with Store.open(out / STORE_NAME) as store, _terminate_as_interrupt():
@@ -644,14 +650,17 @@ def run(
         except KeyboardInterrupt:
             print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
             return 130
+        wall = time.perf_counter() - start
+        local = isinstance(executor, LocalPool)
+        if local:
+            executor.close()
         every = store.replays(run_id)
         spatial_text = _spatial_text(store, run_id, every)
     records = [r for r in every if r.dimension == 2]
-    wall, cpu = time.perf_counter() - start, _children_cpu_s() - children
+    workers = f"local workers' CPU time {_children_cpu_s() - children:.1f} s" if local else "workers elsewhere"
     samples_of = {(r.family, r.sample, r.scene_hash): r for r in every}
     print(
-        f"run {run_id}: {len(every)} replays of {len(samples_of)} scenes in {wall:.1f} s "
-        f"(local workers' CPU time {cpu:.1f} s) -> {out / STORE_NAME}"
+        f"run {run_id}: {len(every)} replays of {len(samples_of)} scenes in {wall:.1f} s ({workers}) -> {out / STORE_NAME}"
     )
     if records:
         print("\nsamples per regime and Fig. 4 type (Routh-Poisson)")
