@@ -652,7 +652,7 @@ def run(
             return 130
         wall = time.perf_counter() - start
         local = isinstance(executor, LocalPool)
-        if local:
+        if isinstance(executor, LocalPool):
             executor.close()
         every = store.replays(run_id)
         spatial_text = _spatial_text(store, run_id, every)
