@@ -665,13 +665,15 @@ class MujocoEngine(EngineBase[_Built]):
 
 
 def _in_plane(nx: float, nz: float, step: int) -> tuple[float, float]:
-    """The first contact's normal (x, z) as a unit vector; EngineError ``unsupported`` when it
-    leaves the x-z plane (deep overlap of two boxes in one step), where no planar impulse acts."""
+    """The first contact's normal (x, z) as a unit vector; EngineError ``tunnelled`` when it leaves
+    the x-z plane: the bodies' cores (a capsule's axis) crossed within one step, where the
+    collider's normal is out of the plane and the planar joints take no impulse."""
     norm = math.hypot(nx, nz)
     if not norm > 0.5:
         raise EngineError(
-            f"MuJoCo's contact normal at step {step} leaves the x-z plane (in-plane part {norm:.3g} of 1)",
-            category="unsupported",
+            f"the bodies' cores crossed within one step: MuJoCo's contact normal at step {step} leaves "
+            f"the x-z plane (in-plane part {norm:.3g} of 1), so no planar contact impulse acts",
+            category="tunnelled",
         )
     return nx / norm, nz / norm
 

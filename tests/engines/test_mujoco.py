@@ -685,7 +685,7 @@ def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
         ENGINE.replay(
             replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings
         )
-    assert info.value.category == "unsupported"
+    assert info.value.category == "tunnelled"
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
     assert len(MujocoEngine.cached_families()) == 1
 
@@ -713,10 +713,10 @@ def test_penetration_is_the_deepest_of_several_contacts() -> None:
     assert any("4 coincident contacts" in n for n in rep.notes)
 
 
-def test_a_contact_normal_out_of_the_plane_is_unsupported_not_a_crash() -> None:
-    """Two thin rods (boxes in MuJoCo) crossing at 1/60 s overlap deeply in one step; box-box
-    collision then gives a normal along y, out of the x-z plane, where the planar joints take no
-    impulse. The scene is the quick suite's ``disk-disk/0/4`` (a rod-rod sample), whose note
+def test_a_contact_normal_out_of_the_plane_is_tunnelling_not_a_crash() -> None:
+    """Two thin rods (capsules in MuJoCo) whose axes cross within one step of 1/60 s: the
+    collider's normal is then along y, out of the x-z plane, where the planar joints take no
+    impulse: the bodies tunnel. The scene is the quick suite's ``disk-disk/0/4`` (a rod-rod sample), whose note
     once divided by the zero approach speed along that normal."""
     rod = Rod(length=1.0, thickness=0.02)
     scene = Scene(
@@ -730,6 +730,6 @@ def test_a_contact_normal_out_of_the_plane_is_unsupported_not_a_crash() -> None:
     )  # fmt: skip
     with pytest.raises(EngineError, match="leaves the x-z plane") as info:
         get_engine("mujoco").replay(scene, Settings(dt=1 / 60, iterations=100, max_steps=2000, preset="sweep"))
-    assert info.value.category == "unsupported"
+    assert info.value.category == "tunnelled"
     finer = get_engine("mujoco").replay(scene, Settings(dt=1e-4, iterations=100, max_steps=20000, preset="sweep"))
     assert finer.impulse_normal is not None and finer.impulse_normal > 0, "a finer step finds the in-plane contact"
