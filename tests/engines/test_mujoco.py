@@ -716,8 +716,8 @@ def test_penetration_is_the_deepest_of_several_contacts() -> None:
 def test_a_contact_normal_out_of_the_plane_is_tunnelling_not_a_crash() -> None:
     """Two thin rods (capsules in MuJoCo) whose axes cross within one step of 1/60 s: the
     collider's normal is then along y, out of the x-z plane, where the planar joints take no
-    impulse: the bodies tunnel. The scene is the quick suite's ``disk-disk/0/4`` (a rod-rod sample), whose note
-    once divided by the zero approach speed along that normal."""
+    impulse: the bodies tunnel. The scene is the quick suite's ``disk-disk/0/4`` (a rod-rod
+    sample), whose note once divided by the zero approach speed along that normal."""
     rod = Rod(length=1.0, thickness=0.02)
     scene = Scene(
         name="crossing thin rods",
