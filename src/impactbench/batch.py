@@ -372,6 +372,8 @@ def _given_outputs(
             raise ValueError(f"{where} must be C-contiguous and writeable")
         flat = array.reshape(-1)
         for source in inputs:
+            if not np.may_share_memory(source, flat):  # disjoint address ranges: the cheap test
+                continue
             same = source.ctypes.data == flat.ctypes.data and source.strides == flat.strides
             if not same and np.shares_memory(source, flat):
                 raise ValueError(f"{where} overlaps an input without being that input")
