@@ -222,3 +222,25 @@ def test_preloaded_engines_are_made_before_the_first_job(monkeypatch: pytest.Mon
     assert {r.status for r in results.values()} == {"unsupported"}
     (_, first_replayed), (second_made, _) = _stamps(results[0]), _stamps(results[1])
     assert (second_made < first_replayed) is preload
+
+
+class Hanger(_Fake):
+    """An engine whose loading never ends (an import that hangs), after a word on stderr."""
+
+    name = "hanger"
+
+    def __init__(self) -> None:
+        sys.stderr.write("loading the hanging engine\n")
+        sys.stderr.flush()
+        time.sleep(120)
+
+
+def test_a_worker_that_never_starts_stops_the_run_with_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    import impactbench.runner as runner
+
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "hanger=tests.test_runner:Hanger")
+    monkeypatch.setattr(runner, "START_TIMEOUT_S", 2.0)
+    start = time.monotonic()
+    with pytest.raises(RuntimeError, match=r"did not start within 2 s \(loading hanger\).*hanging engine"):
+        _run(LocalPool(1, timeout=30.0, preload=("hanger",)), _jobs(["hanger"]))
+    assert time.monotonic() - start < 30.0, "the run stopped at the start timeout, not the job timeout"

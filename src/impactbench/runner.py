@@ -27,7 +27,6 @@ import atexit
 import contextlib
 import functools
 import json
-import math
 import os
 import shutil
 import signal
@@ -54,6 +53,9 @@ TICK_S = 0.5
 """A worker reports a finished repeat when this long has passed since its last report, s."""
 PREFETCH = 2
 """Jobs sent ahead to a local worker: the one it runs and the next."""
+START_TIMEOUT_S = 120.0
+"""A local worker that has not said it is ready this long after it was started (an engine's
+import that hangs) stops the run with a RuntimeError, s."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -317,8 +319,8 @@ class _Worker:
     stderr: Path
     queue: deque[Job] = field(default_factory=deque)
     """Jobs sent and not answered yet, the running one first."""
-    deadline: float = math.inf
-    """When the running job is overdue (monotonic clock, s)."""
+    deadline: float = field(default_factory=lambda: time.monotonic() + START_TIMEOUT_S)
+    """When the running job is overdue, or (before it is ready) the worker's start (monotonic clock, s)."""
     ready: bool = False
     """Whether the worker has started and said so (a job's clock starts only then)."""
 
@@ -407,7 +409,9 @@ class LocalPool:
             if not busy and not left:
                 return
             watched = [w.conn for w in self._workers if w.queue or not w.ready]
-            soonest = min((w.deadline for w in busy), default=time.monotonic() + 60.0)
+            soonest = min(
+                (w.deadline for w in self._workers if w.queue or not w.ready), default=time.monotonic() + 60.0
+            )
             ready = wait(watched, timeout=max(soonest - time.monotonic(), 0.0))
             for i, worker in enumerate(self._workers):
                 result = self._collect(worker, ready)
@@ -443,6 +447,14 @@ class LocalPool:
             worker.deadline = time.monotonic() + self.timeout  # the next queued job starts now
             result: JobResult = payload
             return result
+        if not worker.ready and time.monotonic() >= worker.deadline:
+            worker.process.kill()
+            worker.process.join(5.0)
+            loading = ", ".join(self.preload) or "impactbench"
+            raise RuntimeError(
+                f"a worker did not start within {START_TIMEOUT_S:g} s (loading {loading}); "
+                f"its last stderr lines: {stderr_tail(worker.stderr) or 'none'}"
+            )
         if job is not None and time.monotonic() >= worker.deadline:
             worker.process.kill()
             worker.process.join(5.0)
