@@ -14,9 +14,10 @@ from impactbench import figures
 from impactbench.cli import main
 from impactbench.engines import Settings, get_engine
 from impactbench.measured import CANDIDATES, Score, extract, study
-from impactbench.report import summarise, write_report
+from impactbench.report import TABLE_PAGE, summarise, write_report
 from impactbench.store import ReplayRecord, Store
 
+from .dashboard_data import replay_rows
 from .storefill import fill, rod_drop, rod_family
 
 
@@ -142,12 +143,14 @@ def test_page_is_self_contained_with_every_section(store_path: Path, page: str) 
     # Nothing is fetched: every src/href is a data: URI or a link inside the page.
     assert re.findall(r"""(?:src|href)=["'](?!data:|#)""", page) == []
     assert "<script src" not in page and "@import" not in page
-    # One table row per replay of the run, the failed ones marked.
-    table = page[page.index("id='replays'") :]
-    assert table.count("<tr>") == len(records) + 1
-    assert "no-separation" in page
+    # One table row per replay of the run (the first page of them also as HTML), the failed ones marked.
+    rows = replay_rows(page)
+    assert len(rows) == len(records) and {row[6] for row in rows} == {r.status for r in records}
+    table = page[page.index("id='replays'") : page.index("id='replay-data'")]
+    assert table.count("<tr>") == min(len(records), TABLE_PAGE) + 1
+    assert "<b>no-separation</b>" in table
     # Every worst case linked from the table has its figure: one per engine x regime.
-    linked = set(re.findall(r"href='#(case-[^']+)'", table))
+    linked = {row[10] for row in rows if row[10] is not None}
     assert all(f"id='{anchor}'" in page for anchor in linked)
     groups = {(r.engine, r.regime) for r in records if r.status == "ok" and r.preset != "sweep"}
     assert page.count("<article class='case'") == len(linked) == len(groups)

@@ -11,6 +11,7 @@ import pytest
 from impactbench.report import write_report
 from impactbench.store import Store
 
+from .dashboard_data import replay_rows
 from .storefill import add_3d, fill, rod_family
 
 
@@ -40,8 +41,8 @@ def test_the_section_shows_coverage_summary_pareto_and_the_probe(mixed: Path, tm
     # The planar summary holds planar rows only; every row (3-D too) is in the per-scene table.
     summary = page[page.index("id='summary'") : page.index("id='pareto'")]
     assert "default-elliptic" not in summary and "3-D" not in summary
-    table = page[page.index("id='replays'") :]
-    assert table.count("<tr>") == len(rows) + 1
+    assert len(replay_rows(page)) == len(rows)
+    assert {row[1] for row in replay_rows(page)} == {r.family for r in rows}
 
 
 def test_a_planar_run_says_it_has_no_3d_family(tmp_path: Path) -> None:

@@ -8,6 +8,7 @@ or ``IMPACTBENCH_CHROMIUM`` naming a Chromium or Chrome binary; skipped, saying 
 
 from __future__ import annotations
 
+import html
 import os
 import re
 import shutil
@@ -19,6 +20,7 @@ import pytest
 
 from impactbench.store import Store
 
+from .dashboard_data import replay_rows
 from .storefill import add_3d, fill, rod_family
 
 
@@ -102,17 +104,61 @@ def test_dashboard_renders_and_logs_nothing(dashboard: Path, tmp_path: Path) -> 
     assert colours > 200, f"only {colours} colours in the screenshot"
 
 
+def _shown_rows(dom: str) -> list[list[str]]:
+    """The data-v keys of each row the table shows in a dumped DOM."""
+    body = dom[dom.index('id="replays"') :].split("<tbody>")[1].split("</tbody>")[0]
+    return [re.findall(r'<td data-v="([^"]*)"', cells) for cells in re.findall(r"<tr>(.*?)</tr>", body)]
+
+
 def test_table_filters_and_sorts_in_the_browser(dashboard: Path, tmp_path: Path) -> None:
-    """``#filter=mujoco&sort=7``: only MuJoCo rows stay shown, ordered by the error column."""
+    """``#filter=mujoco&sort=7``: only MuJoCo rows are shown, ordered by the error column."""
+    total = len(replay_rows(dashboard.read_text()))
     result = _chromium_run(dashboard.as_uri() + "#filter=mujoco&sort=7", tmp_path / "profile", "--dump-dom")
     assert _console(result.stderr) == []
-    body = result.stdout[result.stdout.index('id="replays"') :]
-    rows = re.findall(r"<tr( style=\"display: none;\")?>(.*?)</tr>", body.split("<tbody>")[1].split("</tbody>")[0])
-    shown = [cells for hidden, cells in rows if not hidden]
-    assert shown and len(shown) < len(rows)
-    assert all('<td data-v="mujoco">' in cells for cells in shown)
-    errors = [float(re.findall(r"<td data-v=\"([^\"]*)\"", cells)[7] or "inf") for cells in shown]
+    shown = _shown_rows(result.stdout)
+    assert 0 < len(shown) < total
+    assert all(keys[4] == "mujoco" for keys in shown)
+    errors = [float(keys[7] or "inf") for keys in shown]
     assert errors == sorted(errors)
+    assert f'<span id="shown">{len(shown)} rows</span>' in result.stdout
+
+
+_PAGED = """
+<script>
+document.body.setAttribute('data-static', JSON.stringify(Array.prototype.map.call(
+  document.getElementById('replays').tBodies[0].rows, function (r) { return r.innerText; })));
+window.addEventListener('load', function () {
+  var body = document.getElementById('replays').tBodies[0];
+  var first = Array.prototype.map.call(body.rows, function (r) { return r.innerText; });
+  document.getElementById('more').click();
+  document.body.setAttribute('data-paged', JSON.stringify(
+    [first, body.rows.length, document.getElementById('shown').textContent, document.getElementById('more').hidden]));
+});
+</script>
+"""
+
+
+def test_the_table_shows_a_page_at_a_time_as_the_server_wrote_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, dashboard: Path
+) -> None:
+    """With pages of 4 rows: 4 shown, "show more" adds 4; the rows the script renders read as
+    the rows written in Python (numbers formatted as ``%.3g``, failures in bold)."""
+    import json
+
+    import impactbench.report as report
+
+    monkeypatch.setattr(report, "TABLE_PAGE", 4)
+    page = report.write_report(dashboard.parent / "results.sqlite", tmp_path)
+    total = len(replay_rows(page.read_text()))
+    assert total > 8
+    script = _PAGED.replace("<script>", "<script>/* runs before the table's own script */")
+    page.write_text(page.read_text().replace("</table><button id='more'", "</table>" + script + "<button id='more'"))
+    result = _chromium_run(page.as_uri(), tmp_path / "profile", "--dump-dom")
+    assert _console(result.stderr) == []
+    static = json.loads(html.unescape(re.search(r'data-static="([^"]*)"', result.stdout).group(1)))
+    first, rows, shown, hidden = json.loads(html.unescape(re.search(r'data-paged="([^"]*)"', result.stdout).group(1)))
+    assert first == static and len(first) == 4
+    assert rows == 8 and shown == f"{total} rows, the first 8 shown" and hidden is (total <= 8)
 
 
 _DECODED = """
@@ -142,8 +188,6 @@ def test_the_3d_section_and_its_figures_render_in_the_browser(dashboard: Path, t
     assert counts, result.stdout[:500]
     images, decoded, rows = map(int, counts.groups())
     assert images >= 3 and decoded == images and rows == probes
-    body = result.stdout[result.stdout.index('id="replays"') :]
-    found = re.findall(r"<tr( style=\"display: none;\")?>(.*?)</tr>", body.split("<tbody>")[1].split("</tbody>")[0])
-    shown = [cells for hidden, cells in found if not hidden]
-    assert shown and len(shown) < len(found)
-    assert all('<td data-v="capsule-3d">' in cells for cells in shown)
+    shown = _shown_rows(result.stdout)
+    assert 0 < len(shown) < len(replay_rows(dashboard.read_text()))
+    assert all(keys[1] == "capsule-3d" for keys in shown)

@@ -31,7 +31,7 @@ from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -494,50 +494,77 @@ def _history(store: Store, runs: Sequence[RunRecord], metric: str) -> str:
 # -- the per-scene table ----------------------------------------------------------------
 
 
+TABLE_PAGE = 500
+"""Rows of the every-replay table in the page at a time ("show more" adds as many)."""
+_SCENE_COLUMNS = (
+    "scene", "family", "regime", "Fig. 4", "engine", "preset", "status", None, "engine regime", "ms / impact", "figure",
+)  # fmt: skip
+"""The every-replay table's headings (None: the metric's name); columns 7 and 9 are numbers."""
+
+
 def _scene_table(records: Sequence[ReplayRecord], metric: str, linked: set[str]) -> str:
-    headers = (
-        "scene",
-        "family",
-        "regime",
-        "Fig. 4",
-        "engine",
-        "preset",
-        "status",
-        metric,
-        "engine regime",
-        "ms / impact",
-        "figure",
-    )
+    """Every replay of the run, as data the page's script filters, sorts and shows a page at a time.
+
+    The rows travel as JSON (each text once, in a table of strings), so that a run of 10**5
+    replays makes a page a browser opens at once; the first :data:`TABLE_PAGE` rows are also
+    written as HTML, for a reader without scripts.
+    """
+    strings: dict[str, int] = {}
+
+    def ref(text: str) -> int:
+        return strings.setdefault(text, len(strings))
+
     rows = []
     for r in records:
         value = r.metrics.get(metric)
         time_ms = None if r.time_per_impact_s is None else r.time_per_impact_s * 1e3
         anchor = _anchor(r)
-        cells = (
-            (r.scene_name, _e(r.scene_name)),
-            (r.family, _e(r.family)),
-            (r.regime, _e(r.regime)),
-            (r.diagram, _e(r.diagram)),
-            (r.engine, _e(r.engine)),
-            (r.preset, _e(r.preset)),
-            (r.status, _e(r.status) if r.status == "ok" else f"<b>{_e(r.status)}</b>"),
-            (value, _num(value)),
-            (r.engine_regime or "", _e(r.engine_regime or "")),
-            (time_ms, _num(time_ms)),
-            ("", f"<a href='#{anchor}'>figure</a>" if anchor in linked else ""),
+        rows.append(
+            [
+                *(ref(text) for text in (r.scene_name, r.family, r.regime, r.diagram, r.engine, r.preset, r.status)),
+                _finite(value),
+                ref(r.engine_regime or ""),
+                _finite(time_ms),
+                ref(anchor) if anchor in linked else -1,
+            ]
         )
-        tds = "".join(f"<td data-v='{_sort_key(key)}'>{text}</td>" for key, text in cells)
-        rows.append(f"<tr>{tds}</tr>")
-    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    table = list(strings)
+    data = json.dumps({"strings": table, "rows": rows}, separators=(",", ":"), allow_nan=False)
+    data = data.replace("</", "<\\/")  # no "</script>" inside the script element
+    head = "".join(f"<th>{_e(h or metric)}</th>" for h in _SCENE_COLUMNS)
+    first = "".join(_scene_row(row, table) for row in rows[:TABLE_PAGE])
+    shown = f"{len(rows)} rows" + (f", the first {TABLE_PAGE} shown" if len(rows) > TABLE_PAGE else "")
+    more = "" if len(rows) > TABLE_PAGE else " hidden"
     return (
         "<section id='scenes'><h2>Every replay</h2><p class='note'>Click a column heading to sort; type to "
         "filter (every word must appear in the row). A view can be linked as "
         "<code>index.html#filter=mujoco%20sticking&amp;sort=7</code> (sort by the column counted from 0).</p>"
         "<input id='filter' type='search' placeholder='filter, e.g. mujoco sticking' size='40'> "
-        f"<span id='shown'>{len(rows)} rows</span>"
-        f"<table id='replays' class='sortable'><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody>"
-        "</table></section>"
+        f"<span id='shown'>{shown}</span>"
+        f"<table id='replays' class='sortable' data-page='{TABLE_PAGE}'><thead><tr>{head}</tr></thead>"
+        f"<tbody>{first}</tbody></table><button id='more' type='button'{more}>show more</button>"
+        f"<script type='application/json' id='replay-data'>{data}</script></section>"
     )
+
+
+def _finite(value: float | None) -> float | None:
+    return value if value is not None and math.isfinite(value) else None
+
+
+def _scene_row(row: Sequence[Any], strings: Sequence[str]) -> str:
+    """One row of the every-replay table as HTML, as the page's script renders it."""
+    cells = []
+    for i, item in enumerate(row):
+        if i in (7, 9):
+            key, text = _sort_key(item), _num(item)
+        elif i == 10:
+            key, text = "", (f"<a href='#{_e(strings[item])}'>figure</a>" if item >= 0 else "")
+        else:
+            key, text = _sort_key(strings[item]), _e(strings[item])
+            if i == 6 and strings[item] != "ok":
+                text = f"<b>{text}</b>"
+        cells.append(f"<td data-v='{key}'>{text}</td>")
+    return f"<tr>{''.join(cells)}</tr>"
 
 
 def _sort_key(value: object) -> str:
@@ -853,33 +880,78 @@ _JS = """
 (function () {
   var table = document.getElementById('replays');
   if (!table) { return; }
+  var data = JSON.parse(document.getElementById('replay-data').textContent);
+  var S = data.strings, rows = data.rows, page = +table.getAttribute('data-page');
   var body = table.tBodies[0], heads = table.tHead.rows[0].cells;
-  function key(row, i) { return row.cells[i].getAttribute('data-v'); }
+  var filter = document.getElementById('filter'), shown = document.getElementById('shown');
+  var more = document.getElementById('more');
+  var view = rows, limit = page, column = -1, asc = true, texts = null;
+  function number(v) { return v === null || v === undefined; }
+  function g3(v) {  // Python's '%.3g'
+    if (number(v)) { return '\\u2013'; }
+    if (v === 0) { return '0'; }
+    var e = +v.toExponential(2).split('e')[1];
+    var strip = function (t) { return t.indexOf('.') < 0 ? t : t.replace(/0+$/, '').replace(/\\.$/, ''); };
+    if (e < -4 || e >= 3) {
+      return strip(v.toExponential(2).split('e')[0]) + 'e' + (e < 0 ? '-' : '+') + (Math.abs(e) < 10 ? '0' : '') + Math.abs(e);
+    }
+    return strip(v.toFixed(2 - e));
+  }
+  function text(r, i) { return (i === 7 || i === 9) ? g3(r[i]) : i === 10 ? (r[10] < 0 ? '' : 'figure') : S[r[i]]; }
+  function key(r, i) { return (i === 7 || i === 9) ? (number(r[i]) ? '' : String(r[i])) : i === 10 ? '' : S[r[i]]; }
+  function cell(r, i) {
+    var td = document.createElement('td'), t = text(r, i);
+    td.setAttribute('data-v', key(r, i));
+    if (i === 10 && r[10] >= 0) {
+      var a = document.createElement('a'); a.href = '#' + S[r[10]]; a.textContent = t; td.appendChild(a);
+    } else if (i === 6 && t !== 'ok') {
+      var b = document.createElement('b'); b.textContent = t; td.appendChild(b);
+    } else { td.textContent = t; }
+    return td;
+  }
+  function render() {
+    var out = document.createDocumentFragment();
+    view.slice(0, limit).forEach(function (r) {
+      var tr = document.createElement('tr');
+      for (var i = 0; i < heads.length; i++) { tr.appendChild(cell(r, i)); }
+      out.appendChild(tr);
+    });
+    body.textContent = '';
+    body.appendChild(out);
+    shown.textContent = view.length + ' rows' + (view.length > limit ? ', the first ' + limit + ' shown' : '');
+    more.hidden = view.length <= limit;
+  }
+  function compare(a, b) {
+    var c;
+    if (column === 7 || column === 9) {
+      c = number(a[column]) ? (number(b[column]) ? 0 : 1) : number(b[column]) ? -1 : a[column] - b[column];
+      if (number(a[column]) || number(b[column])) { return c; }  // empty cells last either way
+    } else { c = text(a, column).localeCompare(text(b, column)); }
+    return asc ? c : -c;
+  }
   Array.prototype.forEach.call(heads, function (th, i) {
     th.addEventListener('click', function () {
-      var asc = !th.classList.contains('asc');
+      asc = !th.classList.contains('asc');
+      column = i;
       Array.prototype.forEach.call(heads, function (h) { h.classList.remove('asc', 'desc'); });
       th.classList.add(asc ? 'asc' : 'desc');
-      var rows = Array.prototype.slice.call(body.rows);
-      rows.sort(function (a, b) {
-        var x = key(a, i), y = key(b, i), nx = parseFloat(x), ny = parseFloat(y);
-        var c = (!isNaN(nx) && !isNaN(ny)) ? nx - ny : (x === '' ? 1 : y === '' ? -1 : x.localeCompare(y));
-        return asc ? c : -c;
-      });
-      rows.forEach(function (r) { body.appendChild(r); });
+      view = view.slice().sort(compare);
+      limit = page;
+      render();
     });
   });
-  var filter = document.getElementById('filter'), shown = document.getElementById('shown');
   filter.addEventListener('input', function () {
-    var words = filter.value.toLowerCase().split(/\\s+/).filter(Boolean), n = 0;
-    Array.prototype.forEach.call(body.rows, function (r) {
-      var text = r.textContent.toLowerCase();
-      var ok = words.every(function (w) { return text.indexOf(w) >= 0; });
-      r.style.display = ok ? '' : 'none';
-      n += ok ? 1 : 0;
-    });
-    shown.textContent = n + ' rows';
+    var words = filter.value.toLowerCase().split(/\\s+/).filter(Boolean);
+    if (texts === null) {
+      texts = rows.map(function (r) { return r.map(function (_, i) { return text(r, i); }).join(' ').toLowerCase(); });
+    }
+    view = rows.filter(function (r, n) { return words.every(function (w) { return texts[n].indexOf(w) >= 0; }); });
+    if (column >= 0) { view.sort(compare); }
+    limit = page;
+    render();
   });
+  more.addEventListener('click', function () { limit += page; render(); });
+  render();
   // A view can be linked: index.html#filter=mujoco%20sticking&sort=7 (the column's index, from 0).
   var wanted = new URLSearchParams(window.location.hash.slice(1));
   if (wanted.get('sort') !== null && heads[+wanted.get('sort')]) { heads[+wanted.get('sort')].click(); }
