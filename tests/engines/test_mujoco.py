@@ -685,7 +685,7 @@ def test_failed_and_diverged_replays_leave_nothing_behind() -> None:
         ENGINE.replay(
             replace(scene, bodies=(replace(scene.bodies[0], velocity=(0.0, -1e300)), scene.bodies[1])), settings
         )
-    assert info.value.category == "tunnelled"
+    assert info.value.category == "unsupported"
     assert outcome(ENGINE.replay(scene, settings)) == outcome(fresh)
     assert len(MujocoEngine.cached_families()) == 1
 
