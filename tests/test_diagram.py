@@ -430,3 +430,17 @@ def test_equal_scales_show_the_seed_geometry() -> None:
     # A no-sliding line 30 box sizes away cannot keep equal scales and says so.
     far = dg.figure(CASES["a-far-line"][0])
     assert any("different scales" in t.get_text() for t in far.axes[0].texts)
+
+
+def test_tick_labels_are_plain_text_with_the_power_of_ten_as_superscripts() -> None:
+    """A micro-scale impact (impulses of a few 1e-6 N*s): the axes carry their power of ten as
+    ``\u00d710\u207b\u2076`` and no tick label is mathtext (whose parsing, label by label, was a sixth
+    of the dashboard's drawing)."""
+    out = ib.solve(ib.Body(mass=1e-3, k=0.01, y=0.01, u=0.001, v=-0.002), ib.Body.fixed(), e=0.5, mu=0.3)
+    fig = dg.figure(out)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    assert ax.xaxis.get_offset_text().get_text() == ax.yaxis.get_offset_text().get_text() == "\u00d710\u207b\u2076"
+    labels = [t.get_text() for t in (*ax.get_xticklabels(), *ax.get_yticklabels())]
+    assert labels and not any("$" in t for t in labels)
+    assert "\u22121.0" in labels, "negative ticks keep the minus sign"

@@ -36,6 +36,7 @@ import io
 import itertools
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from matplotlib.text import Text
+from matplotlib.ticker import ScalarFormatter
 
 from .routh import Outcome
 
@@ -594,6 +596,20 @@ def _draw_points(ax: Any, o: Outcome, compact: bool) -> None:
     )
 
 
+class _PlainScientific(ScalarFormatter):
+    """Tick labels in plain text, the axis's power of ten written ``\u00d710\u207b\u00b3`` (as
+    matplotlib's mathtext would draw it, without parsing mathtext for every label: that
+    parsing was a sixth of the dashboard's drawing time)."""
+
+    def get_offset(self) -> str:
+        plain = super().get_offset()  # e.g. "1e\u22126", "+1.5" or "1e\u22126+1.5"
+        return re.sub(r"1e([\u2212-]?\d+)", lambda m: "\u00d7" + _power_of_ten(m.group(1)), plain)
+
+
+def _power_of_ten(exponent: str) -> str:
+    return format_number(10.0 ** int(exponent.replace("\u2212", "-")))
+
+
 def _label_axes(ax: Any, v: _View, fs: float, compact: bool) -> None:
     """Axis labels, ticks, grid, and a note when the axes have different scales."""
     if compact:
@@ -603,7 +619,9 @@ def _label_axes(ax: Any, v: _View, fs: float, compact: bool) -> None:
         ax.set_xlabel("$I_F$, friction impulse (N\u00b7s)", fontsize=10 * fs)
         ax.set_ylabel("$I_N$, normal impulse on body 1 (N\u00b7s)", fontsize=10 * fs)
     ax.tick_params(labelsize=9 * fs)
-    ax.ticklabel_format(style="sci", scilimits=(-3, 4), useMathText=True)
+    ax.xaxis.set_major_formatter(_PlainScientific())
+    ax.yaxis.set_major_formatter(_PlainScientific())
+    ax.ticklabel_format(style="sci", scilimits=(-3, 4), useMathText=False)
     ax.xaxis.get_offset_text().set_fontsize(9 * fs)
     ax.yaxis.get_offset_text().set_fontsize(9 * fs)
     ax.grid(True, color="#dddddd", linewidth=0.6, zorder=0)
