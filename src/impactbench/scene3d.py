@@ -34,7 +34,15 @@ import numpy as np
 import numpy.typing as npt
 
 from .scene import FLAT_TOLERANCE, GAP_TOLERANCE, OVERLAP_TOLERANCE
-from .scene_io import check_material, finite_number, is_real, load_document, positive_number
+from .scene_io import (
+    check_bare_ground,
+    check_body_keys,
+    check_material,
+    finite_number,
+    free_mass,
+    load_document,
+    positive_number,
+)
 from .scene_model import BodyBase, Ground, SceneBase
 
 __all__ = [
@@ -349,16 +357,10 @@ def _check_body(body: Any, path: str) -> None:
         raise ValueError(f"{path} must be a Body3D, got {body!r}")
     _check_shape(body.shape, f"{path}.shape")
     if body.is_ground:
-        rest = Body3D(Ground())
-        for name in ("mass", "position", "orientation", "velocity", "omega", "inertia"):
-            if getattr(body, name) != getattr(rest, name):
-                raise ValueError(
-                    f"{path}.{name}: the ground is the immovable half-space z <= 0 "
-                    f"and takes no {name}, got {getattr(body, name)!r}"
-                )
+        fields = ("mass", "position", "orientation", "velocity", "omega", "inertia")
+        check_bare_ground(body, Body3D(Ground()), fields, path, half_space="z <= 0")
         return
-    if not is_real(body.mass) or not (0.0 < body.mass < math.inf):
-        raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
+    free_mass(body.mass, f"{path}.mass")
     _vec3(body.position, f"{path}.position")
     _quaternion(body.orientation, f"{path}.orientation")
     _vec3(body.velocity, f"{path}.velocity")
@@ -430,17 +432,10 @@ def _body_from_dict(data: Any, path: str) -> Body3D:
     if "shape" not in data:
         raise ValueError(f"{path}.shape is required")
     shape = _shape_from_dict(data["shape"], f"{path}.shape")
+    check_body_keys(data, _BODY_KEYS, path, ground=isinstance(shape, Ground), half_space="z <= 0")
     if isinstance(shape, Ground):
-        for key in _BODY_KEYS[1:]:
-            if key in data:
-                raise ValueError(f"{path}.{key}: the ground is the immovable half-space z <= 0 and takes no {key}")
         return Body3D(shape)
-    for key in ("mass", "position", "velocity"):
-        if key not in data:
-            raise ValueError(f"{path}.{key} is required for a free body")
-    mass = data["mass"]
-    if not is_real(mass) or not (0.0 < mass < math.inf):
-        raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {mass!r}")
+    mass = free_mass(data["mass"], f"{path}.mass")
     inertia = data.get("inertia")
     body = Body3D(
         shape=shape,

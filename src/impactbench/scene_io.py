@@ -53,6 +53,39 @@ def positive_number(value: Any, path: str) -> float:
     return number
 
 
+def free_mass(mass: Any, path: str) -> float:
+    """A free body's mass, kg; ValueError naming ``path`` unless it is finite and positive."""
+    if not is_real(mass) or not (0.0 < mass < math.inf):
+        raise ValueError(f"{path}: a free body needs a finite positive mass, got {mass!r}")
+    return float(mass)
+
+
+def check_bare_ground(body: Any, rest: Any, names: Sequence[str], path: str, *, half_space: str) -> None:
+    """ValueError naming the field when the ground ``body`` sets any of ``names`` other than as
+    the bare ground ``rest`` does (the ground is the immovable ``half_space`` and takes none)."""
+    for name in names:
+        if getattr(body, name) != getattr(rest, name):
+            raise ValueError(
+                f"{path}.{name}: the ground is the immovable half-space {half_space} "
+                f"and takes no {name}, got {getattr(body, name)!r}"
+            )
+
+
+def check_body_keys(data: Mapping[str, Any], keys: Sequence[str], path: str, *, ground: bool, half_space: str) -> None:
+    """A body table's keys: the ground (the immovable ``half_space``) takes none of ``keys``
+    but the shape, a free body needs mass, position and velocity; ValueError naming the key."""
+    if ground:
+        for key in keys:
+            if key != "shape" and key in data:
+                raise ValueError(
+                    f"{path}.{key}: the ground is the immovable half-space {half_space} and takes no {key}"
+                )
+        return
+    for key in ("mass", "position", "velocity"):
+        if key not in data:
+            raise ValueError(f"{path}.{key} is required for a free body")
+
+
 def check_material(scene: Any, *, down: str) -> None:
     """The checks a planar and a 3-D scene share: ``e`` in [0, 1], ``0 <= mu <= mu_static``,
     ``gravity >= 0`` (its magnitude along ``down``) and the tags; ValueError naming the field."""
@@ -125,16 +158,10 @@ def validate_scene(scene: Scene) -> Scene:
         _check_shape(body.shape, f"{path}.shape")
         if isinstance(body.shape, Ground):
             grounds += 1
-            rest = SceneBody(Ground())
-            for name in ("mass", "position", "angle", "velocity", "omega", "k"):
-                if getattr(body, name) != getattr(rest, name):
-                    raise ValueError(
-                        f"{path}.{name}: the ground is the immovable half-space y <= 0 "
-                        f"and takes no {name}, got {getattr(body, name)!r}"
-                    )
+            fields = ("mass", "position", "angle", "velocity", "omega", "k")
+            check_bare_ground(body, SceneBody(Ground()), fields, path, half_space="y <= 0")
             continue
-        if not is_real(body.mass) or not (0.0 < body.mass < math.inf):
-            raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {body.mass!r}")
+        free_mass(body.mass, f"{path}.mass")
         _pair(body.position, f"{path}.position")
         finite_number(body.angle, f"{path}.angle")
         _pair(body.velocity, f"{path}.velocity")
@@ -182,17 +209,10 @@ def _body_from_dict(data: Any, path: str) -> SceneBody:
     if "shape" not in data:
         raise ValueError(f"{path}.shape is required")
     shape = _shape_from_dict(data["shape"], f"{path}.shape")
+    check_body_keys(data, _BODY_KEYS, path, ground=isinstance(shape, Ground), half_space="y <= 0")
     if isinstance(shape, Ground):
-        for key in _BODY_KEYS[1:]:
-            if key in data:
-                raise ValueError(f"{path}.{key}: the ground is the immovable half-space y <= 0 and takes no {key}")
         return SceneBody(shape)
-    for key in ("mass", "position", "velocity"):
-        if key not in data:
-            raise ValueError(f"{path}.{key} is required for a free body")
-    mass = data["mass"]
-    if not is_real(mass) or not (0.0 < mass < math.inf):
-        raise ValueError(f"{path}.mass: a free body needs a finite positive mass, got {mass!r}")
+    mass = free_mass(data["mass"], f"{path}.mass")
     k = data.get("k")
     return SceneBody(
         shape=shape,
