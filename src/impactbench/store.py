@@ -29,7 +29,7 @@ import hashlib
 import json
 import math
 import sqlite3
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from datetime import UTC, datetime
 from pathlib import Path
@@ -495,9 +495,9 @@ class Store:
         """As :meth:`replays`, one record at a time."""
         where, args = ("WHERE run_id = ?", (run_id,)) if run_id is not None else ("", ())
         cursor = self._db.execute(f"SELECT * FROM replays {where} ORDER BY id", args)
-        names = [d[0] for d in cursor.description]
+        read = _replay_reader([d[0] for d in cursor.description])
         for row in cursor:
-            yield _replay_record(dict(zip(names, row)))
+            yield read(row)
 
     def keys(self, run_id: int) -> set[tuple[str, str, str, str]]:
         """The :attr:`ReplayRecord.key` of every replay of run ``run_id``."""
@@ -594,12 +594,28 @@ def _run_record(row: dict[str, Any]) -> RunRecord:
     )
 
 
-def _replay_record(row: dict[str, Any]) -> ReplayRecord:
-    row.pop("id")
-    # Every column past the fixed ones is a metric (a store may hold metrics this version no longer lists).
-    metrics = {name: row.pop(name) for name in list(row) if name not in _FIXED_COLUMNS}
-    row["params"] = json.loads(row["params"])
-    return ReplayRecord(**row, metrics=metrics)
+def _replay_reader(names: Sequence[str]) -> Callable[[Sequence[Any]], ReplayRecord]:
+    """A function from a row of ``SELECT * FROM replays`` (columns ``names``) to its record.
+
+    Every column past the fixed ones is a metric (a store may hold metrics this version no
+    longer lists). The columns are sorted out once per query, and each distinct ``params``
+    text is parsed once (the replays of a scene share it).
+    """
+    fixed = [(i, name) for i, name in enumerate(names) if name in _FIXED_COLUMNS and name != "params"]
+    metric = [(i, name) for i, name in enumerate(names) if name not in _FIXED_COLUMNS and name != "id"]
+    at_params = names.index("params")
+    parsed: dict[str, Any] = {}
+
+    def read(row: Sequence[Any]) -> ReplayRecord:
+        text = row[at_params]
+        params = parsed.get(text)
+        if params is None:
+            params = parsed[text] = json.loads(text)
+        return ReplayRecord(
+            **{name: row[i] for i, name in fixed}, params=params, metrics={name: row[i] for i, name in metric}
+        )
+
+    return read
 
 
 def _probe_row(record: ProbeRecord) -> tuple[Any, ...]:
