@@ -239,8 +239,8 @@ def test_a_worker_that_never_starts_stops_the_run_with_a_clear_error(monkeypatch
     import impactbench.runner as runner
 
     monkeypatch.setenv("IMPACTBENCH_ENGINES", "hanger=tests.test_runner:Hanger")
-    monkeypatch.setattr(runner, "START_TIMEOUT_S", 2.0)
+    monkeypatch.setattr(runner, "START_TIMEOUT_S", 5.0)  # the worker reaches the engine within it
     start = time.monotonic()
-    with pytest.raises(RuntimeError, match=r"did not start within 2 s \(loading hanger\).*hanging engine"):
+    with pytest.raises(RuntimeError, match=r"did not start within 5 s \(loading hanger\).*hanging engine"):
         _run(LocalPool(1, timeout=30.0, preload=("hanger",)), _jobs(["hanger"]))
     assert time.monotonic() - start < 30.0, "the run stopped at the start timeout, not the job timeout"
