@@ -408,11 +408,9 @@ class LocalPool:
             busy = [w for w in self._workers if w.queue]
             if not busy and not left:
                 return
-            watched = [w.conn for w in self._workers if w.queue or not w.ready]
-            soonest = min(
-                (w.deadline for w in self._workers if w.queue or not w.ready), default=time.monotonic() + 60.0
-            )
-            ready = wait(watched, timeout=max(soonest - time.monotonic(), 0.0))
+            waiting = [w for w in self._workers if w.queue or not w.ready]  # for an answer or to start
+            soonest = min((w.deadline for w in waiting), default=time.monotonic() + 60.0)
+            ready = wait([w.conn for w in waiting], timeout=max(soonest - time.monotonic(), 0.0))
             for i, worker in enumerate(self._workers):
                 result = self._collect(worker, ready)
                 if result is None:
