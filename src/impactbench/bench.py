@@ -651,13 +651,13 @@ def run(
             print(f"\ninterrupted: the rows so far are in {store.path}; --resume continues the run", file=sys.stderr)
             return 130
         wall = time.perf_counter() - start
-        local = isinstance(executor, LocalPool)
+        workers = "workers elsewhere"
         if isinstance(executor, LocalPool):
-            executor.close()
+            executor.close()  # its workers' CPU time counts once they have ended
+            workers = f"local workers' CPU time {_children_cpu_s() - children:.1f} s"
         every = store.replays(run_id)
         spatial_text = _spatial_text(store, run_id, every)
     records = [r for r in every if r.dimension == 2]
-    workers = f"local workers' CPU time {_children_cpu_s() - children:.1f} s" if local else "workers elsewhere"
     samples_of = {(r.family, r.sample, r.scene_hash): r for r in every}
     print(
         f"run {run_id}: {len(every)} replays of {len(samples_of)} scenes in {wall:.1f} s ({workers}) -> {out / STORE_NAME}"
