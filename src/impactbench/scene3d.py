@@ -439,7 +439,7 @@ def _body_from_dict(data: Any, path: str) -> Body3D:
     inertia = data.get("inertia")
     body = Body3D(
         shape=shape,
-        mass=float(mass),
+        mass=mass,
         position=_vec3(data["position"], f"{path}.position"),
         orientation=_quaternion(data.get("orientation", (1.0, 0.0, 0.0, 0.0)), f"{path}.orientation"),
         velocity=_vec3(data["velocity"], f"{path}.velocity"),

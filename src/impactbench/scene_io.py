@@ -216,7 +216,7 @@ def _body_from_dict(data: Any, path: str) -> SceneBody:
     k = data.get("k")
     return SceneBody(
         shape=shape,
-        mass=float(mass),
+        mass=mass,
         position=_pair(data["position"], f"{path}.position"),
         angle=finite_number(data.get("angle", 0.0), f"{path}.angle"),
         velocity=_pair(data["velocity"], f"{path}.velocity"),
