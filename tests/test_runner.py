@@ -224,6 +224,32 @@ def test_preloaded_engines_are_made_before_the_first_job(monkeypatch: pytest.Mon
     assert (second_made < first_replayed) is preload
 
 
+class Cpus(_Fake):
+    """Names the CPUs its worker may use while loading (made by the preload) and while replaying."""
+
+    name = "cpus"
+
+    def __init__(self) -> None:
+        self.loading = sorted(os.sched_getaffinity(0))
+
+    def replay(self, scene: object, settings: object = None) -> object:
+        raise ValueError(f"{self.loading} {sorted(os.sched_getaffinity(0))} {os.environ.get('MUJOCO_GL')}")
+
+
+@pytest.mark.skipif(len(getattr(os, "sched_getaffinity", lambda _: ())(0)) < 2, reason="needs CPU affinity, 2 CPUs")
+def test_a_loading_worker_leaves_one_cpu_to_the_parent_and_takes_all_for_its_jobs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """While it loads, a worker keeps off one of the CPUs it may use (where the parent plans);
+    its jobs run on all of them. A worker does not render: MuJoCo's OpenGL loading is off."""
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "cpus=tests.test_runner:Cpus")
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    (result,) = _run(LocalPool(1, timeout=30.0, preload=("cpus",)), _jobs(["cpus"])).values()
+    everywhere = sorted(os.sched_getaffinity(0))
+    assert result.status == "unsupported"
+    assert result.reason.endswith(f": {everywhere[1:]} {everywhere} disable"), result.reason
+
+
 class Hanger(_Fake):
     """An engine whose loading never ends (an import that hangs), after a word on stderr."""
 

@@ -39,7 +39,7 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
@@ -233,10 +233,11 @@ def _worker_main(fd: int, preload: Sequence[str] = ()) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent owns Ctrl-C
     conn = Connection(fd)
-    import impactbench.engines
-    import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
+    with _one_cpu_left_to_the_parent():
+        import impactbench.engines
+        import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
 
-    _preload(preload)
+        _preload(preload)
     conn.send(("ready", None))
     last = time.monotonic()
 
@@ -267,6 +268,21 @@ def _worker_main(fd: int, preload: Sequence[str] = ()) -> None:
         conn.send(("done", result))
 
 
+@contextlib.contextmanager
+def _one_cpu_left_to_the_parent() -> Iterator[None]:
+    """While a worker loads, it keeps off one of its CPUs, where the parent plans the run
+    meanwhile: on 2 cores, two loading workers and the parent sharing both alike would slow
+    the planning, which every job waits for, by a third."""
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+    if len(cpus) > 1:
+        os.sched_setaffinity(0, sorted(cpus)[1:])
+    try:
+        yield
+    finally:
+        if len(cpus) > 1:
+            os.sched_setaffinity(0, cpus)
+
+
 def _preload(engines: Sequence[str]) -> None:
     """Make this process's planar and 3-D adapters of ``engines`` and import the code that scores
     replays, so that a worker does it while the parent plans, not in its first jobs. An engine
@@ -294,6 +310,7 @@ class _Process:
                 stdin=subprocess.DEVNULL,
                 stdout=out,
                 stderr=out,
+                env={**os.environ, "MUJOCO_GL": "disable"},  # no rendering: MuJoCo skips loading OpenGL
             )
         self.conn = Connection(ours.detach())
 
