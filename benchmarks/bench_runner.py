@@ -8,8 +8,10 @@ projected time (goal: within 15 minutes on 2 cores).
     .venv/bin/python benchmarks/bench_runner.py --full          # + the full suite timed once on 2 workers
 
 Each round runs the quick suite into a fresh store in a temporary directory
-as ``impactbench bench`` does (workers started before planning, sampling,
-store writes), rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
+as ``impactbench bench`` does, in a fresh interpreter whose clock starts
+before impactbench is imported (so the imports and the planning count, as
+they do for a user's command; the workers load the engines meanwhile),
+rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
 a changing load weighs on both alike. Printed: medians over the rounds of
 the wall time, replays per second per worker, the stepping share (the
 stored ``time_per_impact_s x repeats`` summed over rows, over the workers'
@@ -33,6 +35,7 @@ the quick rounds).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -97,21 +100,40 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def measure(selection: Selection, jobs: int) -> Measurement:
-    """One run of ``selection`` on ``jobs`` workers into a fresh store."""
+ROUND = (
+    "import time; started = time.perf_counter(); import sys; sys.path.insert(0, sys.argv[1]); "
+    "from bench_runner import one_round; one_round(sys.argv[2], int(sys.argv[3]), started)"
+)
+"""A round's program: its clock starts before impactbench is imported, as a user's command's would."""
+
+
+def measure(mode: str, jobs: int) -> Measurement:
+    """One run of the ``mode`` suite (quick or full) on ``jobs`` workers into a fresh store, in a
+    fresh interpreter: its imports, the planning's included, count as they do for ``bench``."""
     load = os.getloadavg()[0]
-    children, parent = _cpu(resource.RUSAGE_CHILDREN), _cpu(resource.RUSAGE_SELF)
+    here = str(Path(__file__).resolve().parent)
+    out = subprocess.run(
+        [sys.executable, "-c", ROUND, here, mode, str(jobs)], check=True, capture_output=True, text=True
+    ).stdout
+    fields = json.loads(out.splitlines()[-1])
+    return Measurement(**fields, load=(load, os.getloadavg()[0]))
+
+
+def one_round(mode: str, jobs: int, started: float) -> None:
+    """The run behind :func:`measure`, in this fresh process; prints its figures as JSON (wall time
+    from ``started``, a perf_counter reading taken before impactbench was imported)."""
+    selection = (
+        Selection(n=QUICK_N, mode="quick", sweep="short") if mode == "quick" else Selection(mode="full", sweep="full")
+    )
     with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
-        start = time.perf_counter()
         with LocalPool(jobs, timeout=30.0, preload=engine_names()) as pool:
             run_id = execute(store, selection, pool)
-        wall = time.perf_counter() - start
+        wall = time.perf_counter() - started
         rows = store.replays(run_id)
-    cpu = _cpu(resource.RUSAGE_CHILDREN) - children
     stepping = sum((r.time_per_impact_s or 0.0) * r.repeats for r in rows)
-    return Measurement(
-        jobs, len(rows), wall, stepping, cpu, _cpu(resource.RUSAGE_SELF) - parent, (load, os.getloadavg()[0])
-    )
+    figures = {"jobs": jobs, "replays": len(rows), "wall_s": wall, "stepping_s": stepping}
+    figures |= {"cpu_s": _cpu(resource.RUSAGE_CHILDREN), "parent_cpu_s": _cpu(resource.RUSAGE_SELF)}
+    print(json.dumps(figures))
 
 
 FIXED_LOOP = "from impactbench.context import calibrate; calibrate(repeats=100)"
@@ -151,14 +173,13 @@ def report(label: str, rounds: Sequence[Measurement]) -> None:
 
 def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
     """Rounds of ``--jobs 1`` and ``--jobs 2`` in turn; prints the figures and the speed-up."""
-    selection = Selection(n=QUICK_N, mode="quick", sweep="short")
     one: list[Measurement] = []
     two: list[Measurement] = []
     ceiling: list[float] = []
     for _ in range(rounds):
         ceiling.append(machine_scaling())
-        one.append(measure(selection, 1))
-        two.append(measure(selection, 2))
+        one.append(measure("quick", 1))
+        two.append(measure("quick", 2))
     ceiling.append(machine_scaling())
     report("quick", one)
     report("quick", two)
@@ -276,7 +297,7 @@ def main() -> int:
     if args.project:
         project(args.project, parent_ms)
     if args.full:
-        full = measure(Selection(mode="full", sweep="full"), CORES)
+        full = measure("full", CORES)
         report("full", [full])
         print(
             f"full suite: {full.replays} replays in {full.wall_s / 60:.1f} min, "
