@@ -237,17 +237,21 @@ class Cpus(_Fake):
 
 
 @pytest.mark.skipif(len(getattr(os, "sched_getaffinity", lambda _: ())(0)) < 2, reason="needs CPU affinity, 2 CPUs")
+@pytest.mark.parametrize("crowded", [False, True])
 def test_a_loading_worker_leaves_one_cpu_to_the_parent_and_takes_all_for_its_jobs(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, crowded: bool
 ) -> None:
-    """While it loads, a worker keeps off one of the CPUs it may use (where the parent plans);
-    its jobs run on all of them. A worker does not render: MuJoCo's OpenGL loading is off."""
+    """While it loads, a worker keeps off one of the CPUs it may use (where the parent plans),
+    unless the pool has more workers than CPUs; its jobs run on all of them. A worker does not
+    render: MuJoCo's OpenGL loading is off."""
     monkeypatch.setenv("IMPACTBENCH_ENGINES", "cpus=tests.test_runner:Cpus")
     monkeypatch.setenv("MUJOCO_GL", "egl")
-    (result,) = _run(LocalPool(1, timeout=30.0, preload=("cpus",)), _jobs(["cpus"])).values()
     everywhere = sorted(os.sched_getaffinity(0))
+    workers = len(everywhere) + 1 if crowded else 1
+    (result,) = _run(LocalPool(workers, timeout=30.0, preload=("cpus",)), _jobs(["cpus"])).values()
+    loading = everywhere if crowded else everywhere[1:]
     assert result.status == "unsupported"
-    assert result.reason.endswith(f": {everywhere[1:]} {everywhere} disable"), result.reason
+    assert result.reason.endswith(f": {loading} {everywhere} disable"), result.reason
 
 
 class Hanger(_Fake):

@@ -220,20 +220,21 @@ def stderr_tail(path: Path, lines: int = TAIL_LINES) -> str:
 
 _BOOT = (
     "import json, sys; sys.path[:] = json.loads(sys.argv[2]); "
-    "from impactbench.runner import _worker_main; _worker_main(int(sys.argv[1]), json.loads(sys.argv[3]))"
+    "from impactbench.runner import _worker_main; "
+    "_worker_main(int(sys.argv[1]), json.loads(sys.argv[3]), sys.argv[4] == 'spare')"
 )
 """A worker's program: the parent's import path, then :func:`_worker_main` on the inherited socket."""
 
 
-def _worker_main(fd: int, preload: Sequence[str] = ()) -> None:
-    """A worker: load the engines named in ``preload``, then run the jobs that arrive on the
-    socket ``fd`` until told to stop (or the parent is gone).
+def _worker_main(fd: int, preload: Sequence[str] = (), spare: bool = False) -> None:
+    """A worker: load the engines named in ``preload`` (keeping off one CPU when ``spare``),
+    then run the jobs that arrive on the socket ``fd`` until told to stop (or the parent is gone).
 
     Its stdout and stderr (C level too) are its log file, opened by the parent.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent owns Ctrl-C
     conn = Connection(fd)
-    with _one_cpu_left_to_the_parent():
+    with _one_cpu_left_to_the_parent(spare):
         import impactbench.engines
         import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
 
@@ -269,11 +270,12 @@ def _worker_main(fd: int, preload: Sequence[str] = ()) -> None:
 
 
 @contextlib.contextmanager
-def _one_cpu_left_to_the_parent() -> Iterator[None]:
-    """While a worker loads, it keeps off one of its CPUs, where the parent plans the run
-    meanwhile: on 2 cores, two loading workers and the parent sharing both alike would slow
-    the planning, which every job waits for, by a third."""
-    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+def _one_cpu_left_to_the_parent(spare: bool) -> Iterator[None]:
+    """While a worker loads, it keeps off one of its CPUs (when ``spare``), where the parent
+    plans the run meanwhile: on 2 cores, two loading workers and the parent sharing both
+    alike would slow the planning, which every job waits for, by a third. A pool of more
+    workers than CPUs does not ask it: its loading would crowd onto the rest."""
+    cpus = os.sched_getaffinity(0) if spare and hasattr(os, "sched_getaffinity") else set()
     if len(cpus) > 1:
         os.sched_setaffinity(0, sorted(cpus)[1:])
     try:
@@ -281,6 +283,11 @@ def _one_cpu_left_to_the_parent() -> Iterator[None]:
     finally:
         if len(cpus) > 1:
             os.sched_setaffinity(0, cpus)
+
+
+def _cpus() -> int:
+    """The CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def _preload(engines: Sequence[str]) -> None:
@@ -299,13 +306,21 @@ def _preload(engines: Sequence[str]) -> None:
 class _Process:
     """A worker process started by :mod:`subprocess` (a daemonic process, such as a
     Dask worker, may start these), talking over a socket pair; it loads ``preload``'s
-    engines before it says it is ready."""
+    engines before it says it is ready (off one CPU with ``spare_cpu``)."""
 
-    def __init__(self, log: Path, preload: Sequence[str] = ()) -> None:
+    def __init__(self, log: Path, preload: Sequence[str] = (), spare_cpu: bool = False) -> None:
         ours, theirs = socket.socketpair()
         with theirs, log.open("ab") as out:
             self._popen = subprocess.Popen(
-                [sys.executable, "-c", _BOOT, str(theirs.fileno()), json.dumps(sys.path), json.dumps(list(preload))],
+                [
+                    sys.executable,
+                    "-c",
+                    _BOOT,
+                    str(theirs.fileno()),
+                    json.dumps(sys.path),
+                    json.dumps(list(preload)),
+                    "spare" if spare_cpu else "all",
+                ],
                 pass_fds=(theirs.fileno(),),
                 stdin=subprocess.DEVNULL,
                 stdout=out,
@@ -393,7 +408,7 @@ class LocalPool:
         assert self._folder is not None
         stderr = self._folder / f"worker-{self._spawned}.log"
         self._spawned += 1
-        return _Worker(_Process(stderr, self.preload), stderr)
+        return _Worker(_Process(stderr, self.preload, spare_cpu=self.jobs <= _cpus()), stderr)
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
