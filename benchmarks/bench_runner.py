@@ -15,8 +15,10 @@ rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
 a changing load weighs on both alike. Printed: medians over the rounds of
 the wall time, replays per second per worker, the stepping share (the
 stored ``time_per_impact_s x repeats`` summed over rows, over the workers'
-wall or CPU time), and the CPU seconds per replay of workers and parent
-together, a figure other load on the machine hardly moves. Their ratio
+wall or CPU time), the CPU seconds per replay of workers and parent
+together, a figure other load on the machine hardly moves, and when the
+planning ended (from the start, and the parent's CPU time by then: the
+serial part of a run). Their ratio
 gives the speed-up two idle cores would show; the wall ratio is the one
 this machine gave, with the load averages printed beside it. Before each
 round and after the last, a fixed pure-Python loop runs alone and then in
@@ -48,6 +50,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import impactbench.bench as bench
 from impactbench.bench import QUICK_N, Plan, Selection, _record, execute, plan
 from impactbench.engines import engine_names
 from impactbench.pareto import fronts
@@ -71,6 +74,10 @@ class Measurement:
     """CPU time (user + system) of the worker processes, s."""
     parent_cpu_s: float
     """CPU time of this process during the run (planning, dispatch, store writes), s."""
+    planned_s: float
+    """Wall time from the start (before impactbench was imported) to the end of the planning, s."""
+    planned_cpu_s: float
+    """The parent's CPU time by then (imports, sampling, classification), s."""
     load: tuple[float, float]
     """One-minute load average before and after the round."""
 
@@ -125,13 +132,21 @@ def one_round(mode: str, jobs: int, started: float) -> None:
     selection = (
         Selection(n=QUICK_N, mode="quick", sweep="short") if mode == "quick" else Selection(mode="full", sweep="full")
     )
+    planned: dict[str, float] = {}
+
+    def timed_plan(selection: Selection) -> Plan:
+        the_plan = plan(selection)
+        planned.update(planned_s=time.perf_counter() - started, planned_cpu_s=time.process_time())
+        return the_plan
+
+    bench.plan = timed_plan  # execute() plans through the module's name
     with tempfile.TemporaryDirectory() as tmp, Store.open(Path(tmp) / STORE_NAME) as store:
         with LocalPool(jobs, timeout=30.0, preload=engine_names()) as pool:
             run_id = execute(store, selection, pool)
         wall = time.perf_counter() - started
         rows = store.replays(run_id)
     stepping = sum((r.time_per_impact_s or 0.0) * r.repeats for r in rows)
-    figures = {"jobs": jobs, "replays": len(rows), "wall_s": wall, "stepping_s": stepping}
+    figures = {"jobs": jobs, "replays": len(rows), "wall_s": wall, "stepping_s": stepping, **planned}
     figures |= {"cpu_s": _cpu(resource.RUSAGE_CHILDREN), "parent_cpu_s": _cpu(resource.RUSAGE_SELF)}
     print(json.dumps(figures))
 
@@ -167,6 +182,7 @@ def report(label: str, rounds: Sequence[Measurement]) -> None:
         f"(parent {med(1e3 * m.parent_cpu_s / m.replays for m in rounds):.2f})  "
         f"stepping {med(m.stepping_share for m in rounds):5.1%} of worker wall, "
         f"{med(m.stepping_cpu_share for m in rounds):5.1%} of worker CPU  "
+        f"planned after {med(m.planned_s for m in rounds):.2f} s ({med(m.planned_cpu_s for m in rounds):.2f} s of CPU)  "
         f"({len(rounds)} rounds, medians; load {loads})"
     )
 
