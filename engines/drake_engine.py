@@ -30,7 +30,7 @@ a frictionless central impact bounces with the scene's ``e``. The normal
 contact is then scale-free: the bounce depends only on ``d C0`` (or ``tau
 omega``) and on the steps per contact, so :func:`calibration` finds the
 dimensionless dissipation once per solver, ``contact_steps`` and ``e``, by
-bisection on a unit plant (mass 1 kg, stiffness 1 N/m, approach 1 m/s) run by
+false position on a unit plant (mass 1 kg, stiffness 1 N/m, approach 1 m/s) run by
 the same Drake solver, and the adapter scales it by the scene's ``C0`` (or
 ``omega``). ``restitution = "ignored"`` uses ``point_stiffness``,
 ``hunt_crossley_dissipation`` and ``relaxation_time`` as given (Drake's
@@ -55,7 +55,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Capsule, HalfSpace, ProximityProperties, Sphere
+from pydrake.geometry import AddContactMaterial, Capsule, HalfSpace, ProximityProperties, RoleAssign, Sphere
 from pydrake.geometry import Box as DrakeBox
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -181,7 +181,7 @@ class _Plant:
         mus = friction or (float(scene.mu), float(scene.mu))
         approximation = str(params["approximation"])
         builder = DiagramBuilder()
-        plant, _ = AddMultibodyPlant(config(approximation, dt, params), builder)
+        plant, self.scene_graph = AddMultibodyPlant(config(approximation, dt, params), builder)
         plant.mutable_gravity_field().set_gravity_vector([0.0, -float(scene.gravity), 0.0])
         self.joints: list[Any] = []
         for i, sb in enumerate(scene.bodies):
@@ -293,36 +293,52 @@ class _World:
 # ---------------------------------------------------------------------------
 
 
-def _unit_bounce(approximation: str, steps: int, dissipation: float, params: Mapping[str, Any]) -> float:
+UNIT_RADIUS = 100.0
+"""The unit plant's ball radius, m (large: its overlap stays a small part of it)."""
+
+
+@functools.lru_cache(maxsize=32)
+def _unit_plant(approximation: str, steps: int, near_rigid: float, accuracy: float) -> _Plant:
+    """The unit plant (1 kg ball, stiffness 1 N/m, contact half-period ``steps`` time steps),
+    built once per solver; each bounce sets the pair's dissipation in its own context."""
+    params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
+    ball = Scene("unit-bounce", (_unit_ball(UNIT_RADIUS), _ground()), e=0.0, mu=0.0)
+    return _Plant(ball, math.pi / steps, {**params, "approximation": approximation}, (1.0, 0.0, 0.0))
+
+
+def _unit_bounce(approximation: str, steps: int, dissipation: float, near_rigid: float, accuracy: float) -> float:
     """Bounce ratio -v'/v of a frictionless central impact on the unit plant
     (1 kg, pair stiffness 1 N/m, 1 m/s approach, contact half-period ``steps``
     time steps): HC ``d`` or SAP ``tau`` equal to ``dissipation`` in units of
-    1/C0 or 1/omega; 0 when the ball has not left after 50 half-periods."""
-    radius = 100.0
-    dt = math.pi / steps
+    1/C0 or 1/omega; 0 when the ball has not left after 50 half-periods.
+
+    The pair's properties are replaced in a fresh context of the cached plant
+    (``SceneGraph.AssignRole``): bit for bit the bounce of a plant built with
+    them, without building one per bounce."""
+    plant = _unit_plant(approximation, steps, near_rigid, accuracy)
     sap = approximation == "sap"
-    law = (1.0, 0.0 if sap else dissipation, dissipation if sap else 0.0)
-    ball = Scene(
-        "unit-bounce",
-        (
-            _unit_ball(radius),
-            _ground(),
-        ),
-        e=0.0,
-        mu=0.0,
-    )
-    plant = _Plant(ball, dt, {**params, "approximation": approximation}, law)
-    world = _World(plant, dt, 0)
+    props = properties(1.0, 0.0 if sap else dissipation, dissipation if sap else 0.0, 0.0)
+    world = _World(plant, math.pi / steps, 0)
+    graph = plant.scene_graph
+    graph_context = graph.GetMyMutableContextFromRoot(world.root)
+    for geometry in graph.model_inspector().GetAllGeometryIds():
+        graph.AssignRole(graph_context, plant.plant.get_source_id(), geometry, props, RoleAssign.kReplace)
+    return _bounce(world, steps)
+
+
+def _bounce(world: _World, steps: int) -> float:
+    """The unit ball's speed once it has left the ground, dropped touching at 1 m/s on ``world``;
+    0 when it has not left after 50 half-periods (``steps`` time steps each)."""
     # Start touching: a discrete solver applies force in every step that starts
     # with the pair in contact, so the bounce depends on where in a step the
     # contact begins; both lead-ins of a replay start a step touching.
-    world.place([(0.0, radius, 0.0, 0.0, -1.0, 0.0)])
+    world.place([(0.0, UNIT_RADIUS, 0.0, 0.0, -1.0, 0.0)])
     for _ in range(50 * steps):
         world.step()
         _x, y, _a, _u, v, _w = world.states()[0]
-        if y > radius and v > 0.0:
+        if y > UNIT_RADIUS and v > 0.0:
             return v
-    return 0.0  # still in contact after 50 half-periods: no bounce
+    return 0.0
 
 
 def _unit_ball(radius: float) -> SceneBody:
@@ -341,8 +357,7 @@ CALIBRATION_TOLERANCE = 1e-6
 @functools.lru_cache(maxsize=256)
 def _ladder_bounce(approximation: str, steps: int, dissipation: float, near_rigid: float, accuracy: float) -> float:
     """:func:`_unit_bounce` at the bracket's rungs (0, 1, 4, 16, ...), which every e of a plant shares."""
-    params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
-    return _unit_bounce(approximation, steps, dissipation, params)
+    return _unit_bounce(approximation, steps, dissipation, near_rigid, accuracy)
 
 
 @functools.lru_cache(maxsize=256)
@@ -355,7 +370,6 @@ def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accu
     stays twice) closes it, in about half the bounces of bisection. The
     answer depends on the arguments alone.
     """
-    params = {**PARAMS, "sap_near_rigid_threshold": near_rigid, "accuracy": accuracy}
     hi_e = _ladder_bounce(approximation, steps, 0.0, near_rigid, accuracy)
     if e >= hi_e:
         return 0.0, hi_e
@@ -373,7 +387,7 @@ def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accu
         mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
         if not lo < mid < hi:
             mid = 0.5 * (lo + hi)
-        bounce = _unit_bounce(approximation, steps, mid, params)
+        bounce = _unit_bounce(approximation, steps, mid, near_rigid, accuracy)
         f = bounce - e
         if abs(f) < CALIBRATION_TOLERANCE:
             return mid, bounce

@@ -92,6 +92,24 @@ def test_the_calibration_reaches_e_within_its_tolerance(approximation: str) -> N
     assert dissipations == sorted(dissipations, reverse=True)
 
 
+@pytest.mark.parametrize("approximation", ["tamsi", "sap", "lagged", "continuous"])
+def test_a_bounce_on_the_cached_unit_plant_is_that_of_a_plant_built_for_it(approximation: str) -> None:
+    """The unit plant is built once per solver; each bounce replaces the pair's dissipation in a
+    context of its own. Bit for bit, that gives what a plant built with that dissipation gives,
+    whatever bounces the cached plant ran before."""
+    from impactbench.engines.drake_engine import PARAMS, UNIT_RADIUS, _bounce, _ground, _unit_ball, _unit_bounce, _World
+
+    near_rigid, accuracy = PARAMS["sap_near_rigid_threshold"], PARAMS["accuracy"]
+    sap = approximation == "sap"
+    ball = Scene("unit", (_unit_ball(UNIT_RADIUS), _ground()), e=0.0, mu=0.0)
+    for dissipation in (2.0, 0.0, 0.3, 16.0):
+        law = (1.0, 0.0 if sap else dissipation, dissipation if sap else 0.0)
+        built = _Plant(ball, math.pi / 20, {**PARAMS, "approximation": approximation}, law)
+        expected = _bounce(_World(built, math.pi / 20, 0), 20)
+        assert _unit_bounce(approximation, 20, dissipation, near_rigid, accuracy) == expected, dissipation
+        assert 0.0 < expected or dissipation == 16.0
+
+
 def test_the_calibration_depends_on_solver_and_steps() -> None:
     """The dissipation that gives e = 0.5 differs between solvers and steps per
     contact (measured: d C0 = 0.98 for TAMSI at 20 steps, 1.35 at 100, 1.43 for
