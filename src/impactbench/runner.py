@@ -306,7 +306,7 @@ def _preload(engines: Sequence[str]) -> None:
 class _Process:
     """A worker process started by :mod:`subprocess` (a daemonic process, such as a
     Dask worker, may start these), talking over a socket pair; it loads ``preload``'s
-    engines before it says it is ready (off one CPU with ``spare_cpu``)."""
+    engines before it says it is ready (keeping off one CPU meanwhile with ``spare_cpu``)."""
 
     def __init__(self, log: Path, preload: Sequence[str] = (), spare_cpu: bool = False) -> None:
         ours, theirs = socket.socketpair()
