@@ -52,8 +52,8 @@ def _closed_form(vx: float = 2.0) -> tuple[s3.State3D, s3.State3D]:
 )
 def test_sliding_sphere_is_the_closed_form_to_the_compliance(drake3d, preset, tolerance):
     """The calibrated compliant contact (100 steps per contact) gives the closed form
-    to 2e-4 C0 (measured 9.0e-5 TAMSI, 9.6e-5 lagged, 7.4e-5 continuous: the
-    calibration's 1e-4 in e and the contact's duration)."""
+    to 2e-4 C0 (measured 6.3e-5 TAMSI, 4.2e-5 lagged, 6.5e-5 continuous: mostly the
+    contact's duration, the calibration stopping within 1e-6 of e)."""
     scene = sliding_sphere()
     replay = drake3d.replay3d(scene, preset)
     assert velocity_error3d(scene, replay.bodies, _closed_form()) < tolerance
