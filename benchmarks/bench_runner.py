@@ -3,7 +3,7 @@ wall time spent inside the engines' stepping loops, the speed-up of
 ``--jobs 2`` over ``--jobs 1`` (goal >= 1.7x on 2 cores), and the full suite's
 projected time (goal: within 15 minutes on 2 cores).
 
-    .venv/bin/python benchmarks/bench_runner.py                 # the quick suite, 3 rounds of each
+    .venv/bin/python benchmarks/bench_runner.py                 # the quick suite, 5 rounds of each
     .venv/bin/python benchmarks/bench_runner.py --project 25    # + the full suite projected from every 25th scene
     .venv/bin/python benchmarks/bench_runner.py --full          # + the full suite timed once on 2 workers
 
@@ -301,7 +301,7 @@ def _on_fronts(records: Sequence[ReplayRecord]) -> dict[str, set[str]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=3, help="quick-suite rounds of each --jobs (0: none)")
+    parser.add_argument("--rounds", type=int, default=5, help="quick-suite rounds of each --jobs (0: none)")
     parser.add_argument("--project", type=int, metavar="K", help="project the full suite from every K-th scene")
     parser.add_argument("--full", action="store_true", help="also time the full suite once on 2 workers")
     args = parser.parse_args()
