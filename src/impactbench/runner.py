@@ -275,7 +275,7 @@ def _one_cpu_left_to_the_parent(spare: bool) -> Iterator[None]:
     plans the run meanwhile: on 2 cores, two loading workers and the parent sharing both
     alike would slow the planning, which every job waits for, by a third. A pool of more
     workers than CPUs does not ask it: its loading would crowd onto the rest."""
-    cpus = os.sched_getaffinity(0) if spare and hasattr(os, "sched_getaffinity") else set()
+    cpus = _cpu_set() if spare else set()
     if len(cpus) > 1:
         os.sched_setaffinity(0, sorted(cpus)[1:])
     try:
@@ -285,9 +285,14 @@ def _one_cpu_left_to_the_parent(spare: bool) -> Iterator[None]:
             os.sched_setaffinity(0, cpus)
 
 
+def _cpu_set() -> set[int]:
+    """The CPUs this process may run on (empty where the system does not say)."""
+    return os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
+
+
 def _cpus() -> int:
-    """The CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    """How many CPUs this process may run on."""
+    return len(_cpu_set()) or os.cpu_count() or 1
 
 
 def _preload(engines: Sequence[str]) -> None:
