@@ -107,6 +107,9 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+SUITES = {"quick": Selection(n=QUICK_N, mode="quick", sweep="short"), "full": Selection(mode="full", sweep="full")}
+"""The suites measured: ``make bench``'s and ``bench --full``'s."""
+
 ROUND = (
     "import time; started = time.perf_counter(); import sys; sys.path.insert(0, sys.argv[1]); "
     "from bench_runner import one_round; one_round(sys.argv[2], int(sys.argv[3]), started)"
@@ -129,9 +132,7 @@ def measure(mode: str, jobs: int) -> Measurement:
 def one_round(mode: str, jobs: int, started: float) -> None:
     """The run behind :func:`measure`, in this fresh process; prints its figures as JSON (wall time
     from ``started``, a perf_counter reading taken before impactbench was imported)."""
-    selection = (
-        Selection(n=QUICK_N, mode="quick", sweep="short") if mode == "quick" else Selection(mode="full", sweep="full")
-    )
+    selection = SUITES[mode]
     planned: dict[str, float] = {}
 
     def timed_plan(selection: Selection) -> Plan:
@@ -217,13 +218,9 @@ def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
     return one, two
 
 
-def _full_plan() -> Plan:
-    return plan(Selection(mode="full", sweep="full"))
-
-
 def project(every: int, parent_ms: float) -> None:
     """The full suite's CPU time from every ``every``-th scene, per engine and per rung."""
-    full = _full_plan()
+    full = plan(SUITES["full"])
     chosen = set(range(0, len(full.samples), every))
     rung_of = {  # (dimension, engine) -> settings JSON -> rung: the planar and the 3-D ladders
         (d, e): {canonical_json(s.to_dict()): i for i, s in enumerate(ladder)}
