@@ -9,7 +9,7 @@ A parameter is a constant (a number), a uniform range ``[low, high]``, a
 log-uniform one ``{low = .., high = .., scale = "log"}`` or a choice
 ``{values = [..]}``: sizes and masses are drawn from a few values, so that
 engines can reuse a world built for one sample in the next. Each region's points come from a scrambled Halton design
-(``scipy.stats.qmc.Halton``) seeded from (family, region, seed): the samples
+(:mod:`impactbench.halton`, the points of ``scipy.stats.qmc.Halton``) seeded from (family, region, seed): the samples
 are a function of (family, seed, n) alone, and the first points do not
 depend on n.
 
@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from .halton import scrambled_halton
 from .routh import impact_constants
 from .scene import Box, Disk, Ground, Rod, Scene, SceneBody, analytic, contact, validate_scene
 
@@ -236,11 +237,9 @@ def _counts(regions: Sequence[Region], n: int) -> list[int]:
 
 def _design(family: str, region: Region, seed: int, n: int) -> list[dict[str, float]]:
     """``n`` parameter sets of ``region`` from its seeded scrambled Halton design."""
-    from scipy.stats import qmc  # imported here: scipy.stats takes a second to import
-
     varying = [p for p in region.parameters if not p.constant]
     rng = np.random.default_rng([seed, zlib.crc32(family.encode()), zlib.crc32(region.name.encode())])
-    units = qmc.Halton(d=max(len(varying), 1), scramble=True, rng=rng).random(n) if n else np.empty((0, 1))
+    units = scrambled_halton(max(len(varying), 1), n, rng)
     rows = []
     for point in units:
         values = {p.name: p.low for p in region.parameters if p.constant}
