@@ -10,7 +10,7 @@ projected time (goal: within 15 minutes on 2 cores).
 Each round runs the quick suite into a fresh store in a temporary directory
 as ``impactbench bench`` does, in a fresh interpreter whose clock starts
 before impactbench is imported (so the imports and the planning count, as
-they do for a user's command; the workers load the engines meanwhile),
+they do for a user's command; the workers' loader loads the engines meanwhile),
 rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
 a changing load weighs on both alike. Printed: medians over the rounds of
 the wall time, replays per second per worker, the stepping share (the

@@ -3,9 +3,11 @@ a Dask LocalCluster gives the rows of a local run."""
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
+from dataclasses import replace
 from types import MappingProxyType
 
 import pytest
@@ -224,34 +226,36 @@ def test_preloaded_engines_are_made_before_the_first_job(monkeypatch: pytest.Mon
     assert (second_made < first_replayed) is preload
 
 
-class Cpus(_Fake):
-    """Names the CPUs its worker may use while loading (made by the preload) and while replaying."""
+class Origin(_Fake):
+    """Names where it was made (by the preload) and, from its job, the worker that replays it."""
 
-    name = "cpus"
+    name = "origin"
 
     def __init__(self) -> None:
-        self.loading = sorted(os.sched_getaffinity(0))
+        self.made = [time.time(), os.getpid()]
 
     def replay(self, scene: object, settings: object = None) -> object:
-        raise ValueError(f"{self.loading} {sorted(os.sched_getaffinity(0))} {os.environ.get('MUJOCO_GL')}")
+        here = [os.getpid(), os.getppid(), os.environ.get("MUJOCO_GL"), os.environ.get("IMPACTBENCH_PROBE")]
+        raise ValueError(json.dumps([self.made, here]))
 
 
-@pytest.mark.skipif(len(getattr(os, "sched_getaffinity", lambda _: ())(0)) < 2, reason="needs CPU affinity, 2 CPUs")
-@pytest.mark.parametrize("crowded", [False, True])
-def test_a_loading_worker_leaves_one_cpu_to_the_parent_and_takes_all_for_its_jobs(
-    monkeypatch: pytest.MonkeyPatch, crowded: bool
+def test_the_workers_are_forked_from_one_loading_with_the_parents_environment(
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """While it loads, a worker keeps off one of the CPUs it may use (where the parent plans),
-    unless the pool has more workers than CPUs; its jobs run on all of them. A worker does not
-    render: MuJoCo's OpenGL loading is off."""
-    monkeypatch.setenv("IMPACTBENCH_ENGINES", "cpus=tests.test_runner:Cpus")
+    """Two workers start from one loader: the adapter each replays with was made once, in the
+    loader, which is the parent of both; each has the environment the pool was started in, and
+    does not render (MuJoCo's OpenGL loading is off)."""
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "origin=tests.test_runner:Origin")
     monkeypatch.setenv("MUJOCO_GL", "egl")
-    everywhere = sorted(os.sched_getaffinity(0))
-    workers = len(everywhere) + 1 if crowded else 1
-    (result,) = _run(LocalPool(workers, timeout=30.0, preload=("cpus",)), _jobs(["cpus"])).values()
-    loading = everywhere if crowded else everywhere[1:]
-    assert result.status == "unsupported"
-    assert result.reason.endswith(f": {loading} {everywhere} disable"), result.reason
+    monkeypatch.setenv("IMPACTBENCH_PROBE", "seen")
+    jobs = [replace(job, group=job.index) for job in _jobs(["origin", "origin"])]  # one to each worker
+    results = _run(LocalPool(2, timeout=30.0, preload=("origin",)), jobs)
+    reports = [json.loads(r.reason.split(": ", 1)[1]) for r in results.values()]
+    (_, loader), *others = {tuple(made) for made, _ in reports}
+    assert not others, "each worker made its own adapter"
+    workers = {pid for _, (pid, _, _, _) in reports}
+    assert len(workers) == 2 and loader not in workers and os.getpid() not in workers | {loader}
+    assert all(here[1:] == [loader, "disable", "seen"] for _, here in reports), reports
 
 
 class Hanger(_Fake):

@@ -4,7 +4,8 @@
 it. Two executors:
 
 - :class:`LocalPool` (the default): ``jobs`` worker processes of this
-  machine, each running one job at a time with the next one queued. A job
+  machine, forked from one loader process that loaded the engines once,
+  each running one job at a time with the next one queued. A job
   past ``timeout`` seconds (counted from the engine's loading, or from its
   last finished repeat) kills its worker and is recorded as ``timeout``; a
   worker that dies (a segfault or an abort inside an engine) is recorded as
@@ -28,6 +29,7 @@ import contextlib
 import functools
 import json
 import os
+import select
 import shutil
 import signal
 import socket
@@ -39,11 +41,11 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 __all__ = ["DaskPool", "Job", "JobResult", "LocalPool", "run_job", "stderr_tail"]
 
@@ -220,26 +222,88 @@ def stderr_tail(path: Path, lines: int = TAIL_LINES) -> str:
 
 _BOOT = (
     "import json, sys; sys.path[:] = json.loads(sys.argv[2]); "
-    "from impactbench.runner import _worker_main; "
-    "_worker_main(int(sys.argv[1]), json.loads(sys.argv[3]), sys.argv[4] == 'spare')"
+    "from impactbench.runner import _loader_main; "
+    "_loader_main(int(sys.argv[1]), json.loads(sys.argv[3]))"
 )
-"""A worker's program: the parent's import path, then :func:`_worker_main` on the inherited socket."""
+"""The loader's program: the parent's import path, then :func:`_loader_main` on the inherited socket."""
 
 
-def _worker_main(fd: int, preload: Sequence[str] = (), spare: bool = False) -> None:
-    """A worker: load the engines named in ``preload`` (keeping off one CPU when ``spare``),
-    then run the jobs that arrive on the socket ``fd`` until told to stop (or the parent is gone).
+def _loader_main(fd: int, preload: Sequence[str] = ()) -> None:
+    """The loader: load the engines named in ``preload`` once, then fork a worker per request.
 
-    Its stdout and stderr (C level too) are its log file, opened by the parent.
+    A request on the socket ``fd`` is a datagram (the worker's log path and environment, as JSON)
+    carrying the worker's socket. Each worker is forked from this process, so it starts with what
+    was loaded here and nothing else (no world has been built). When a worker ends, the loader
+    sends its pid and exit status (minus the signal's number when a signal ended it). It leaves
+    when the parent is gone, without the interpreter's tear-down. Its stdout and stderr are its
+    log file, opened by the parent.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent owns Ctrl-C
-    conn = Connection(fd)
-    with _one_cpu_left_to_the_parent(spare):
-        import impactbench.engines
-        import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
+    control = socket.socket(fileno=fd)
+    import impactbench.engines
+    import impactbench.metrics  # noqa: F401  (imported before the first job's clock starts)
 
-        _preload(preload)
-    conn.send(("ready", None))
+    _preload(preload)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    woken, wake = os.pipe()
+    os.set_blocking(wake, False)
+    signal.set_wakeup_fd(wake)
+    signal.signal(signal.SIGCHLD, lambda *_: None)  # a worker's end wakes the loop below
+    try:
+        while True:
+            readable, _, _ = select.select([control.fileno(), woken], [], [])
+            if woken in readable:
+                os.read(woken, 4096)
+                _report_exits(control)
+            if control.fileno() in readable:
+                request, fds, _, _ = socket.recv_fds(control, 1 << 20, 1)
+                if not request:
+                    break  # the parent is gone
+                if os.fork() == 0:
+                    control.close()
+                    signal.set_wakeup_fd(-1)
+                    signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                    _become_worker(fds[0], *json.loads(request))
+                os.close(fds[0])
+    except OSError:  # the parent closed its end while a report was on its way
+        pass
+    os._exit(0)
+
+
+def _report_exits(control: socket.socket) -> None:
+    """Send (pid, exit status) of every worker that has ended."""
+    while True:
+        try:
+            pid, status = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+        control.send(json.dumps([pid, os.waitstatus_to_exitcode(status)]).encode())
+
+
+def _become_worker(fd: int, log: str, environment: dict[str, str]) -> NoReturn:
+    """The forked worker: its own log file as stdout and stderr, the parent's environment, then
+    :func:`_serve` on the socket ``fd``; it leaves without the interpreter's tear-down."""
+    out = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    os.dup2(out, 1)
+    os.dup2(out, 2)
+    os.close(out)
+    os.environ.clear()
+    os.environ.update(environment)
+    try:
+        _serve(Connection(fd))
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+
+
+def _serve(conn: Connection) -> None:
+    """A worker: say it is ready (with its pid), then run the jobs that arrive on ``conn`` until
+    told to stop (or the parent is gone)."""
+    conn.send(("ready", os.getpid()))
     last = time.monotonic()
 
     def tick() -> None:
@@ -255,9 +319,7 @@ def _worker_main(fd: int, preload: Sequence[str] = (), spare: bool = False) -> N
         except EOFError:
             return
         if job is None:  # leave at once: the results are sent, and the engines need no tear-down
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(0)
+            return
         last = time.monotonic()
         try:
             result = run_job(job, tick)
@@ -269,85 +331,111 @@ def _worker_main(fd: int, preload: Sequence[str] = (), spare: bool = False) -> N
         conn.send(("done", result))
 
 
-@contextlib.contextmanager
-def _one_cpu_left_to_the_parent(spare: bool) -> Iterator[None]:
-    """While a worker loads, it keeps off one of its CPUs (when ``spare``), where the parent
-    plans the run meanwhile: on 2 cores, two loading workers and the parent sharing both
-    alike would slow the planning, which every job waits for, by a third. A pool of more
-    workers than CPUs does not ask it: its loading would crowd onto the rest."""
-    cpus = _cpu_set() if spare else set()
-    if len(cpus) > 1:
-        os.sched_setaffinity(0, sorted(cpus)[1:])
-    try:
-        yield
-    finally:
-        if len(cpus) > 1:
-            os.sched_setaffinity(0, cpus)
-
-
-def _cpu_set() -> set[int]:
-    """The CPUs this process may run on (empty where the system does not say)."""
-    return os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else set()
-
-
-def _cpus() -> int:
-    """How many CPUs this process may run on."""
-    return len(_cpu_set()) or os.cpu_count() or 1
-
-
 def _preload(engines: Sequence[str]) -> None:
     """Make this process's planar and 3-D adapters of ``engines`` and import the code that scores
-    replays, so that a worker does it while the parent plans, not in its first jobs. An engine
-    that cannot be loaded is skipped here: its jobs record why."""
+    replays (the spatial solver too when a 3-D adapter is made), so that the loader does it once
+    while the parent plans, not every worker in its first jobs. An engine that cannot be loaded
+    is skipped here: its jobs record why."""
     from . import compare, scene  # noqa: F401
 
     for name in engines:
         with contextlib.suppress(Exception):
             _adapter(name)
             if _adapter(name, 3) is not None:
-                from . import bench3d  # noqa: F401
+                from . import bench3d, spatial  # noqa: F401
 
 
-class _Process:
-    """A worker process started by :mod:`subprocess` (a daemonic process, such as a
-    Dask worker, may start these), talking over a socket pair; it loads ``preload``'s
-    engines before it says it is ready (keeping off one CPU meanwhile with ``spare_cpu``)."""
+class _Loader:
+    """The process a pool's workers are forked from, started by :mod:`subprocess` (a daemonic
+    process, such as a Dask worker, may start it): it loads ``preload``'s engines once, while
+    the parent plans, and each worker forked from it starts ready. It is single-threaded
+    (OpenBLAS without threads), as a process that forks should be."""
 
-    def __init__(self, log: Path, preload: Sequence[str] = (), spare_cpu: bool = False) -> None:
-        ours, theirs = socket.socketpair()
+    def __init__(self, log: Path, preload: Sequence[str] = ()) -> None:
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         with theirs, log.open("ab") as out:
             self._popen = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-c",
-                    _BOOT,
-                    str(theirs.fileno()),
-                    json.dumps(sys.path),
-                    json.dumps(list(preload)),
-                    "spare" if spare_cpu else "all",
-                ],
+                [sys.executable, "-c", _BOOT, str(theirs.fileno()), json.dumps(sys.path), json.dumps(list(preload))],
                 pass_fds=(theirs.fileno(),),
                 stdin=subprocess.DEVNULL,
                 stdout=out,
                 stderr=out,
-                env={**os.environ, "MUJOCO_GL": "disable"},  # no rendering: MuJoCo skips loading OpenGL
+                env={**os.environ, **_WORKER_ENVIRONMENT, "OPENBLAS_NUM_THREADS": "1"},
             )
-        self.conn = Connection(ours.detach())
+        self.log = log
+        self._control = ours
+        self._exits: dict[int, int] = {}
+
+    def fork(self, log: Path) -> Connection:
+        """The connection to a new worker, which says it is ready once the loader has forked it."""
+        ours, theirs = socket.socketpair()
+        with theirs:
+            request = json.dumps([str(log), {**os.environ, **_WORKER_ENVIRONMENT}]).encode()
+            with contextlib.suppress(OSError):  # a loader gone: the worker's socket reads as closed
+                socket.send_fds(self._control, [request], [theirs.fileno()])
+        return Connection(ours.detach())
+
+    def exit_status(self, pid: int, timeout: float = 0.0) -> int | None:
+        """The worker's exit status once the loader has reported it (waiting up to ``timeout`` s)."""
+        deadline = time.monotonic() + timeout
+        while pid not in self._exits:
+            if not select.select([self._control], [], [], max(deadline - time.monotonic(), 0.0))[0]:
+                return None
+            report = self._control.recv(4096)
+            if not report:
+                return None  # the loader is gone (and with it the reports)
+            ended, status = json.loads(report)
+            self._exits[ended] = status
+        return self._exits[pid]
+
+    @property
+    def exitcode(self) -> int | None:
+        return self._popen.poll()
+
+    def close(self) -> None:
+        """Stop the loader (it leaves when its socket closes; killed if it does not at once)."""
+        self._control.close()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self._popen.wait(2.0)
+            return
+        self._popen.kill()
+        self._popen.wait()
+
+
+_WORKER_ENVIRONMENT = {"MUJOCO_GL": "disable"}
+"""Set for the loader and its workers: they never render, so MuJoCo skips loading OpenGL."""
+
+
+class _Process:
+    """A worker forked by the pool's :class:`_Loader`; until it says it is ready (and gives its
+    pid), it stands for the loader."""
+
+    def __init__(self, loader: _Loader, log: Path) -> None:
+        self.conn = loader.fork(log)
+        self.pid: int | None = None
+        self.loader_log = loader.log
+        self._loader = loader
 
     def is_alive(self) -> bool:
-        return self._popen.poll() is None
+        if self.pid is None:
+            return self._loader.exitcode is None
+        return self._loader.exit_status(self.pid) is None
 
     def kill(self) -> None:
-        self._popen.kill()
+        if self.pid is None:  # not forked yet: the loader is what hangs
+            self._loader.close()
+            return
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGKILL)
 
     def join(self, timeout: float) -> None:
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            self._popen.wait(timeout)
+        if self.pid is not None:
+            self._loader.exit_status(self.pid, timeout)
 
     @property
     def exitcode(self) -> int | None:
         """The exit status; minus the signal's number when a signal ended it."""
-        return self._popen.poll()
+        return self._loader.exitcode if self.pid is None else self._loader.exit_status(self.pid)
 
 
 @dataclass
@@ -367,7 +455,8 @@ class _Worker:
 
 
 class LocalPool:
-    """``jobs`` local worker processes (new interpreters, so no engine state is inherited).
+    """``jobs`` local worker processes, forked from one loader process (a new interpreter that
+    loaded the engines, so no engine state is inherited).
 
     Each worker holds up to :data:`PREFETCH` jobs, so that it starts the next
     as soon as one is done. Used as a context manager, the workers live across
@@ -385,6 +474,7 @@ class LocalPool:
         self.timeout = timeout
         self.preload = tuple(preload)
         self._folder: Path | None = None
+        self._loader: _Loader | None = None
         self._workers: list[_Worker] = []
         self._spawned = 0
 
@@ -396,24 +486,28 @@ class LocalPool:
         self.close()
 
     def start(self) -> None:
-        """Start the workers (they load the engines in the background); a no-op when started."""
+        """Start the workers (the loader loads the engines in the background); a no-op when started."""
         if self._folder is None:
             self._folder = Path(tempfile.mkdtemp(prefix="impactbench-workers-"))
+            self._loader = _Loader(self._folder / "loader.log", self.preload)
             self._workers = [self._spawn() for _ in range(self.jobs)]
 
     def close(self) -> None:
-        """Stop the workers and remove their log files."""
+        """Stop the workers and the loader, and remove their log files."""
         _stop(*self._workers)
         self._workers = []
+        if self._loader is not None:
+            self._loader.close()
+            self._loader = None
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
             self._folder = None
 
     def _spawn(self) -> _Worker:
-        assert self._folder is not None
+        assert self._folder is not None and self._loader is not None
         stderr = self._folder / f"worker-{self._spawned}.log"
         self._spawned += 1
-        return _Worker(_Process(stderr, self.preload, spare_cpu=self.jobs <= _cpus()), stderr)
+        return _Worker(_Process(self._loader, stderr), stderr)
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
@@ -474,6 +568,7 @@ class LocalPool:
                 return JobResult(job.index, "unknown", "crashed", reason=_last_words(worker))
             if kind == "ready":
                 worker.ready = True
+                worker.process.pid = payload
                 return None
             if kind == "tick":
                 worker.deadline = time.monotonic() + self.timeout
@@ -488,7 +583,7 @@ class LocalPool:
             loading = ", ".join(self.preload) or "impactbench"
             raise RuntimeError(
                 f"a worker did not start within {START_TIMEOUT_S:g} s (loading {loading}); "
-                f"its last stderr lines: {stderr_tail(worker.stderr) or 'none'}"
+                f"its last stderr lines: {stderr_tail(self._loader.log) if self._loader else 'none'}"
             )
         if job is not None and time.monotonic() >= worker.deadline:
             worker.process.kill()
@@ -509,10 +604,13 @@ def share(jobs: Iterable[Job], workers: int) -> list[deque[Job]]:
 
 
 def _last_words(worker: _Worker) -> str:
-    code = worker.process.exitcode
+    """How the worker ended and its last stderr lines (the loader's, if it never started)."""
+    process = worker.process
+    who = "worker" if process.pid is not None else "worker's loader"
+    code = process.exitcode
     how = f"signal {signal.Signals(-code).name}" if code is not None and code < 0 else f"exit code {code}"
-    tail = stderr_tail(worker.stderr)
-    return f"worker died ({how}); last stderr lines:\n{tail}" if tail else f"worker died ({how}); no stderr output"
+    tail = stderr_tail(worker.stderr if process.pid is not None else process.loader_log)
+    return f"{who} died ({how}); last stderr lines:\n{tail}" if tail else f"{who} died ({how}); no stderr output"
 
 
 def _stop(*workers: _Worker) -> None:
