@@ -261,9 +261,10 @@ def _loader_main(fd: int, preload: Sequence[str] = ()) -> None:
                 if not request:
                     break  # the parent is gone
                 if os.fork() == 0:
-                    control.close()
                     signal.set_wakeup_fd(-1)
                     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+                    for fd_ in (control.detach(), woken, wake):
+                        os.close(fd_)
                     _become_worker(fds[0], *json.loads(request))
                 os.close(fds[0])
     except OSError:  # the parent closed its end while a report was on its way
@@ -292,12 +293,15 @@ def _become_worker(fd: int, log: str, environment: dict[str, str]) -> NoReturn:
     os.close(out)
     os.environ.clear()
     os.environ.update(environment)
+    code = 0
     try:
         _serve(Connection(fd))
-    finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(0)
+    except BaseException:  # outside a job (a result that cannot be sent): its last words, exit code 1
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _serve(conn: Connection) -> None:
