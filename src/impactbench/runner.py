@@ -417,8 +417,12 @@ class _Process:
     def __init__(self, loader: _Loader, log: Path) -> None:
         self.conn = loader.fork(log)
         self.pid: int | None = None
-        self.loader_log = loader.log
         self._loader = loader
+
+    @property
+    def loader_log(self) -> Path:
+        """The loader's log: a worker's last words before it was forked."""
+        return self._loader.log
 
     def is_alive(self) -> bool:
         if self.pid is None:
