@@ -278,3 +278,19 @@ def test_a_worker_that_never_starts_stops_the_run_with_a_clear_error(monkeypatch
     with pytest.raises(RuntimeError, match=r"did not start within 5 s \(loading hanger\).*hanging engine"):
         _run(LocalPool(1, timeout=30.0, preload=("hanger",)), _jobs(["hanger"]))
     assert time.monotonic() - start < 30.0, "the run stopped at the start timeout, not the job timeout"
+
+
+def test_a_worker_that_dies_while_idle_is_replaced_and_no_job_is_lost(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A worker killed between two runs of a pool (nothing sent to it) is replaced when the next
+    run reaches it: every job of that run is answered, by the new worker, and none is recorded as
+    crashed."""
+    import signal
+
+    monkeypatch.setenv("IMPACTBENCH_ENGINES", "whoami=tests.test_runner:Whoami")
+    with LocalPool(1, timeout=30.0) as pool:
+        (first,) = _run(pool, _jobs(["whoami"])).values()
+        os.kill(int(first.reason.rsplit(" ", 1)[1]), signal.SIGKILL)
+        time.sleep(0.5)  # dead, and reaped by the loader, before the next run sends it a job
+        results = _run(pool, _jobs(["whoami", "whoami"]))
+    assert sorted(results) == [0, 1] and {r.status for r in results.values()} == {"unsupported"}, results
+    assert first.reason not in {r.reason for r in results.values()}, "the new worker ran them"

@@ -30,6 +30,7 @@ import functools
 import json
 import os
 import select
+import selectors
 import shutil
 import signal
 import socket
@@ -41,9 +42,9 @@ import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from multiprocessing.connection import Connection, wait
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -484,6 +485,8 @@ class LocalPool:
         self._folder: Path | None = None
         self._loader: _Loader | None = None
         self._workers: list[_Worker] = []
+        self._selector: selectors.BaseSelector | None = None
+        """The workers' connections, watched for answers (made once: one system call per wait)."""
         self._spawned = 0
 
     def __enter__(self) -> LocalPool:
@@ -498,12 +501,16 @@ class LocalPool:
         if self._folder is None:
             self._folder = Path(tempfile.mkdtemp(prefix="impactbench-workers-"))
             self._loader = _Loader(self._folder / "loader.log", self.preload)
+            self._selector = selectors.DefaultSelector()
             self._workers = [self._spawn() for _ in range(self.jobs)]
 
     def close(self) -> None:
         """Stop the workers and the loader, and remove their log files."""
         _stop(*self._workers)
         self._workers = []
+        if self._selector is not None:
+            self._selector.close()
+            self._selector = None
         if self._loader is not None:
             self._loader.close()
             self._loader = None
@@ -512,10 +519,19 @@ class LocalPool:
             self._folder = None
 
     def _spawn(self) -> _Worker:
-        assert self._folder is not None and self._loader is not None
+        assert self._folder is not None and self._loader is not None and self._selector is not None
         stderr = self._folder / f"worker-{self._spawned}.log"
         self._spawned += 1
-        return _Worker(_Process(self._loader, stderr), stderr)
+        worker = _Worker(_Process(self._loader, stderr), stderr)
+        self._selector.register(worker.conn, selectors.EVENT_READ)
+        return worker
+
+    def _replace(self, i: int) -> None:
+        """Stop worker ``i`` (dead or overdue) and start another in its place."""
+        assert self._selector is not None
+        self._selector.unregister(self._workers[i].conn)
+        _stop(self._workers[i])
+        self._workers[i] = self._spawn()
 
     def run(self, jobs: Iterable[Job], on_result: Callable[[JobResult], None]) -> None:
         """Run ``jobs``, calling ``on_result`` (in this process) as each finishes."""
@@ -539,52 +555,59 @@ class LocalPool:
             for worker, own in zip(self._workers, pending):
                 while worker.ready and len(worker.queue) < depth and left:
                     job = own.popleft() if own else max(pending, key=len).pop()
+                    try:
+                        worker.conn.send(job)
+                    except OSError:  # died while idle: its connection reads as closed below, and it is replaced
+                        own.appendleft(job)
+                        break
                     left -= 1
                     if not worker.queue:
                         worker.deadline = time.monotonic() + self.timeout
                     worker.queue.append(job)
-                    worker.conn.send(job)
             busy = [w for w in self._workers if w.queue]
             if not busy and not left:
                 return
             waiting = [w for w in self._workers if w.queue or not w.ready]  # for an answer or to start
             soonest = min((w.deadline for w in waiting), default=time.monotonic() + 60.0)
-            ready = wait([w.conn for w in waiting], timeout=max(soonest - time.monotonic(), 0.0))
+            assert self._selector is not None
+            events = self._selector.select(timeout=max(soonest - time.monotonic(), 0.0))
+            ready = {key.fileobj for key, _ in events}
             for i, worker in enumerate(self._workers):
-                result = self._collect(worker, ready)
-                if result is None:
-                    continue
-                on_result(result)
-                # A dead worker is replaced; an adapter's exception leaves its worker alive.
-                if not worker.process.is_alive() or result.status == "timeout":
+                result, gone = self._collect(worker, ready)
+                if result is not None:
+                    on_result(result)
+                # A dead or killed worker is replaced; an adapter's exception leaves its worker alive.
+                if gone:
                     pending[i].extendleft(reversed(worker.queue))  # sent, not started: the replacement runs them
                     worker.queue.clear()
-                    _stop(worker)
-                    self._workers[i] = self._spawn()
+                    self._replace(i)
 
-    def _collect(self, worker: _Worker, ready: Sequence[Any]) -> JobResult | None:
-        """The worker's finished job, if any: a result, a crash or a timeout."""
+    def _collect(self, worker: _Worker, ready: Collection[Any]) -> tuple[JobResult | None, bool]:
+        """The worker's finished job, if any (a result, a crash or a timeout), and whether the
+        worker is gone (dead, or killed for a timeout)."""
         job = worker.queue[0] if worker.queue else None
         if worker.conn in ready:
             try:
                 kind, payload = worker.conn.recv()
             except (EOFError, OSError):
                 worker.process.join(5.0)
-                if job is None:
+                if not worker.ready:
                     raise RuntimeError(f"a worker failed to start: {_last_words(worker)}") from None
+                if job is None:  # died while idle: nothing to record
+                    return None, True
                 worker.queue.popleft()
-                return JobResult(job.index, "unknown", "crashed", reason=_last_words(worker))
+                return JobResult(job.index, "unknown", "crashed", reason=_last_words(worker)), True
             if kind == "ready":
                 worker.ready = True
                 worker.process.pid = payload
-                return None
+                return None, False
             if kind == "tick":
                 worker.deadline = time.monotonic() + self.timeout
-                return None
+                return None, False
             worker.queue.popleft()
             worker.deadline = time.monotonic() + self.timeout  # the next queued job starts now
             result: JobResult = payload
-            return result
+            return result, False
         if not worker.ready and time.monotonic() >= worker.deadline:
             worker.process.kill()
             worker.process.join(5.0)
@@ -597,10 +620,9 @@ class LocalPool:
             worker.process.kill()
             worker.process.join(5.0)
             worker.queue.popleft()
-            return JobResult(
-                job.index, "unknown", "timeout", reason=f"killed after {self.timeout:g} s without an answer"
-            )
-        return None
+            reason = f"killed after {self.timeout:g} s without an answer"
+            return JobResult(job.index, "unknown", "timeout", reason=reason), True
+        return None, False
 
 
 def share(jobs: Iterable[Job], workers: int) -> list[deque[Job]]:
