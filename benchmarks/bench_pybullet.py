@@ -4,7 +4,8 @@ For each scene and preset, measured in the same run (medians over --repeat,
 the replays and the bare stepping interleaved):
 - build: a fresh world for the scene family (connect, shapes, bodies), ms
   (``Replay.build_s`` of the first replay in a new adapter); first: that whole
-  first replay, ms;
+  first replay, ms; spare: the same world built on a spare connection (the
+  first world released, its connection emptied and kept), ms;
 - bare step: ``stepSimulation`` alone from the scene's initial state, for the
   same number of steps as the replay, per step (us) and in all (us);
 - loop: the adapter's stepping loop with its per-step readout
@@ -104,13 +105,15 @@ def _copy(scene: Scene) -> Scene:
 
 def bench(scene: Scene, settings: Settings, repeat: int) -> dict[str, float]:
     """Medians for one scene and settings (see the module docstring)."""
-    builds, firsts = [], []
+    builds, firsts, spares = [], [], []
     for _ in range(max(3, min(repeat // 20, 10))):
         fresh = PybulletEngine()
         start = time.perf_counter()
         replay = fresh.replay(scene, settings)
         firsts.append(time.perf_counter() - start)
         builds.append(replay.build_s)
+        PybulletEngine.clear_cache()  # the world's connection becomes a spare
+        spares.append(fresh.replay(scene, settings).build_s)
         fresh.close()
 
     engine = PybulletEngine()
@@ -149,6 +152,7 @@ def bench(scene: Scene, settings: Settings, repeat: int) -> dict[str, float]:
         "steps": steps,
         "build_ms": 1e3 * statistics.median(builds),
         "first_ms": 1e3 * statistics.median(firsts),
+        "spare_ms": 1e3 * statistics.median(spares),
         "step_us": 1e6 * b / steps,
         "bare_us": 1e6 * b,
         "loop_us": 1e6 * lp,
@@ -169,7 +173,7 @@ def main() -> None:
     print(f"pybullet {engine.version}; medians of {args.repeat} runs; target: replay/bare < 1.2")
     engine.close()
     header = (
-        f"{'scene':15s} {'preset':9s} {'steps':>5s} {'build ms':>8s} {'first ms':>8s} {'step us':>7s} "
+        f"{'scene':15s} {'preset':9s} {'steps':>5s} {'build ms':>8s} {'first ms':>8s} {'spare ms':>8s} {'step us':>7s} "
         f"{'bare us':>8s} {'loop us':>8s} {'replay us':>9s} {'reuse us':>8s} "
         f"{'loop/bare':>9s} {'replay/bare':>11s} {'reuse/bare':>10s}"
     )
@@ -179,7 +183,7 @@ def main() -> None:
     for name, scene, settings, repeat in runs:
         m = bench(scene, settings, repeat)
         print(
-            f"{name:15s} {settings.preset:9s} {m['steps']:5d} {m['build_ms']:8.2f} {m['first_ms']:8.2f} "
+            f"{name:15s} {settings.preset:9s} {m['steps']:5d} {m['build_ms']:8.2f} {m['first_ms']:8.2f} {m['spare_ms']:8.2f} "
             f"{m['step_us']:7.2f} {m['bare_us']:8.1f} {m['loop_us']:8.1f} {m['replay_us']:9.1f} "
             f"{m['reuse_us']:8.1f} {m['loop_bare']:9.2f} {m['replay_bare']:11.2f} {m['reuse_bare']:10.2f}"
         )

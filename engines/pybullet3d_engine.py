@@ -35,9 +35,17 @@ import pybullet
 
 from impactbench import scene3d as s3
 from impactbench.engine3d import Spatial, Trace3D, with_variants
-from impactbench.engine_api import SEPARATED_STEPS, EngineError, Settings
+from impactbench.engine_api import SEPARATED_STEPS, Settings
 
-from .pybullet_engine import BODY_PARAMS, ENGINE_PARAMS, MAX_COMBINED_FRICTION, SCHEMA, PybulletEngine
+from .pybullet_engine import (
+    BODY_PARAMS,
+    ENGINE_PARAMS,
+    MAX_COMBINED_FRICTION,
+    SCHEMA,
+    PybulletEngine,
+    connect,
+    disconnect,
+)
 
 __all__ = ["Pybullet3DEngine"]
 
@@ -150,15 +158,13 @@ class Pybullet3DEngine(Spatial):
         """A DIRECT connection with the parameters, the two bodies posed and moving."""
         if scene.mu > MAX_COMBINED_FRICTION:
             raise ValueError(f"mu must be in [0, {MAX_COMBINED_FRICTION:g}] (Bullet clamps friction at 10)")
-        client = pybullet.connect(pybullet.DIRECT)
-        if client < 0:
-            raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
+        client = connect()
         try:
             _configure(client, scene, settings, params)
             first, second = (_collision_shape(client, body.shape) for body in scene.bodies)
             return _World(client, (first, second), _add_bodies(client, scene, params, (first, second)))
         except BaseException:
-            pybullet.disconnect(client)
+            disconnect(client)
             raise
 
     def reset(self, world: _World, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> None:
@@ -170,8 +176,7 @@ class Pybullet3DEngine(Spatial):
         world.ids = _add_bodies(world.client, scene, params, world.shapes)
 
     def release(self, world: _World) -> None:
-        if pybullet.isConnected(world.client):
-            pybullet.disconnect(world.client)
+        disconnect(world.client)
 
     def run(self, world: _World, scene: s3.Scene3D, settings: Settings, params: Mapping[str, Any]) -> Trace3D:
         """Step until the pair's contact points have carried no force for

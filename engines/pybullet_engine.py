@@ -64,7 +64,11 @@ __all__ = [
     "ENGINE_PARAMS",
     "PYBULLET_DEFAULTS",
     "SCHEMA",
+    "SPARE_CONNECTIONS",
     "PybulletEngine",
+    "close_spares",
+    "connect",
+    "disconnect",
     "set_mass_and_inertia",
 ]
 
@@ -299,6 +303,50 @@ def _build_body(client: int, body: SceneBody, disk_as_sphere: bool = False) -> i
     return body_id
 
 
+SPARE_CONNECTIONS = 2
+"""Connections kept, their world emptied, for the next worlds built in this process."""
+_spare: list[int] = []
+
+
+def connect() -> int:
+    """A DIRECT connection holding an empty world with a new connection's parameters: a spare
+    one (see :func:`disconnect`), else a new connection, which costs some 18 ms (it allocates
+    and writes about 28 MB)."""
+    while _spare:
+        client = _spare.pop()
+        if pybullet.isConnected(client):
+            return client
+    client = pybullet.connect(pybullet.DIRECT)
+    if client < 0:
+        raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
+    return client
+
+
+def disconnect(client: int) -> None:
+    """Be done with a connection's world: the connection is kept as a spare (up to
+    :data:`SPARE_CONNECTIONS`) with its world emptied by ``resetSimulation``, which makes a new
+    world with the solver's defaults, and the two parameters that belong to the connection
+    rather than to the world (the time step and the sub-steps) set back to a new connection's."""
+    if not pybullet.isConnected(client):
+        return
+    if len(_spare) >= SPARE_CONNECTIONS:
+        pybullet.disconnect(client)
+        return
+    pybullet.resetSimulation(physicsClientId=client)
+    pybullet.setPhysicsEngineParameter(
+        fixedTimeStep=PYBULLET_DEFAULTS["fixedTimeStep"], numSubSteps=0, physicsClientId=client
+    )
+    _spare.append(client)
+
+
+def close_spares() -> None:
+    """Disconnect the spare connections."""
+    while _spare:
+        client = _spare.pop()
+        if pybullet.isConnected(client):
+            pybullet.disconnect(client)
+
+
 State = tuple[float, float, float, float, float, float]
 """(x, y, angle, u, v, omega) of one body, scene frame."""
 Closest = tuple[float, tuple[float, float], tuple[float, float]]
@@ -338,8 +386,9 @@ class PybulletEngine(EngineBase[_World]):
 
     @classmethod
     def close(cls) -> None:
-        """Disconnect every cached PyBullet world."""
+        """Disconnect every cached PyBullet world and the spare connections."""
         cls.clear_cache()
+        close_spares()
 
     @property
     def version(self) -> str:
@@ -416,9 +465,7 @@ class PybulletEngine(EngineBase[_World]):
 
     def build(self, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> _World:
         """A DIRECT connection holding the scene's bodies, with the parameters applied."""
-        client = pybullet.connect(pybullet.DIRECT)
-        if client < 0:
-            raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
+        client = connect()
         try:
             engine_kw = {k: params[k] for k in ENGINE_PARAMS if params[k] is not None}
             if engine_kw:
@@ -438,7 +485,7 @@ class PybulletEngine(EngineBase[_World]):
                             body_id, j, jointDamping=float(params["jointDamping"]), physicsClientId=client
                         )
         except BaseException:
-            pybullet.disconnect(client)
+            disconnect(client)
             raise
         return _World(client=client, body_ids=ids, free=free)
 
@@ -452,8 +499,7 @@ class PybulletEngine(EngineBase[_World]):
 
     @staticmethod
     def release(world: _World) -> None:
-        if pybullet.isConnected(world.client):
-            pybullet.disconnect(world.client)
+        disconnect(world.client)
 
     def reset(self, world: _World, scene: Scene, settings: Settings, params: Mapping[str, Any]) -> None:
         """Time step, gravity and material (when changed), old contact manifolds

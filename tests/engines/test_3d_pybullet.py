@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
 from impactbench import scene3d as s3
 from impactbench.engine3d import spatial_engine
+from impactbench.engines import Settings
 
 from .scenes3d import SPHERE_MASS, SPHERE_RADIUS, sliding_sphere
 
@@ -96,3 +98,36 @@ def test_presets_are_the_planar_adapters_plus_cone_friction(bullet3d):
 
 def test_planar_engines_have_no_3d_replay():
     assert spatial_engine("pymunk") is None
+
+
+ODD = Settings(
+    dt=1e-3,
+    iterations=7,
+    max_steps=2000,
+    params={"numSubSteps": 2, "contactSlop": 1e-3, "contactERP": 0.5, "frictionERP": 0.5, "enableConeFriction": 0},
+)
+"""A world unlike any preset's (sub-steps, slop, ERPs, friction without the cone)."""
+
+
+@pytest.mark.parametrize("preset", ["default", "accurate-cone-friction"])
+def test_a_spare_connection_replays_as_a_new_connection(bullet3d, preset):
+    """A 3-D world built on a spare connection, which held a world with other parameters
+    (:data:`ODD`), gives the replay a new connection gives, bit for bit."""
+    from impactbench.engines import pybullet_engine
+
+    def timeless(replay):
+        return replace(replay, wall_s=0.0, build_s=0.0)
+
+    scene = _turned(22.5)
+    type(bullet3d).clear_cache()
+    pybullet_engine.close_spares()
+    expected = bullet3d.replay3d(scene, preset)
+    type(bullet3d).clear_cache()
+    pybullet_engine.close_spares()
+    bullet3d.replay3d(scene, ODD)
+    type(bullet3d).clear_cache()  # the ODD world's connection becomes the only spare
+    (spare,) = pybullet_engine._spare
+    again = bullet3d.replay3d(scene, preset)
+    ((world, _),) = type(bullet3d)._worlds.values()
+    assert world.client == spare, "the replay's world was built on the spare connection"
+    assert timeless(again) == timeless(expected)

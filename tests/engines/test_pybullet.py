@@ -18,12 +18,13 @@ import pytest
 
 import impactbench as ib
 from impactbench.engine_api import check_params
-from impactbench.engines import EngineError, Settings, get_engine
+from impactbench.engines import EngineError, Settings, get_engine, pybullet_engine
 from impactbench.engines.pybullet_engine import (
     PYBULLET_DEFAULTS,
     SCHEMA,
     PybulletEngine,
     _build_body,
+    close_spares,
     set_mass_and_inertia,
 )
 from impactbench.scene import Box, Disk, Ground, Rod, Scene, SceneBody, radius_of_gyration
@@ -677,3 +678,67 @@ def test_set_states_read_back_exactly(engine: PybulletEngine) -> None:
     ]
     engine._set_states(world, states)
     assert [engine._read(world, k) for k in range(2)] == states
+
+
+# ---------------------------------------------------------------- spare connections
+ODD = Settings(
+    dt=1e-2,
+    iterations=7,
+    max_steps=400,
+    params={
+        "numSubSteps": 3,
+        "contactSlop": 1e-3,
+        "erp": 0.5,
+        "contactERP": 0.5,
+        "frictionERP": 0.5,
+        "globalCFM": 1e-3,
+        "enableConeFriction": 0,
+        "restitutionVelocityThreshold": 2.0,
+        "useSplitImpulse": 0,
+        "solverResidualThreshold": 1e-3,
+        "linearDamping": 0.5,
+        "diskAsSphere": True,
+    },
+)
+"""A world unlike any preset's: every engine parameter the adapter passes that a run may set."""
+
+
+def _on_a_new_connection(engine: PybulletEngine, scene: Scene, settings: Settings):  # type: ignore[no-untyped-def]
+    PybulletEngine.clear_cache()
+    close_spares()
+    return engine.replay(scene, settings)
+
+
+@pytest.mark.parametrize("name", ["ball-slide", "rod-slide-reverse", "box-stick", "two-cylinders"])
+@pytest.mark.parametrize("preset", ["default", "accurate"])
+def test_a_spare_connection_replays_as_a_new_connection(engine: PybulletEngine, name: str, preset: str) -> None:
+    """A world built on a spare connection (the world before it released, with other parameters:
+    :data:`ODD`) gives the replay a new connection gives, bit for bit, and reports the same
+    engine parameters as a new connection."""
+    settings = engine.presets()[preset]
+    expected = _on_a_new_connection(engine, SCENES[name], settings)
+    new = pybullet.connect(pybullet.DIRECT)
+    fresh_parameters = pybullet.getPhysicsEngineParameters(physicsClientId=new)
+    pybullet.disconnect(new)
+
+    _on_a_new_connection(engine, SCENES["rod-spin"], ODD)
+    PybulletEngine.clear_cache()  # the ODD world's connection becomes the only spare
+    (spare,) = pybullet_engine._spare
+    assert pybullet.getPhysicsEngineParameters(physicsClientId=spare) == fresh_parameters
+    again = engine.replay(SCENES[name], settings)
+    ((world, _),) = PybulletEngine._worlds.values()
+    assert world.client == spare, "the replay's world was built on the spare connection"
+    assert _replay_fields(again) == _replay_fields(expected)
+
+
+def test_spare_connections_are_kept_up_to_the_limit_and_closed() -> None:
+    """Released connections beyond :data:`SPARE_CONNECTIONS` are disconnected; ``close``
+    disconnects the spares."""
+    close_spares()
+    clients = [pybullet_engine.connect() for _ in range(pybullet_engine.SPARE_CONNECTIONS + 1)]
+    for client in clients:
+        pybullet_engine.disconnect(client)
+    assert pybullet_engine._spare == clients[: pybullet_engine.SPARE_CONNECTIONS]
+    assert not pybullet.isConnected(clients[-1])
+    PybulletEngine.close()
+    assert not pybullet_engine._spare and not any(pybullet.isConnected(c) for c in clients)
