@@ -4,11 +4,13 @@ wall time spent inside the engines' stepping loops, the speed-up of
 projected time (goal: within 15 minutes on 2 cores).
 
     .venv/bin/python benchmarks/bench_runner.py                 # the quick suite, 5 rounds of each
+    .venv/bin/python benchmarks/bench_runner.py --suite default --rounds 3   # plain ``impactbench bench``
     .venv/bin/python benchmarks/bench_runner.py --project 25    # + the full suite projected from every 25th scene
     .venv/bin/python benchmarks/bench_runner.py --full          # + the full suite timed once on 2 workers
 
-Each round runs the quick suite into a fresh store in a temporary directory
-as ``impactbench bench`` does, in a fresh interpreter whose clock starts
+Each round runs the quick suite (``make bench``; ``--suite default``: the
+suite of a plain ``impactbench bench``, ``--suite full``: ``bench --full``)
+into a fresh store in a temporary directory as ``impactbench bench`` does, in a fresh interpreter whose clock starts
 before impactbench is imported (so the imports and the planning count, as
 they do for a user's command; the workers' loader loads the engines meanwhile),
 rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
@@ -31,7 +33,7 @@ every settings rung) here in this process, times each job's CPU, and scales
 the CPU per job of each (family, engine, rung) by its number of jobs in the
 full suite: the projected CPU time, over 2 cores, is the wall time of the
 full suite on an idle 2-core machine (plus the parent's share, measured on
-the quick rounds).
+the rounds).
 """
 
 from __future__ import annotations
@@ -107,8 +109,12 @@ def _cpu(who: int) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-SUITES = {"quick": Selection(n=QUICK_N, mode="quick", sweep="short"), "full": Selection(mode="full", sweep="full")}
-"""The suites measured: ``make bench``'s and ``bench --full``'s."""
+SUITES = {
+    "quick": Selection(n=QUICK_N, mode="quick", sweep="short"),
+    "default": Selection(),
+    "full": Selection(mode="full", sweep="full"),
+}
+"""The suites measured: ``make bench``'s, a plain ``bench``'s and ``bench --full``'s."""
 
 ROUND = (
     "import time; started = time.perf_counter(); import sys; sys.path.insert(0, sys.argv[1]); "
@@ -118,7 +124,7 @@ ROUND = (
 
 
 def measure(mode: str, jobs: int) -> Measurement:
-    """One run of the ``mode`` suite (quick or full) on ``jobs`` workers into a fresh store, in a
+    """One run of the ``mode`` suite (a name in :data:`SUITES`) on ``jobs`` workers into a fresh store, in a
     fresh interpreter: its imports, the planning's included, count as they do for ``bench``."""
     load = os.getloadavg()[0]
     here = str(Path(__file__).resolve().parent)
@@ -177,7 +183,7 @@ def report(label: str, rounds: Sequence[Measurement]) -> None:
 
     loads = ", ".join(f"{m.load[0]:.1f}-{m.load[1]:.1f}" for m in rounds)
     print(
-        f"{label:<6} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {med(m.wall_s for m in rounds):7.1f} s  "
+        f"{label:<7} jobs {rounds[0].jobs}  replays {rounds[0].replays:>6}  wall {med(m.wall_s for m in rounds):7.1f} s  "
         f"{med(m.per_core for m in rounds):6.1f} replays/s/core  "
         f"CPU {med(m.cpu_per_replay_ms for m in rounds):6.2f} ms/replay "
         f"(parent {med(1e3 * m.parent_cpu_s / m.replays for m in rounds):.2f})  "
@@ -188,22 +194,22 @@ def report(label: str, rounds: Sequence[Measurement]) -> None:
     )
 
 
-def quick(rounds: int) -> tuple[list[Measurement], list[Measurement]]:
-    """Rounds of ``--jobs 1`` and ``--jobs 2`` in turn; prints the figures and the speed-up."""
+def rounds_of(suite: str, rounds: int) -> tuple[list[Measurement], list[Measurement]]:
+    """Rounds of ``--jobs 1`` and ``--jobs 2`` of ``suite`` in turn; prints the figures and the speed-up."""
     one: list[Measurement] = []
     two: list[Measurement] = []
     ceiling: list[float] = []
     for _ in range(rounds):
         ceiling.append(machine_scaling())
-        one.append(measure("quick", 1))
-        two.append(measure("quick", 2))
+        one.append(measure(suite, 1))
+        two.append(measure(suite, 2))
     ceiling.append(machine_scaling())
-    report("quick", one)
-    report("quick", two)
+    report(suite, one)
+    report(suite, two)
     wall = statistics.median(a.wall_s for a in one) / statistics.median(b.wall_s for b in two)
     per_round = statistics.median(a.wall_s / b.wall_s for a, b in zip(one, two))
     print(
-        f"speed-up of --jobs 2 over --jobs 1 on the quick suite: {wall:.2f}x wall (round by round {per_round:.2f}x; goal >= 1.7x)"
+        f"speed-up of --jobs 2 over --jobs 1 on the {suite} suite: {wall:.2f}x wall (round by round {per_round:.2f}x; goal >= 1.7x)"
     )
     machine = statistics.median(ceiling)
     print(
@@ -298,14 +304,17 @@ def _on_fronts(records: Sequence[ReplayRecord]) -> dict[str, set[str]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=5, help="quick-suite rounds of each --jobs (0: none)")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of each --jobs (0: none)")
+    parser.add_argument(
+        "--suite", choices=tuple(SUITES), default="quick", help="the suite of the rounds (default quick)"
+    )
     parser.add_argument("--project", type=int, metavar="K", help="project the full suite from every K-th scene")
     parser.add_argument("--full", action="store_true", help="also time the full suite once on 2 workers")
     args = parser.parse_args()
     print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} CPUs)")
     parent_ms = 0.0
     if args.rounds > 0:
-        _, two = quick(args.rounds)
+        _, two = rounds_of(args.suite, args.rounds)
         parent_ms = statistics.median(1e3 * m.parent_cpu_s / m.replays for m in two)
     if args.project:
         project(args.project, parent_ms)
