@@ -12,6 +12,7 @@ from types import MappingProxyType
 
 import pytest
 
+from impactbench.bench import Selection
 from impactbench.engines import Settings
 from impactbench.registry import scenario
 from impactbench.runner import DaskPool, Job, JobResult, LocalPool, run_job
@@ -294,3 +295,21 @@ def test_a_worker_that_dies_while_idle_is_replaced_and_no_job_is_lost(monkeypatc
         results = _run(pool, _jobs(["whoami", "whoami"]))
     assert sorted(results) == [0, 1] and {r.status for r in results.values()} == {"unsupported"}, results
     assert first.reason not in {r.reason for r in results.values()}, "the new worker ran them"
+
+
+def test_a_worker_keeps_the_answers_of_a_whole_family_across_settings_rungs() -> None:
+    """The jobs of a family come rung by rung, each rung over the family's scenes in the same
+    order; the second rung finds every scene's answers cached, for a family of more scenes
+    than the first cache (64) held."""
+    from impactbench.bench import plan
+    from impactbench.runner import _answers
+
+    the_plan = plan(Selection(engines=("pymunk",), families=("disk-ground",), n=100, fixtures=False))
+    jobs = the_plan.jobs(1)
+    rungs = {json.dumps(dict(job.settings), sort_keys=True) for job in jobs}
+    assert len(rungs) == 2 and len(jobs) == 200, "two presets over the 100 scenes"
+    _answers.cache_clear()
+    for job in jobs:
+        run_job(job)
+    info = _answers.cache_info()
+    assert (info.misses, info.hits) == (100, 100), info

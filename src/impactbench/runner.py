@@ -113,7 +113,13 @@ def _adapter(name: str, dimension: int = 2) -> Any:
     return cache[(dimension, name)]
 
 
-@functools.lru_cache(maxsize=64)
+ANSWERS_CACHE = 1024
+"""Planar scenes whose answers a worker keeps (about 2 kB each). A worker replays a family's
+scenes once per settings rung, in the same order: the cache must hold a whole family (the full
+suite's hold 160 samples and their fixtures), else every job misses (0.2 ms each)."""
+
+
+@functools.lru_cache(maxsize=ANSWERS_CACHE)
 def _answers(scene_json: str) -> tuple[Any, Any, Any]:
     """Scene, Routh-Poisson and newton-lcp answers of a scene's canonical JSON (cached per process)."""
     import json
