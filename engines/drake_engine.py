@@ -360,7 +360,14 @@ def _ladder_bounce(approximation: str, steps: int, dissipation: float, near_rigi
     return _unit_bounce(approximation, steps, dissipation, near_rigid, accuracy)
 
 
-@functools.lru_cache(maxsize=256)
+CALIBRATIONS_KEPT = 4096
+"""Calibrations a process keeps (one per approximation and e, some 200 bytes each). A worker
+replays a family's scenes once per ladder rung, the three approximations in turn at each time
+step: the cache must hold three per scene of a family (the full suite's hold 160 samples and
+their fixtures), else every rung calibrates again (6-8 ms a job, measured on rod-ground)."""
+
+
+@functools.lru_cache(maxsize=CALIBRATIONS_KEPT)
 def _calibrate(approximation: str, steps: int, e: float, near_rigid: float, accuracy: float) -> tuple[float, float]:
     """(dimensionless dissipation, the bounce it gives), to :data:`CALIBRATION_TOLERANCE` in e.
 

@@ -187,3 +187,19 @@ def test_a_solver_that_gives_up_is_diverged_not_a_crash() -> None:
     result = run_job(jobs[0])
     assert result.status == "diverged", result
     assert "failed to converge" in result.reason
+
+
+def test_the_calibrations_of_a_family_stay_cached_across_its_time_steps() -> None:
+    """The ladder runs the three approximations in turn at each time step, each over a family's
+    scenes: the calibrations of 100 scenes (300, more than the first cache held, 256) are all
+    still cached when the next time step asks for them again."""
+    from impactbench.engines.drake_engine import _calibrate
+
+    es = [0.05 + 0.009 * i for i in range(100)]
+    _calibrate.cache_clear()
+    for _ in range(2):
+        for approximation in ("tamsi", "sap", "lagged"):
+            for e in es:
+                calibration(approximation, 20, e)
+    info = _calibrate.cache_info()
+    assert (info.misses, info.hits) == (300, 300), info
