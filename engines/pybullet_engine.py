@@ -312,8 +312,11 @@ def connect() -> int:
     """A DIRECT connection holding an empty world with a new connection's parameters: a spare
     one (see :func:`disconnect`), else a new connection, which costs some 18 ms (it allocates
     and writes about 28 MB)."""
-    while _spare:
-        client = _spare.pop()
+    while True:
+        try:
+            client = _spare.pop()  # one step, so that two threads never take the same connection
+        except IndexError:
+            break
         if pybullet.isConnected(client):
             return client
     client = pybullet.connect(pybullet.DIRECT)
@@ -341,8 +344,11 @@ def disconnect(client: int) -> None:
 
 def close_spares() -> None:
     """Disconnect the spare connections."""
-    while _spare:
-        client = _spare.pop()
+    while True:
+        try:
+            client = _spare.pop()
+        except IndexError:
+            return
         if pybullet.isConnected(client):
             pybullet.disconnect(client)
 
