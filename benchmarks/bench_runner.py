@@ -10,23 +10,23 @@ projected time (goal: within 15 minutes on 2 cores).
 
 Each round runs the quick suite (``make bench``; ``--suite default``: the
 suite of a plain ``impactbench bench``, ``--suite full``: ``bench --full``)
-into a fresh store in a temporary directory as ``impactbench bench`` does, in a fresh interpreter whose clock starts
-before impactbench is imported (so the imports and the planning count, as
-they do for a user's command; the workers' loader loads the engines meanwhile),
-rounds of ``--jobs 1`` and ``--jobs 2`` taking turns so that
-a changing load weighs on both alike. Printed: medians over the rounds of
-the wall time, replays per second per worker, the stepping share (the
-stored ``time_per_impact_s x repeats`` summed over rows, over the workers'
-wall or CPU time), the CPU seconds per replay of workers and parent
+into a fresh store in a temporary directory as ``impactbench bench`` does, in
+a fresh interpreter whose clock starts before impactbench is imported (so the
+imports and the planning count, as they do for a user's command; the workers'
+loader loads the engines meanwhile), rounds of ``--jobs 1`` and ``--jobs 2``
+taking turns so that a changing load weighs on both alike. Printed: medians
+over the rounds of the wall time, replays per second per worker, the stepping
+share (the stored ``time_per_impact_s x repeats`` summed over rows, over the
+workers' wall or CPU time), the CPU seconds per replay of workers and parent
 together, a figure other load on the machine hardly moves, and when the
-planning ended (from the start, and the parent's CPU time by then: the
-serial part of a run). Their ratio
-gives the speed-up two idle cores would show; the wall ratio is the one
-this machine gave, with the load averages printed beside it. Before each
-round and after the last, a fixed pure-Python loop runs alone and then in
-two processes at once: their ratio is the machine's own two-process
-speed-up at that time (two vCPUs on one physical core, or other work on the
-host, keep it below 2), the ceiling against which the runner's is printed.
+planning ended (from the start, and the parent's CPU time by then: the serial
+part of a run). Their ratio gives the speed-up two idle cores would show; the
+wall ratio is the one this machine gave, with the load averages printed beside
+it. Before each round and after the last, a fixed pure-Python loop runs alone
+and then in two processes at once: their ratio is the machine's own
+two-process speed-up at that time (two vCPUs on one physical core, or other
+work on the host, keep it below 2), the ceiling against which the runner's is
+printed.
 
 ``--project K`` replays every K-th scene of the full suite (every engine,
 every settings rung) here in this process, times each job's CPU, and scales
