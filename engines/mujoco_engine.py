@@ -313,7 +313,14 @@ def _bounce(model: mujoco.MjModel, data: mujoco.MjData, dampratio: float) -> flo
     raise EngineError(f"calibration: no rebound with dampratio {dampratio!r}", category="no-separation")
 
 
-@functools.lru_cache(maxsize=256)
+DAMPRATIOS_KEPT = 4096
+"""Calibrated dampratios a process keeps (one per e, time step, time constant and integrator).
+A worker replays a family's scenes once per ladder rung: the cache must hold every e of a
+family at each calibrated time step, else every rung calibrates again (2 ms each); 256 held a
+full-suite family (160 samples) but not one of 400 (802 calibrations for 408 scenes)."""
+
+
+@functools.lru_cache(maxsize=DAMPRATIOS_KEPT)
 def calibrated_dampratio(e: float, dt: float, timeconst: float, integrator: str = "Euler") -> float:
     """The solref dampratio that makes MuJoCo's compliant contact (solref
     ``(timeconst, dampratio)``, ``solimp`` ``dmin = dmax = 0.9999``) bounce a

@@ -733,3 +733,16 @@ def test_a_contact_normal_out_of_the_plane_is_tunnelling_not_a_crash() -> None:
     assert info.value.category == "tunnelled"
     finer = get_engine("mujoco").replay(scene, Settings(dt=1e-4, iterations=100, max_steps=20000, preset="sweep"))
     assert finer.impulse_normal is not None and finer.impulse_normal > 0, "a finer step finds the in-plane contact"
+
+
+def test_the_dampratios_of_a_large_family_stay_cached_across_its_rungs() -> None:
+    """The ladder runs a family's scenes once per rung: the calibrations of 300 scenes' e at
+    one time step (more than the first cache held, 256) are all still cached when the next rung
+    asks for them again."""
+    es = [0.05 + 0.003 * i for i in range(300)]
+    calibrated_dampratio.cache_clear()
+    for _ in range(2):
+        for e in es:
+            calibrated_dampratio(e, 2e-3, 4e-3)
+    info = calibrated_dampratio.cache_info()
+    assert (info.misses, info.hits) == (300, 300), info
