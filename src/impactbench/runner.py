@@ -432,9 +432,7 @@ class _Process:
         return self._loader.log
 
     def is_alive(self) -> bool:
-        if self.pid is None:
-            return self._loader.exitcode is None
-        return self._loader.exit_status(self.pid) is None
+        return self.exitcode is None
 
     def kill(self) -> None:
         if self.pid is None:  # not forked yet: the loader is what hangs
