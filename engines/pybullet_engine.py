@@ -31,7 +31,7 @@ import importlib.metadata
 import math
 import time
 from collections import OrderedDict
-from collections.abc import Hashable, Mapping
+from collections.abc import Hashable, Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -312,13 +312,8 @@ def connect() -> int:
     """A DIRECT connection holding an empty world with a new connection's parameters: a spare
     one (see :func:`disconnect`), else a new connection, which costs some 18 ms (it allocates
     and writes about 28 MB)."""
-    while True:
-        try:
-            client = _spare.pop()  # one step, so that two threads never take the same connection
-        except IndexError:
-            break
-        if pybullet.isConnected(client):
-            return client
+    for client in _take_spares():
+        return client
     client = pybullet.connect(pybullet.DIRECT)
     if client < 0:
         raise EngineError("PyBullet could not open a DIRECT connection", category="crashed")
@@ -344,13 +339,20 @@ def disconnect(client: int) -> None:
 
 def close_spares() -> None:
     """Disconnect the spare connections."""
+    for client in _take_spares():
+        pybullet.disconnect(client)
+
+
+def _take_spares() -> Iterator[int]:
+    """The spare connections still connected, each taken off the list as it is yielded (one
+    ``pop``, so that two threads never take the same one)."""
     while True:
         try:
             client = _spare.pop()
         except IndexError:
             return
         if pybullet.isConnected(client):
-            pybullet.disconnect(client)
+            yield client
 
 
 State = tuple[float, float, float, float, float, float]
