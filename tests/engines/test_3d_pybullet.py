@@ -118,13 +118,14 @@ def test_a_spare_connection_replays_as_a_new_connection(bullet3d, preset):
     def timeless(replay):
         return replace(replay, wall_s=0.0, build_s=0.0)
 
+    def on_a_new_connection(settings):
+        type(bullet3d).clear_cache()
+        pybullet_engine.close_spares()
+        return bullet3d.replay3d(scene, settings)
+
     scene = _turned(22.5)
-    type(bullet3d).clear_cache()
-    pybullet_engine.close_spares()
-    expected = bullet3d.replay3d(scene, preset)
-    type(bullet3d).clear_cache()
-    pybullet_engine.close_spares()
-    bullet3d.replay3d(scene, ODD)
+    expected = on_a_new_connection(preset)
+    on_a_new_connection(ODD)
     type(bullet3d).clear_cache()  # the ODD world's connection becomes the only spare
     (spare,) = pybullet_engine._spare
     again = bullet3d.replay3d(scene, preset)
