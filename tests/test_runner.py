@@ -236,6 +236,7 @@ class Origin(_Fake):
         self.made = [time.time(), os.getpid()]
 
     def replay(self, scene: object, settings: object = None) -> object:
+        time.sleep(0.5)  # outlasts the second worker's start, so that it runs its own job, not the first one's
         here = [os.getpid(), os.getppid(), os.environ.get("MUJOCO_GL"), os.environ.get("IMPACTBENCH_PROBE")]
         raise ValueError(json.dumps([self.made, here]))
 
